@@ -1,0 +1,80 @@
+cmake_minimum_required(VERSION 3.25)
+# C is enabled because CMake's FindHDF5 compiles a C probe.
+project(grainlab VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(GRAINLAB_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(GRAINLAB_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(GRAINLAB_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+find_package(TBB 2021 REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(CGAL REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(tomlplusplus 3 REQUIRED)
+if(GRAINLAB_BUILD_TESTS)
+  find_package(Catch2 2 REQUIRED)
+endif()
+if(GRAINLAB_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()
+
+# Warnings are part of the contract: the tree builds clean with -Wall -Wextra.
+# -ffp-contract=off keeps a*b+c from being fused differently by different builds (determinism).
+add_library(grainlab_flags INTERFACE)
+target_compile_options(grainlab_flags INTERFACE -Wall -Wextra -Wpedantic -ffp-contract=off)
+if(GRAINLAB_SANITIZE)
+  target_compile_options(grainlab_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(grainlab_flags INTERFACE -fsanitize=address,undefined)
+endif()
+
+# libstdc++ runs std::execution policies on oneTBB only if <tbb/tbb.h> is visible; refuse a silent serial build.
+include(CheckCXXSourceCompiles)
+set(CMAKE_REQUIRED_LIBRARIES TBB::tbb)
+check_cxx_source_compiles("
+#include <execution>
+#if !defined(_GLIBCXX_USE_TBB_PAR_BACKEND) || !_GLIBCXX_USE_TBB_PAR_BACKEND
+#error no TBB backend
+#endif
+int main() { return 0; }" GRAINLAB_HAVE_TBB_PAR_BACKEND)
+unset(CMAKE_REQUIRED_LIBRARIES)
+if(NOT GRAINLAB_HAVE_TBB_PAR_BACKEND)
+  message(FATAL_ERROR "libstdc++ does not use the oneTBB backend for <execution>; install libtbb-dev")
+endif()
+
+configure_file(runtime/build_info.hpp.in ${CMAKE_BINARY_DIR}/generated/grainlab/build_info.hpp @ONLY)
+
+# kernels/: header-only, stateless math.
+add_library(grainlab_kernels INTERFACE)
+target_include_directories(grainlab_kernels INTERFACE ${CMAKE_SOURCE_DIR})
+target_link_libraries(grainlab_kernels INTERFACE grainlab_flags)
+
+# runtime/: storage, neighbour search, stepping, walls, I/O, config.
+file(GLOB GRAINLAB_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/runtime/*.cpp)
+add_library(grainlab_runtime STATIC ${GRAINLAB_RUNTIME_SOURCES})
+target_include_directories(grainlab_runtime PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+target_link_libraries(grainlab_runtime PUBLIC grainlab_kernels TBB::tbb Eigen3::Eigen tomlplusplus::tomlplusplus HDF5::HDF5)
+
+# protocols/: lab tests and jobs that drive the runtime through its public API.
+file(GLOB GRAINLAB_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/protocols/*.cpp)
+add_library(grainlab_protocols STATIC ${GRAINLAB_PROTOCOL_SOURCES})
+target_link_libraries(grainlab_protocols PUBLIC grainlab_runtime)
+
+add_executable(grainlab runtime/cli/main.cpp)
+target_link_libraries(grainlab PRIVATE grainlab_protocols)
+target_compile_definitions(grainlab PRIVATE GRAINLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+if(GRAINLAB_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(GRAINLAB_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,93 @@
+#pragma once
+/// @file integrate.hpp
+/// @brief Fixed-order gather of contact loads per particle, PFC local damping and the half-step
+/// (leap-frog) update of physics.md §2.1–2.2.
+#include <cmath>
+#include <cstdint>
+
+#include "kernels/views.hpp"
+
+namespace grainlab {
+
+/// Sum of contact loads on one ball, plus the sum of their magnitudes (for equilibrium ratios).
+struct BodyLoad {
+  Vec3 force;                 ///< Σ contact forces, N
+  Vec3 moment;                ///< Σ contact moments, N·m
+  double force_magnitudes = 0.0;  ///< Σ |F_c|, N
+  std::uint32_t ball_contacts = 0;  ///< active ball–ball contacts
+  std::uint32_t wall_contacts = 0;  ///< active ball–wall contacts
+};
+
+/// Gather the loads on ball i in a fixed order: its owner row, its partner row, its wall row.
+/// The order is a function of the lists alone, so the sum is bitwise the same for any thread count.
+inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, const PartnerListView& partners,
+                                 const PairResult* pair_result, const WallListView& walls,
+                                 const WallContactResult* wall_result) {
+  BodyLoad load;
+  for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
+    const PairResult& r = pair_result[c];
+    if (r.overlap < 0.0) continue;
+    load.force -= r.force_on_2;
+    load.moment += r.moment_on_1;
+    load.force_magnitudes += norm(r.force_on_2);
+    ++load.ball_contacts;
+  }
+  for (std::uint32_t k = partners.row_begin[i]; k < partners.row_begin[i + 1]; ++k) {
+    const PairResult& r = pair_result[partners.contact[k]];
+    if (r.overlap < 0.0) continue;
+    load.force += r.force_on_2;
+    load.moment += r.moment_on_2;
+    load.force_magnitudes += norm(r.force_on_2);
+    ++load.ball_contacts;
+  }
+  for (std::uint32_t c = walls.row_begin[i]; c < walls.row_begin[i + 1]; ++c) {
+    const WallContactResult& r = wall_result[c];
+    if (r.overlap < 0.0) continue;
+    load.force -= r.force_on_wall;
+    load.moment += r.moment_on_ball;
+    load.force_magnitudes += norm(r.force_on_wall);
+    ++load.wall_contacts;
+  }
+  return load;
+}
+
+inline double sign_or_zero(double v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
+
+/// Cundall's local damping per degree of freedom: F_k − α |F_k| sign(v_k) (physics.md §2.2).
+inline Vec3 locally_damped(const Vec3& f, const Vec3& v, double alpha) {
+  return {f.x - alpha * std::fabs(f.x) * sign_or_zero(v.x), f.y - alpha * std::fabs(f.y) * sign_or_zero(v.y),
+          f.z - alpha * std::fabs(f.z) * sign_or_zero(v.z)};
+}
+
+struct IntegrationParams {
+  double dt = 0.0;             ///< s
+  double local_damping = 0.0;  ///< α, 0 ≤ α < 1
+  Vec3 gravity;                ///< m/s² (acts on the gravitational mass)
+};
+
+/// Gather + damping + velocity and position update for balls [begin, end).
+/// Returns the largest squared displacement since the last neighbour build in the range (m²).
+inline double gather_and_integrate(const ParticleView& p, const PairListView& pairs, const PartnerListView& partners,
+                                   const PairResult* pair_result, const WallListView& walls,
+                                   const WallContactResult* wall_result, const IntegrationParams& ip,
+                                   std::uint32_t begin, std::uint32_t end) {
+  double max_disp2 = 0.0;
+  for (std::uint32_t i = begin; i < end; ++i) {
+    const BodyLoad load = gather_body_load(i, pairs, partners, pair_result, walls, wall_result);
+    const Vec3 force = load.force + p.mass[i] * ip.gravity;
+    Vec3 v = velocity(p, i), w = spin(p, i);
+    v += (ip.dt * p.inv_mass[i]) * locally_damped(force, v, ip.local_damping);
+    w += (ip.dt * p.inv_inertia[i]) * locally_damped(load.moment, w, ip.local_damping);
+    p.vx[i] = v.x; p.vy[i] = v.y; p.vz[i] = v.z;
+    p.wx[i] = w.x; p.wy[i] = w.y; p.wz[i] = w.z;
+    p.x[i] += ip.dt * v.x;
+    p.y[i] += ip.dt * v.y;
+    p.z[i] += ip.dt * v.z;
+    const double dx = p.x[i] - p.ref_x[i], dy = p.y[i] - p.ref_y[i], dz = p.z[i] - p.ref_z[i];
+    const double d2 = dx * dx + dy * dy + dz * dz;
+    if (d2 > max_disp2) max_disp2 = d2;
+  }
+  return max_disp2;
+}
+
+}  // namespace grainlab

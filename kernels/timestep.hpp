@@ -1,0 +1,69 @@
+#pragma once
+/// @file timestep.hpp
+/// @brief PFC stiffness-based timestep estimate per body (physics.md §2.3).
+#include <cmath>
+#include <cstdint>
+
+#include "kernels/contact_stiffness.hpp"
+#include "kernels/views.hpp"
+
+namespace grainlab {
+
+/// Summed contact stiffnesses of one body.
+struct BodyStiffness {
+  double translational = 0.0;  ///< Σ max(kn, ks)/corr(β)², N/m
+  double rotational = 0.0;     ///< Σ (ks ℓ² + kr), N·m/rad
+  std::uint32_t contacts = 0;
+};
+
+/// Dashpot correction of the effective stiffness, corr(β) = sqrt(1+β²) − β.
+inline double dashpot_correction(const MaterialPair& m) {
+  const double beta = m.normal_damping_ratio > m.shear_damping_ratio ? m.normal_damping_ratio : m.shear_damping_ratio;
+  return std::sqrt(1.0 + beta * beta) - beta;
+}
+
+inline void add_contact_stiffness(BodyStiffness& s, const MaterialPair& m, const RollingLinearParams& c, double arm) {
+  const double corr = dashpot_correction(m);
+  s.translational += (c.kn > c.ks ? c.kn : c.ks) / (corr * corr);
+  s.rotational += c.ks * arm * arm + c.kr;
+  ++s.contacts;
+}
+
+/// Stiffness of ball i over its active contacts (owner row, partner row, plane walls).
+inline BodyStiffness gather_body_stiffness(const ParticleView& p, std::uint32_t i, const PairListView& pairs,
+                                           const PartnerListView& partners, const PairResult* pair_result,
+                                           const WallListView& walls, const WallContactResult* wall_result,
+                                           const PlaneWall* planes, const MaterialTableView& mat) {
+  BodyStiffness s;
+  const double ri = p.radius[i];
+  auto add_pair = [&](std::uint32_t j, double overlap) {
+    const MaterialPair& m = mat.ball_ball[p.material[i] * mat.ball_materials + p.material[j]];
+    add_contact_stiffness(s, m, resolve_ball_ball(m, ri, p.radius[j], p.inv_mass[i], p.inv_mass[j]), ri - 0.5 * overlap);
+  };
+  for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c)
+    if (pair_result[c].overlap >= 0.0) add_pair(pairs.partner[c], pair_result[c].overlap);
+  for (std::uint32_t k = partners.row_begin[i]; k < partners.row_begin[i + 1]; ++k) {
+    const std::uint32_t c = partners.contact[k];
+    if (pair_result[c].overlap < 0.0) continue;
+    add_pair(pairs.owner[c], pair_result[c].overlap);
+  }
+  for (std::uint32_t c = walls.row_begin[i]; c < walls.row_begin[i + 1]; ++c) {
+    if (wall_result[c].overlap < 0.0) continue;
+    const MaterialPair& m = mat.ball_wall[p.material[i] * mat.wall_materials + planes[walls.wall[c]].material];
+    add_contact_stiffness(s, m, resolve_ball_wall(m, ri, p.inv_mass[i]), ri - 0.5 * wall_result[c].overlap);
+  }
+  return s;
+}
+
+/// Critical timestep of one body, min(sqrt(m/k_tran), sqrt(I/k_rot)); +inf without contacts.
+inline double body_critical_timestep(double mass, double inertia, const BodyStiffness& s) {
+  if (s.contacts == 0) return INFINITY;
+  double dt = std::sqrt(mass / s.translational);
+  if (s.rotational > 0.0) {
+    const double dt_rot = std::sqrt(inertia / s.rotational);
+    if (dt_rot < dt) dt = dt_rot;
+  }
+  return dt;
+}
+
+}  // namespace grainlab

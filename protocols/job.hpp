@@ -1,0 +1,21 @@
+#pragma once
+/// @file job.hpp
+/// @brief What every job (lab-test protocol) receives from the CLI, and the jobs it can run.
+#include <cstddef>
+#include <string>
+
+#include "runtime/config.hpp"
+
+namespace grainlab {
+
+struct JobOptions {
+  std::string out_dir;       ///< run directory
+  std::size_t threads = 0;   ///< worker threads in use
+  bool progress = true;      ///< print progress lines on stderr
+};
+
+/// The dense-box job: a packing in a box of six planar walls with prescribed inward speed
+/// (shared/bench/README.md). Returns the process exit code.
+int run_box_job(ConfigReader& cfg, const JobOptions& options);
+
+}  // namespace grainlab

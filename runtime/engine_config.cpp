@@ -1,0 +1,52 @@
+#include "runtime/engine_config.hpp"
+
+namespace grainlab {
+
+MaterialPair read_material_pair(ConfigReader& cfg, const std::string& prefix, const std::string& default_model) {
+  MaterialPair m;
+  const std::string model = cfg.string(prefix + ".model", default_model, {"linear", "rrlinear"});
+  const bool direct = cfg.has(prefix + ".kn") || cfg.has(prefix + ".ks");
+  const bool deformability = cfg.has(prefix + ".emod") || cfg.has(prefix + ".kratio");
+  if (direct && deformability)
+    throw InputError(cfg.source() + ": [" + prefix + "]: give either kn and ks (N/m) or emod (Pa) and kratio, not both");
+  if (direct) {
+    m.kn = cfg.required_number(prefix + ".kn", Range::positive(), "N/m");
+    m.ks = cfg.required_number(prefix + ".ks", Range::non_negative(), "N/m");
+  } else {
+    // Deformability method (physics.md §1.3); defaults are the paper's calibrated set (Table 3, Q11).
+    m.emod = cfg.number(prefix + ".emod", 700e6, Range::positive(), "Pa");
+    m.kratio = cfg.number(prefix + ".kratio", 5.0, Range::positive(), "-");
+  }
+  m.friction = cfg.number(prefix + ".friction", 0.0, Range::non_negative(), "-");
+  if (model == "rrlinear")
+    m.rolling_friction = cfg.number(prefix + ".rolling_friction", 0.0, Range::non_negative(), "-");
+  m.normal_damping_ratio = cfg.number(prefix + ".normal_damping_ratio", 0.0, Range::non_negative(), "-");
+  m.shear_damping_ratio = cfg.number(prefix + ".shear_damping_ratio", 0.0, Range::non_negative(), "-");
+  m.dashpot_mode = static_cast<int>(cfg.integer(prefix + ".dashpot_mode", 0, 0, 3));
+  return m;
+}
+
+SimulationSettings read_simulation_settings(ConfigReader& cfg, double typical_radius) {
+  SimulationSettings s;
+  const std::string mode = cfg.string("timestep.mode", "auto", {"auto", "fixed"});
+  s.auto_timestep = mode == "auto";
+  if (s.auto_timestep) {
+    s.safety_factor = cfg.number("timestep.safety_factor", 0.8, Range{0.0, 1.0, false, true}, "-");
+    s.timestep = 0.0;
+  } else {
+    s.timestep = cfg.required_number("timestep.value", Range::positive(), "s");
+    s.safety_factor = cfg.number("timestep.safety_factor", 0.8, Range{0.0, 1.0, false, true}, "-");
+  }
+  s.timestep_interval = static_cast<std::uint32_t>(cfg.integer("timestep.update_interval", 100, 1, 1000000));
+  s.density_scaling = cfg.boolean("timestep.density_scaling", false);
+  if (s.density_scaling && s.auto_timestep)
+    throw InputError(cfg.source() + ": key 'timestep.density_scaling': needs timestep.mode = \"fixed\" (the scaled masses follow the given timestep)");
+  s.local_damping = cfg.number("damping.local", 0.7, Range::half_open(0.0, 1.0), "-");
+  const auto g = cfg.vector3("simulation.gravity", {0.0, 0.0, 0.0}, "m/s^2");
+  s.gravity = {g[0], g[1], g[2]};
+  s.skin = cfg.number("neighbor.skin", 0.1 * typical_radius, Range::positive(), "m");
+  s.reorder_interval = static_cast<std::uint32_t>(cfg.integer("neighbor.reorder_interval", 8, 0, 1000000));
+  return s;
+}
+
+}  // namespace grainlab

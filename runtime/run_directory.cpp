@@ -1,0 +1,110 @@
+#include "runtime/run_directory.hpp"
+
+#include <sys/resource.h>
+
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <sstream>
+#include <stdexcept>
+
+#include "runtime/errors.hpp"
+
+namespace grainlab {
+
+void write_file_atomically(const std::string& path, const std::string& content) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error(tmp + ": cannot write");
+    out << content;
+    out.flush();
+    if (!out) throw std::runtime_error(tmp + ": write failed");
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+namespace {
+std::string json_escape(const std::string& s) {
+  std::string o = "\"";
+  for (char c : s) {
+    switch (c) {
+      case '"': o += "\\\""; break;
+      case '\\': o += "\\\\"; break;
+      case '\n': o += "\\n"; break;
+      case '\t': o += "\\t"; break;
+      default:
+        if (static_cast<unsigned char>(c) < 0x20) {
+          char buf[8];
+          std::snprintf(buf, sizeof buf, "\\u%04x", c);
+          o += buf;
+        } else {
+          o += c;
+        }
+    }
+  }
+  return o + "\"";
+}
+}  // namespace
+
+JsonObject& JsonObject::raw(const std::string& key, std::string json) {
+  for (auto& f : fields_)
+    if (f.first == key) { f.second = std::move(json); return *this; }
+  fields_.emplace_back(key, std::move(json));
+  return *this;
+}
+
+JsonObject& JsonObject::set(const std::string& key, const std::string& value) { return raw(key, json_escape(value)); }
+JsonObject& JsonObject::set(const std::string& key, double value) {
+  if (!std::isfinite(value)) return raw(key, "null");
+  std::ostringstream s;
+  s.precision(17);
+  s << value;
+  return raw(key, s.str());
+}
+JsonObject& JsonObject::set(const std::string& key, std::int64_t value) { return raw(key, std::to_string(value)); }
+JsonObject& JsonObject::set(const std::string& key, bool value) { return raw(key, value ? "true" : "false"); }
+
+std::string JsonObject::str() const {
+  std::string o = "{\n";
+  for (std::size_t i = 0; i < fields_.size(); ++i)
+    o += "  " + json_escape(fields_[i].first) + ": " + fields_[i].second + (i + 1 < fields_.size() ? ",\n" : "\n");
+  return o + "}\n";
+}
+
+SeriesWriter::SeriesWriter(const std::string& path, std::vector<SeriesColumn> columns)
+    : out_(path, std::ios::trunc), columns_(columns.size()) {
+  if (!out_) throw std::runtime_error(path + ": cannot write");
+  out_ << "#";
+  for (const auto& c : columns) out_ << ' ' << c.name;
+  out_ << "\n# units:";
+  for (const auto& c : columns) out_ << ' ' << c.unit;
+  out_ << "\n";
+  out_.flush();
+}
+
+void SeriesWriter::write_row(const std::vector<double>& values) {
+  if (values.size() != columns_) throw std::logic_error("SeriesWriter: row has the wrong number of columns");
+  out_.precision(10);
+  for (std::size_t i = 0; i < values.size(); ++i) out_ << (i ? " " : "") << values[i];
+  out_ << "\n";
+  out_.flush();  // a killed run keeps every completed row
+}
+
+std::uint64_t peak_resident_bytes() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<std::uint64_t>(u.ru_maxrss) * 1024u;
+}
+
+std::string utc_timestamp() {
+  const std::time_t t = std::time(nullptr);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
+  return buf;
+}
+
+}  // namespace grainlab

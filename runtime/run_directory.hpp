@@ -1,0 +1,56 @@
+#pragma once
+/// @file run_directory.hpp
+/// @brief The run-directory contract: atomically replaced manifest.json, resolved config, and a
+/// whitespace-separated series.tsv whose `#` header names columns and SI units (flushed per row).
+#include <cstdint>
+#include <fstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace grainlab {
+
+/// Write a file so that readers see either the old or the new content, never half of it.
+void write_file_atomically(const std::string& path, const std::string& content);
+
+/// Flat JSON object built key by key (numbers, strings, booleans), kept in insertion order.
+class JsonObject {
+ public:
+  JsonObject& set(const std::string& key, const std::string& value);
+  JsonObject& set(const std::string& key, const char* value) { return set(key, std::string(value)); }
+  JsonObject& set(const std::string& key, double value);
+  JsonObject& set(const std::string& key, std::int64_t value);
+  JsonObject& set(const std::string& key, std::uint64_t value) { return set(key, static_cast<std::int64_t>(value)); }
+  JsonObject& set(const std::string& key, int value) { return set(key, static_cast<std::int64_t>(value)); }
+  JsonObject& set(const std::string& key, bool value);
+  std::string str() const;
+
+ private:
+  JsonObject& raw(const std::string& key, std::string json);
+  std::vector<std::pair<std::string, std::string>> fields_;
+};
+
+/// One series column: name and SI unit ("-" for dimensionless).
+struct SeriesColumn {
+  std::string name;
+  std::string unit;
+};
+
+/// Time series file: `# name name ...` then `# units: ...`, then one row per record.
+class SeriesWriter {
+ public:
+  SeriesWriter(const std::string& path, std::vector<SeriesColumn> columns);
+  void write_row(const std::vector<double>& values);
+
+ private:
+  std::ofstream out_;
+  std::size_t columns_;
+};
+
+/// Peak resident set size of this process, bytes.
+std::uint64_t peak_resident_bytes();
+
+/// Current UTC time as ISO 8601.
+std::string utc_timestamp();
+
+}  // namespace grainlab

@@ -1,0 +1,267 @@
+#include "runtime/simulation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+#include "kernels/contact_passes.hpp"
+#include "kernels/integrate.hpp"
+#include "kernels/timestep.hpp"
+#include "runtime/parallel.hpp"
+
+namespace grainlab {
+
+namespace {
+
+constexpr double kInf = INFINITY;
+
+/// Stiffness of a single contact with an equal ball: the timestep bound before any contact exists.
+BodyStiffness self_contact_stiffness(const ParticleView& p, const MaterialTableView& mat, std::uint32_t i) {
+  const MaterialPair& m = mat.ball_ball[p.material[i] * mat.ball_materials + p.material[i]];
+  BodyStiffness s;
+  add_contact_stiffness(s, m, resolve_ball_ball(m, p.radius[i], p.radius[i], p.inv_mass[i], p.inv_mass[i]),
+                        p.radius[i]);
+  return s;
+}
+
+}  // namespace
+
+Simulation::Simulation(ParticleStore particles, MaterialTable materials, SimulationSettings settings)
+    : particles_(std::move(particles)), materials_(std::move(materials)), settings_(settings) {
+  if (!(settings_.skin > 0.0)) throw std::invalid_argument("Simulation: neighbour skin must be > 0 m");
+  if (materials_.ball_ball.size() != std::size_t(materials_.ball_materials) * materials_.ball_materials ||
+      materials_.ball_wall.size() != std::size_t(materials_.ball_materials) * materials_.wall_materials)
+    throw std::invalid_argument("Simulation: material table sizes do not match the material counts");
+  dt_ = settings_.timestep;
+  if (settings_.auto_timestep) {
+    const ParticleView pv = particles_.view();
+    const MaterialTableView mat = materials_.view();
+    double dt = kInf;
+    for (std::uint32_t i = 0; i < pv.count; ++i)
+      dt = std::min(dt, body_critical_timestep(pv.mass[i], particles_.moment_of_inertia(i), self_contact_stiffness(pv, mat, i)));
+    dt_ = settings_.safety_factor * dt;
+  }
+  if (!(dt_ > 0.0) || !std::isfinite(dt_)) throw std::invalid_argument("Simulation: timestep must be > 0 s");
+}
+
+std::uint32_t Simulation::add_plane(const Vec3& point, const Vec3& normal, const Vec3& velocity, std::uint32_t material) {
+  const double len = norm(normal);
+  if (!(len > 0.0)) throw std::invalid_argument("add_plane: normal must be non-zero");
+  if (material >= materials_.wall_materials) throw std::invalid_argument("add_plane: unknown wall material");
+  planes_.push_back(PlaneWall{point, (1.0 / len) * normal, velocity, material});
+  wall_ref_points_.push_back(point);
+  wall_loads_.emplace_back();
+  need_rebuild_ = true;
+  return static_cast<std::uint32_t>(planes_.size() - 1);
+}
+
+void Simulation::set_wall_velocity(std::uint32_t wall, const Vec3& velocity) { planes_.at(wall).velocity = velocity; }
+
+void Simulation::rebuild_neighbors() {
+  const std::uint32_t n = particles_.size();
+  // Old rows keyed by stable keys: partner ids (ball–ball) and wall indices (ball–wall).
+  std::vector<std::uint32_t> old_pair_key(pairs_.size());
+  {
+    const std::uint32_t* id = particles_.id.data();
+    parallel_for_blocks(pairs_.size(), [&](std::size_t b, std::size_t e) {
+      for (std::size_t c = b; c < e; ++c) old_pair_key[c] = id[pairs_.partner[c]];
+    });
+  }
+  std::vector<std::uint32_t> old_pair_rows = std::move(pairs_.row_begin);
+  std::vector<ContactHistory> old_pair_history = std::move(pairs_.history);
+  std::vector<std::uint32_t> old_wall_rows = std::move(wall_pairs_.row_begin);
+  std::vector<std::uint32_t> old_wall_key = std::move(wall_pairs_.wall);
+  std::vector<ContactHistory> old_wall_history = std::move(wall_pairs_.history);
+  if (old_pair_rows.size() != n + 1) old_pair_rows.assign(n + 1, 0);
+  if (old_wall_rows.size() != n + 1) old_wall_rows.assign(n + 1, 0);
+
+  bin_particles(particles_.view(), settings_.skin, grid_);
+  std::vector<std::uint32_t> new_to_old;
+  const bool reorder = settings_.reorder_interval > 0 && rebuilds_ % settings_.reorder_interval == 0;
+  if (reorder) {
+    new_to_old = grid_.cell_particles;  // (cell, index) order
+    particles_.permute(new_to_old);
+    bin_particles(particles_.view(), settings_.skin, grid_);
+  }
+  ParticleView pv = particles_.view();
+  particles_.ref_x = particles_.x;
+  particles_.ref_y = particles_.y;
+  particles_.ref_z = particles_.z;
+  const std::uint32_t* old_row_of = reorder ? new_to_old.data() : nullptr;
+
+  build_pair_rows(pv, grid_, settings_.skin, pairs_);
+  std::vector<std::uint32_t> new_pair_key(pairs_.size());
+  parallel_for_blocks(pairs_.size(), [&](std::size_t b, std::size_t e) {
+    for (std::size_t c = b; c < e; ++c) new_pair_key[c] = pv.id[pairs_.partner[c]];
+  });
+  pairs_.history.resize(pairs_.size());
+  carry_history(n, pairs_.row_begin.data(), new_pair_key.data(), old_row_of,
+                KeyedRows{old_pair_rows.data(), old_pair_key.data(), old_pair_history.data()}, pairs_.history.data());
+  pairs_.result.assign(pairs_.size(), PairResult{});
+  build_partner_rows(n, pairs_);
+
+  build_plane_rows(pv, planes_, settings_.skin, wall_pairs_);
+  wall_pairs_.history.resize(wall_pairs_.size());
+  carry_history(n, wall_pairs_.row_begin.data(), wall_pairs_.wall.data(), old_row_of,
+                KeyedRows{old_wall_rows.data(), old_wall_key.data(), old_wall_history.data()},
+                wall_pairs_.history.data());
+  wall_pairs_.result.assign(wall_pairs_.size(), WallContactResult{});
+  for (std::size_t w = 0; w < planes_.size(); ++w) wall_ref_points_[w] = planes_[w].point;
+  ++rebuilds_;
+  need_rebuild_ = false;
+}
+
+void Simulation::compute_contact_forces() {
+  const ParticleView pv = particles_.view();
+  const MaterialTableView mat = materials_.view();
+  const PairListView pl = pairs_.pairs();
+  ContactHistory* hist = pairs_.history.data();
+  PairResult* res = pairs_.result.data();
+  const double dt = dt_;
+  parallel_for_blocks(pv.count, [&](std::size_t b, std::size_t e) {
+    ball_ball_force_pass(pv, pl, mat, hist, res, dt, static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e));
+  });
+  const WallListView wl = wall_pairs_.view();
+  ContactHistory* whist = wall_pairs_.history.data();
+  WallContactResult* wres = wall_pairs_.result.data();
+  parallel_for_blocks(wall_pairs_.size(), [&](std::size_t b, std::size_t e) {
+    ball_plane_force_pass(pv, wl, planes_.data(), mat, whist, wres, dt, static_cast<std::uint32_t>(b),
+                          static_cast<std::uint32_t>(e));
+  });
+  forces_current_ = true;
+}
+
+double Simulation::critical_timestep_estimate() const {
+  const ParticleView pv = particles_.view();
+  const MaterialTableView mat = materials_.view();
+  const PairListView pl = pairs_.pairs();
+  const PartnerListView pr = pairs_.partners();
+  const WallListView wl = wall_pairs_.view();
+  if (pairs_.row_begin.size() != pv.count + 1u) return kInf;
+  const double dt = deterministic_reduce(
+      pv.count, kInf,
+      [&](std::size_t b, std::size_t e) {
+        double m = kInf;
+        for (std::size_t i = b; i < e; ++i) {
+          const auto ii = static_cast<std::uint32_t>(i);
+          const BodyStiffness s = gather_body_stiffness(pv, ii, pl, pr, pairs_.result.data(), wl,
+                                                        wall_pairs_.result.data(), planes_.data(), mat);
+          m = std::min(m, body_critical_timestep(pv.mass[i], particles_.moment_of_inertia(ii), s));
+        }
+        return m;
+      },
+      [](double a, double b) { return std::min(a, b); });
+  return settings_.safety_factor * dt;
+}
+
+void Simulation::update_timestep_and_scaling() {
+  if (settings_.auto_timestep) {
+    const double dt = critical_timestep_estimate();
+    if (std::isfinite(dt)) dt_ = dt;  // no contact anywhere: keep the previous bound
+  }
+  if (settings_.density_scaling) {
+    // m_i = max(m, k_tran Δt²/f_s²), I_i = max(I, k_rot Δt²/f_s²): every body at its own stability limit.
+    const ParticleView pv = particles_.view();
+    const MaterialTableView mat = materials_.view();
+    const PairListView pl = pairs_.pairs();
+    const PartnerListView pr = pairs_.partners();
+    const WallListView wl = wall_pairs_.view();
+    const double f = dt_ * dt_ / (settings_.safety_factor * settings_.safety_factor);
+    parallel_for_blocks(pv.count, [&](std::size_t b, std::size_t e) {
+      for (std::size_t i = b; i < e; ++i) {
+        const auto ii = static_cast<std::uint32_t>(i);
+        const BodyStiffness s = gather_body_stiffness(pv, ii, pl, pr, pairs_.result.data(), wl,
+                                                      wall_pairs_.result.data(), planes_.data(), mat);
+        particles_.inv_mass[i] = 1.0 / std::max(pv.mass[i], s.translational * f);
+        particles_.inv_inertia[i] = 1.0 / std::max(particles_.moment_of_inertia(ii), s.rotational * f);
+      }
+    });
+  }
+}
+
+void Simulation::sum_wall_loads() {
+  for (WallLoad& l : wall_loads_) l = WallLoad{};
+  // Serial and in list order: a few thousand contacts, and the sums feed servos, so the order is fixed.
+  for (std::uint32_t c = 0; c < wall_pairs_.size(); ++c) {
+    const WallContactResult& r = wall_pairs_.result[c];
+    if (r.overlap < 0.0) continue;
+    const std::uint32_t w = wall_pairs_.wall[c];
+    WallLoad& l = wall_loads_[w];
+    l.force += r.force_on_wall;
+    l.moment += cross(r.contact_point - planes_[w].point, r.force_on_wall);
+    ++l.contacts;
+    l.normal_stiffness += r.kn;
+  }
+}
+
+void Simulation::step() {
+  if (need_rebuild_) rebuild_neighbors();
+  compute_contact_forces();
+  if ((settings_.auto_timestep || settings_.density_scaling) && steps_ % settings_.timestep_interval == 0)
+    update_timestep_and_scaling();
+  sum_wall_loads();
+
+  const ParticleView pv = particles_.view();
+  const PairListView pl = pairs_.pairs();
+  const PartnerListView pr = pairs_.partners();
+  const WallListView wl = wall_pairs_.view();
+  const IntegrationParams ip{dt_, settings_.local_damping, settings_.gravity};
+  const double max_disp2 = deterministic_reduce(
+      pv.count, 0.0,
+      [&](std::size_t b, std::size_t e) {
+        return gather_and_integrate(pv, pl, pr, pairs_.result.data(), wl, wall_pairs_.result.data(), ip,
+                                    static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e));
+      },
+      [](double a, double b) { return std::max(a, b); }, kBlock);
+
+  double max_wall_disp = 0.0;
+  for (std::size_t w = 0; w < planes_.size(); ++w) {
+    planes_[w].point += dt_ * planes_[w].velocity;
+    max_wall_disp = std::max(max_wall_disp, norm(planes_[w].point - wall_ref_points_[w]));
+  }
+  time_ += dt_;
+  ++steps_;
+  // Verlet criterion: two balls each within skin/2 of their build position (or a ball and a wall) cannot
+  // have closed a gap wider than the skin unseen.
+  const double half_skin = 0.5 * settings_.skin;
+  if (max_disp2 > half_skin * half_skin || max_wall_disp > half_skin) need_rebuild_ = true;
+}
+
+namespace {
+struct Fnv {
+  std::uint64_t h = 1469598103934665603ull;
+  void add(const void* data, std::size_t n) {
+    const auto* b = static_cast<const unsigned char*>(data);
+    for (std::size_t k = 0; k < n; ++k) { h ^= b[k]; h *= 1099511628211ull; }
+  }
+  void add(double v) { add(&v, sizeof v); }
+  void add(std::uint32_t v) { add(&v, sizeof v); }
+  void add(const Vec3& v) { add(v.x); add(v.y); add(v.z); }
+};
+}  // namespace
+
+std::uint64_t Simulation::state_hash() const {
+  Fnv f;
+  const ParticleStore& p = particles_;
+  for (std::uint32_t id = 0; id < p.size(); ++id) {
+    const std::uint32_t i = p.index_of_id[id];
+    for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz}) f.add((*a)[i]);
+  }
+  for (std::uint32_t c = 0; c < pairs_.size(); ++c) {
+    f.add(p.id[pairs_.owner[c]]);
+    f.add(p.id[pairs_.partner[c]]);
+    f.add(pairs_.history[c].shear_force);
+    f.add(pairs_.history[c].rolling_moment);
+  }
+  for (std::uint32_t c = 0; c < wall_pairs_.size(); ++c) {
+    f.add(p.id[wall_pairs_.ball[c]]);
+    f.add(wall_pairs_.wall[c]);
+    f.add(wall_pairs_.history[c].shear_force);
+  }
+  for (const PlaneWall& w : planes_) f.add(w.point);
+  f.add(time_);
+  return f.h;
+}
+
+}  // namespace grainlab

@@ -1,0 +1,105 @@
+#pragma once
+/// @file simulation.hpp
+/// @brief The stepping engine: owns particles, walls, contact lists and the order of operations of one
+/// cycle (physics.md §2.1). Protocols drive it through this public API only.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "runtime/contact_store.hpp"
+#include "runtime/neighbor_search.hpp"
+#include "runtime/particle_store.hpp"
+
+namespace grainlab {
+
+/// Engine settings (SI units).
+struct SimulationSettings {
+  double timestep = 0.0;            ///< s; used as is unless auto_timestep
+  bool auto_timestep = false;       ///< PFC stiffness-based estimate (physics.md §2.3)
+  double safety_factor = 0.8;       ///< f_s of the automatic timestep and of density scaling
+  std::uint32_t timestep_interval = 100;  ///< steps between automatic timestep / density-scaling updates
+  bool density_scaling = false;     ///< per-body inertial mass scaling to `timestep` (physics.md §2.4)
+  double local_damping = 0.7;       ///< α (physics.md §2.2, Q3)
+  Vec3 gravity;                     ///< m/s² (off by default, Q19)
+  double skin = 0.0;                ///< neighbour skin, m (> 0)
+  std::uint32_t reorder_interval = 8;  ///< permute particles into cell order every this many rebuilds (0: never)
+};
+
+/// Contact properties by material pair, resolved at setup.
+struct MaterialTable {
+  std::uint32_t ball_materials = 1;
+  std::uint32_t wall_materials = 1;
+  std::vector<MaterialPair> ball_ball;  ///< ball_materials²
+  std::vector<MaterialPair> ball_wall;  ///< ball_materials × wall_materials
+
+  MaterialTableView view() const { return {ball_ball.data(), ball_wall.data(), ball_materials, wall_materials}; }
+};
+
+/// What a protocol (e.g. a servo) reads of one wall after each step.
+struct WallLoad {
+  Vec3 force;              ///< Σ F_c on the wall, N
+  Vec3 moment;             ///< Σ (x_c − wall point) × F_c, N·m
+  std::uint32_t contacts = 0;   ///< active contacts
+  double normal_stiffness = 0.0;  ///< Σ kn of active contacts, N/m
+};
+
+class Simulation {
+ public:
+  Simulation(ParticleStore particles, MaterialTable materials, SimulationSettings settings);
+
+  /// Add an infinite plane through `point` with unit `normal` pointing into the sample; returns its index.
+  std::uint32_t add_plane(const Vec3& point, const Vec3& normal, const Vec3& velocity = {}, std::uint32_t material = 0);
+  void set_wall_velocity(std::uint32_t wall, const Vec3& velocity);
+  const PlaneWall& plane(std::uint32_t wall) const { return planes_[wall]; }
+  std::uint32_t wall_count() const { return static_cast<std::uint32_t>(planes_.size()); }
+  const WallLoad& wall_load(std::uint32_t wall) const { return wall_loads_[wall]; }
+
+  /// One cycle: rebuild if needed, contact forces, wall loads, gather + integrate, walls advance.
+  void step();
+  void run(std::uint64_t steps) { for (std::uint64_t s = 0; s < steps; ++s) step(); }
+
+  const ParticleStore& particles() const { return particles_; }
+  /// Mutable access for set-up (velocities, positions); call invalidate_neighbors() after moving balls.
+  ParticleStore& particles_for_setup() { return particles_; }
+  void invalidate_neighbors() { need_rebuild_ = true; }
+
+  const BallBallContacts& ball_contacts() const { return pairs_; }
+  const BallWallContacts& wall_contacts() const { return wall_pairs_; }
+  const MaterialTable& materials() const { return materials_; }
+  const SimulationSettings& settings() const { return settings_; }
+
+  double time() const { return time_; }
+  std::uint64_t step_count() const { return steps_; }
+  double timestep() const { return dt_; }
+  std::uint64_t rebuild_count() const { return rebuilds_; }
+
+  /// Estimate of the stable timestep from the current contacts (f_s · min_b Δt_b, physics.md §2.3).
+  double critical_timestep_estimate() const;
+
+  /// FNV-1a hash of the full dynamic state in id order (positions, velocities, spins, contact history).
+  std::uint64_t state_hash() const;
+
+ private:
+  void rebuild_neighbors();
+  void compute_contact_forces();
+  void update_timestep_and_scaling();
+  void sum_wall_loads();
+
+  ParticleStore particles_;
+  MaterialTable materials_;
+  SimulationSettings settings_;
+  std::vector<PlaneWall> planes_;
+  std::vector<Vec3> wall_ref_points_;
+  std::vector<WallLoad> wall_loads_;
+  CellGrid grid_;
+  BallBallContacts pairs_;
+  BallWallContacts wall_pairs_;
+  double dt_ = 0.0;
+  double time_ = 0.0;
+  std::uint64_t steps_ = 0;
+  std::uint64_t rebuilds_ = 0;
+  bool need_rebuild_ = true;
+  bool forces_current_ = false;
+};
+
+}  // namespace grainlab
