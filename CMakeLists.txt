@@ -28,8 +28,9 @@ endif()
 
 # Warnings are part of the contract: the tree builds clean with -Wall -Wextra.
 # -ffp-contract=off keeps a*b+c from being fused differently by different builds (determinism).
+# -fno-math-errno lets sqrt compile to one instruction (no errno side effect); results are unchanged.
 add_library(grainlab_flags INTERFACE)
-target_compile_options(grainlab_flags INTERFACE -Wall -Wextra -Wpedantic -ffp-contract=off)
+target_compile_options(grainlab_flags INTERFACE -Wall -Wextra -Wpedantic -ffp-contract=off -fno-math-errno)
 if(GRAINLAB_SANITIZE)
   target_compile_options(grainlab_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(grainlab_flags INTERFACE -fsanitize=address,undefined)

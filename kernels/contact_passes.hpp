@@ -11,15 +11,18 @@
 namespace grainlab {
 
 /// Ball–ball force pass for owners [begin, end): geometry (§1.1), history transport, rrlinear update.
-/// Open contacts (δ < 0) get their history reset (physics.md Q23) and an inactive result.
+/// Writes overlap[c] (−1 for an open contact) and the contact's load into the owner's and the partner's
+/// load slots. Open contacts (δ < 0) get their history reset (physics.md Q23) and zero loads.
 inline void ball_ball_force_pass(const ParticleView& p, const PairListView& pairs, const MaterialTableView& mat,
-                                 ContactHistory* history, PairResult* result, double dt, std::uint32_t begin,
-                                 std::uint32_t end) {
+                                 ContactHistory* history, double* overlap_out, ContactLoad* load, double dt,
+                                 std::uint32_t begin, std::uint32_t end) {
   for (std::uint32_t i = begin; i < end; ++i) {
     const Vec3 xi = position(p, i);
     const double ri = p.radius[i];
     const MaterialPair* row_materials = mat.ball_ball + p.material[i] * mat.ball_materials;
-    for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
+    const std::uint32_t row = pairs.row_begin[i];
+    ContactLoad* owner_load = load + pairs.load_begin[i] - row;
+    for (std::uint32_t c = row; c < pairs.row_begin[i + 1]; ++c) {
       const std::uint32_t j = pairs.partner[c];
       const Vec3 d = position(p, j) - xi;
       const double rj = p.radius[j];
@@ -27,11 +30,14 @@ inline void ball_ball_force_pass(const ParticleView& p, const PairListView& pair
       const double dist2 = norm2(d);
       if (dist2 >= rsum * rsum) {
         history[c] = ContactHistory{};
-        result[c].overlap = -1.0;
+        overlap_out[c] = -1.0;
+        owner_load[c] = ContactLoad{};
+        load[pairs.partner_slot[c]] = ContactLoad{};
         continue;
       }
       const double dist = std::sqrt(dist2);
-      const Vec3 n = dist > 0.0 ? (1.0 / dist) * d : Vec3{0.0, 0.0, 1.0};
+      const double inv_dist = dist > 0.0 ? 1.0 / dist : 0.0;
+      const Vec3 n = dist > 0.0 ? inv_dist * d : Vec3{0.0, 0.0, 1.0};
       const double overlap = rsum - dist;
       const ContactGeometry g{n, overlap, ri - 0.5 * overlap, rj - 0.5 * overlap};
       const RollingLinearParams params =
@@ -39,14 +45,16 @@ inline void ball_ball_force_pass(const ParticleView& p, const PairListView& pair
       const Vec3 vi = velocity(p, i), vj = velocity(p, j);
       const Vec3 wi = spin(p, i), wj = spin(p, j);
       // Normal tilt over the last step from the relative centre displacement (first order, §1.1).
-      const Vec3 tilt = dist > 0.0 ? (dt / dist) * cross(n, vj - vi) : Vec3{};
-      const double twist = 0.5 * dt * dot(wi + wj, n);
+      const Vec3 rotation =
+          frame_rotation(n, (dt * inv_dist) * cross(n, vj - vi), 0.5 * dt * dot(wi + wj, n));
       ContactHistory& h = history[c];
-      transport_to_contact_plane(h.shear_force, n, tilt, twist);
-      transport_to_contact_plane(h.rolling_moment, n, tilt, twist);
+      transport_to_contact_plane(h.shear_force, n, rotation);
+      transport_to_contact_plane(h.rolling_moment, n, rotation);
       const ContactForces f =
           rolling_linear_update(params, g, contact_relative_velocity(g, vi, wi, vj, wj), wj - wi, h, dt);
-      result[c] = PairResult{f.force_on_2, f.moment_on_1, f.moment_on_2, overlap};
+      overlap_out[c] = overlap;
+      owner_load[c] = ContactLoad{-f.force_on_2, f.moment_on_1};
+      load[pairs.partner_slot[c]] = ContactLoad{f.force_on_2, f.moment_on_2};
     }
   }
 }
@@ -74,9 +82,9 @@ inline void ball_plane_force_pass(const ParticleView& p, const WallListView& wal
         resolve_ball_wall(mat.ball_wall[p.material[b] * mat.wall_materials + w.material], r, p.inv_mass[b]);
     const Vec3 vb = velocity(p, b), wb = spin(p, b);
     ContactHistory& h = history[c];
-    const double twist = 0.5 * dt * dot(wb, n);
-    transport_to_contact_plane(h.shear_force, n, Vec3{}, twist);
-    transport_to_contact_plane(h.rolling_moment, n, Vec3{}, twist);
+    const Vec3 rotation = frame_rotation(n, Vec3{}, 0.5 * dt * dot(wb, n));
+    transport_to_contact_plane(h.shear_force, n, rotation);
+    transport_to_contact_plane(h.rolling_moment, n, rotation);
     const ContactForces f =
         rolling_linear_update(params, g, contact_relative_velocity(g, vb, wb, w.velocity, Vec3{}), -wb, h, dt);
     result[c] = WallContactResult{f.force_on_2, f.moment_on_1, xb + g.arm1 * n, overlap, params.kn};

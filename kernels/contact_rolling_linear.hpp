@@ -60,18 +60,30 @@ struct ContactForces {
   bool rolling_slip;           ///< rolling spring at its limit
 };
 
-/// Rotate a stored contact-plane vector into the current contact plane (physics.md §1.1).
-/// @param tilt  rotation vector n_old × n_new of the normal during the step
-/// @param twist mean spin of the pair about n times Δt/2 (rad); the frame co-rotates with it
-/// The magnitude is restored after re-projection so a rigid rotation leaves |V| unchanged.
-inline void transport_to_contact_plane(Vec3& v, const Vec3& normal, const Vec3& tilt, double twist) {
-  const double before2 = norm2(v);
-  if (before2 == 0.0) return;
-  v -= cross(v, tilt);
-  v -= cross(v, twist * normal);
+/// Rotation vector that carries the contact frame over one step (physics.md §1.1): the tilt of the
+/// normal, n_old × n_new, plus the mean spin of the pair about the new normal, φ n.
+inline Vec3 frame_rotation(const Vec3& normal, const Vec3& tilt, double twist) { return tilt + twist * normal; }
+
+/// Rotate a stored contact-plane vector by the frame rotation b and re-project it onto the contact plane.
+/// For |b| ≤ 1e-3 (every quasi-static step) the rotation is expanded to second order,
+/// v + b×v + ½ b×(b×v), whose magnitude error is O(|b|⁴) per step (1e-12 at |b| = 1e-3): a rigid rotation
+/// of a loaded pair keeps |v| without any division or square root. Larger rotations use Rodrigues' formula.
+inline void transport_to_contact_plane(Vec3& v, const Vec3& normal, const Vec3& rotation) {
+  const double angle2 = norm2(rotation);
+  if (angle2 <= 1e-6) {
+    const Vec3 bv = cross(rotation, v);
+    v += bv + 0.5 * cross(rotation, bv);
+  } else {
+    const double angle = std::sqrt(angle2);
+    const Vec3 k = (1.0 / angle) * rotation;
+    v = std::cos(angle) * v + std::sin(angle) * cross(k, v) + ((1.0 - std::cos(angle)) * dot(k, v)) * k;
+  }
   v -= dot(v, normal) * normal;
-  const double after2 = norm2(v);
-  if (after2 > 0.0) v = std::sqrt(before2 / after2) * v;
+}
+
+/// Same, from the two parts of the frame rotation (normal tilt n_old × n_new, twist angle φ in rad).
+inline void transport_to_contact_plane(Vec3& v, const Vec3& normal, const Vec3& tilt, double twist) {
+  transport_to_contact_plane(v, normal, frame_rotation(normal, tilt, twist));
 }
 
 /// Relative velocity of piece 2 with respect to piece 1 at the contact point (physics.md §1.1).

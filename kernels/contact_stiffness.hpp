@@ -28,11 +28,11 @@ constexpr double kPi = 3.14159265358979323846;
 inline RollingLinearParams resolve_ball_ball(const MaterialPair& m, double r1, double r2, double inv_mass1,
                                              double inv_mass2) {
   RollingLinearParams p;
-  const double sum = r1 + r2;
-  p.rolling_radius = r1 * r2 / sum;
+  const double inv_sum = 1.0 / (r1 + r2);  // one division serves R̄ and kn
+  p.rolling_radius = r1 * r2 * inv_sum;
   if (m.emod > 0.0) {
     const double rmin = r1 < r2 ? r1 : r2;
-    p.kn = kPi * m.emod * rmin * rmin / sum;
+    p.kn = kPi * m.emod * rmin * rmin * inv_sum;
     p.ks = p.kn / m.kratio;
   } else {
     p.kn = m.kn;

@@ -31,7 +31,7 @@ inline void add_contact_stiffness(BodyStiffness& s, const MaterialPair& m, const
 
 /// Stiffness of ball i over its active contacts (owner row, partner row, plane walls).
 inline BodyStiffness gather_body_stiffness(const ParticleView& p, std::uint32_t i, const PairListView& pairs,
-                                           const PartnerListView& partners, const PairResult* pair_result,
+                                           const PartnerListView& partners, const double* pair_overlap,
                                            const WallListView& walls, const WallContactResult* wall_result,
                                            const PlaneWall* planes, const MaterialTableView& mat) {
   BodyStiffness s;
@@ -41,11 +41,11 @@ inline BodyStiffness gather_body_stiffness(const ParticleView& p, std::uint32_t 
     add_contact_stiffness(s, m, resolve_ball_ball(m, ri, p.radius[j], p.inv_mass[i], p.inv_mass[j]), ri - 0.5 * overlap);
   };
   for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c)
-    if (pair_result[c].overlap >= 0.0) add_pair(pairs.partner[c], pair_result[c].overlap);
+    if (pair_overlap[c] >= 0.0) add_pair(pairs.partner[c], pair_overlap[c]);
   for (std::uint32_t k = partners.row_begin[i]; k < partners.row_begin[i + 1]; ++k) {
     const std::uint32_t c = partners.contact[k];
-    if (pair_result[c].overlap < 0.0) continue;
-    add_pair(pairs.owner[c], pair_result[c].overlap);
+    if (pair_overlap[c] < 0.0) continue;
+    add_pair(pairs.owner[c], pair_overlap[c]);
   }
   for (std::uint32_t c = walls.row_begin[i]; c < walls.row_begin[i + 1]; ++c) {
     if (wall_result[c].overlap < 0.0) continue;

@@ -30,10 +30,23 @@ inline Vec3 spin(const ParticleView& p, std::uint32_t i) { return {p.wx[i], p.wy
 
 /// Ball–ball half pair list in CSR form. Row i holds the partners of owner i (partners rank below the
 /// owner by (radius, id)), sorted by partner id. `row_begin` has count + 1 entries.
+///
+/// Load slots: every ball b owns the contiguous slots [load_begin[b], load_begin[b+1]) — first one per
+/// contact of its owner row (in row order), then one per contact where it is the partner. The force pass
+/// writes each contact's load on both balls into their slots (a unique slot each: no atomics), so the
+/// gather reads one contiguous range per ball.
 struct PairListView {
   const std::uint32_t* row_begin = nullptr;
   const std::uint32_t* partner = nullptr;
-  const std::uint32_t* owner = nullptr;  ///< owner of each contact (the row it sits in)
+  const std::uint32_t* owner = nullptr;         ///< owner of each contact (the row it sits in)
+  const std::uint32_t* load_begin = nullptr;    ///< count + 1
+  const std::uint32_t* partner_slot = nullptr;  ///< slot of each contact's load on its partner
+};
+
+/// Load of one contact on one ball: force (N) and moment about the ball centre (N·m).
+struct ContactLoad {
+  Vec3 force;
+  Vec3 moment;
 };
 
 /// The same pairs seen from the partner side: row j lists the contact indices where j is the partner.
@@ -55,14 +68,6 @@ struct MaterialTableView {
   const MaterialPair* ball_wall = nullptr;  ///< [a * wall_materials + w]
   std::uint32_t ball_materials = 0;
   std::uint32_t wall_materials = 0;
-};
-
-/// Result of one ball–ball contact for the current step. overlap < 0 marks an inactive (open) contact.
-struct PairResult {
-  Vec3 force_on_2;
-  Vec3 moment_on_1;
-  Vec3 moment_on_2;
-  double overlap = -1.0;
 };
 
 /// Result of one ball–wall contact for the current step (the ball is piece 1, the wall piece 2).

@@ -147,6 +147,7 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
         .set("simulated_time", sim.time())
         .set("timestep", sim.timestep())
         .set("neighbor_rebuilds", static_cast<std::int64_t>(sim.rebuild_count()))
+        .set("neighbor_pairs_per_particle", static_cast<double>(sim.ball_contacts().size()) / static_cast<double>(packing.radii.size()))
         .set("wall_seconds", seconds_since(t_start))
         .set("timed_seconds", timed_seconds)
         .set("particle_steps_per_second", static_cast<double>(packing.radii.size()) * timed_steps / timed_seconds)

@@ -26,6 +26,14 @@ void build_partner_rows(std::uint32_t n, BallBallContacts& c) {
   c.partner_contact.resize(c.partner.size());
   std::vector<std::uint32_t> cursor(c.partner_row_begin.begin(), c.partner_row_begin.end() - 1);
   for (std::uint32_t k = 0; k < c.size(); ++k) c.partner_contact[cursor[c.partner[k]]++] = k;
+  c.load_begin.resize(n + 1);
+  for (std::uint32_t b = 0; b <= n; ++b) c.load_begin[b] = c.row_begin[b] + c.partner_row_begin[b];
+  c.partner_slot.resize(c.size());
+  for (std::uint32_t j = 0; j < n; ++j)
+    for (std::uint32_t k = c.partner_row_begin[j]; k < c.partner_row_begin[j + 1]; ++k)
+      c.partner_slot[c.partner_contact[k]] = c.row_begin[j + 1] + k;
+  c.overlap.assign(c.size(), -1.0);
+  c.load.assign(2 * std::size_t(c.size()), ContactLoad{});
 }
 
 }  // namespace grainlab

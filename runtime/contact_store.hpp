@@ -9,18 +9,25 @@
 
 namespace grainlab {
 
-/// Ball–ball half list, its partner-side transpose, history and per-step results.
+/// Ball–ball half list, its partner-side transpose, load slots, history and per-step results.
 struct BallBallContacts {
   std::vector<std::uint32_t> row_begin;  ///< N + 1
   std::vector<std::uint32_t> partner;
   std::vector<std::uint32_t> owner;
   std::vector<std::uint32_t> partner_row_begin;  ///< N + 1
   std::vector<std::uint32_t> partner_contact;
-  std::vector<ContactHistory> history;
-  std::vector<PairResult> result;
+  std::vector<std::uint32_t> load_begin;     ///< N + 1 (see PairListView)
+  std::vector<std::uint32_t> partner_slot;   ///< per contact
+  std::vector<ContactHistory> history;       ///< per contact
+  std::vector<double> overlap;               ///< per contact, this step; −1 when open, m
+  std::vector<ContactLoad> load;             ///< 2 per contact: owner's and partner's slot
 
   std::uint32_t size() const { return static_cast<std::uint32_t>(partner.size()); }
-  PairListView pairs() const { return {row_begin.data(), partner.data(), owner.data()}; }
+  PairListView pairs() const {
+    return {row_begin.data(), partner.data(), owner.data(), load_begin.data(), partner_slot.data()};
+  }
+  /// Force of contact c on its partner (piece 2), N: read from the owner's slot.
+  Vec3 force_on_partner(std::uint32_t c) const { return -load[partner_row_begin[owner[c]] + c].force; }
   PartnerListView partners() const { return {partner_row_begin.data(), partner_contact.data()}; }
 };
 
@@ -49,7 +56,9 @@ struct KeyedRows {
 void carry_history(std::uint32_t rows, const std::uint32_t* new_row_begin, const std::uint32_t* new_key,
                    const std::uint32_t* old_row_of, const KeyedRows& old_rows, ContactHistory* new_history);
 
-/// Build the partner-side transpose (counting sort by partner, contacts in ascending order per row).
+/// Build the partner-side transpose (counting sort by partner, contacts in ascending order per row) and
+/// the load slots: owner slot of contact c = partner_row_begin[owner] + c, partner slot = row_begin[j+1] + k
+/// for the k-th entry of the partner rows.
 void build_partner_rows(std::uint32_t n_particles, BallBallContacts& c);
 
 }  // namespace grainlab

@@ -45,7 +45,7 @@ Diagnostics compute_diagnostics(const Simulation& sim) {
         BodySums s;
         for (std::size_t i = begin; i < end; ++i) {
           const auto ii = static_cast<std::uint32_t>(i);
-          const BodyLoad load = gather_body_load(ii, pl, pr, bc.result.data(), wl, wc.result.data());
+          const BodyLoad load = gather_body_load(ii, pl, pr, bc.overlap.data(), bc.load.data(), wl, wc.result.data());
           const Vec3 weight = p.mass[i] * g;
           const double fu = norm(load.force + weight);
           const double fa = load.force_magnitudes + norm(weight);
@@ -77,14 +77,14 @@ Diagnostics compute_diagnostics(const Simulation& sim) {
       [&](std::size_t begin, std::size_t end) {
         PairSums s;
         for (std::size_t c = begin; c < end; ++c) {
-          const PairResult& r = bc.result[c];
-          if (r.overlap < 0.0) continue;
+          const double overlap = bc.overlap[c];
+          if (overlap < 0.0) continue;
           const double r1 = p.radius[bc.owner[c]], r2 = p.radius[bc.partner[c]];
-          const double ratio = r.overlap / std::min(r1, r2);
+          const double ratio = overlap / std::min(r1, r2);
           s.overlap_ratio_sum += ratio;
           s.overlap_ratio_max = std::max(s.overlap_ratio_max, ratio);
-          s.lens += lens_volume(r1, r2, r1 + r2 - r.overlap);
-          s.force_sum += norm(r.force_on_2);
+          s.lens += lens_volume(r1, r2, r1 + r2 - overlap);
+          s.force_sum += norm(bc.force_on_partner(static_cast<std::uint32_t>(c)));
         }
         return s;
       },

@@ -98,7 +98,6 @@ void Simulation::rebuild_neighbors() {
   pairs_.history.resize(pairs_.size());
   carry_history(n, pairs_.row_begin.data(), new_pair_key.data(), old_row_of,
                 KeyedRows{old_pair_rows.data(), old_pair_key.data(), old_pair_history.data()}, pairs_.history.data());
-  pairs_.result.assign(pairs_.size(), PairResult{});
   build_partner_rows(n, pairs_);
 
   build_plane_rows(pv, planes_, settings_.skin, wall_pairs_);
@@ -117,10 +116,11 @@ void Simulation::compute_contact_forces() {
   const MaterialTableView mat = materials_.view();
   const PairListView pl = pairs_.pairs();
   ContactHistory* hist = pairs_.history.data();
-  PairResult* res = pairs_.result.data();
+  double* overlap = pairs_.overlap.data();
+  ContactLoad* load = pairs_.load.data();
   const double dt = dt_;
   parallel_for_blocks(pv.count, [&](std::size_t b, std::size_t e) {
-    ball_ball_force_pass(pv, pl, mat, hist, res, dt, static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e));
+    ball_ball_force_pass(pv, pl, mat, hist, overlap, load, dt, static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e));
   });
   const WallListView wl = wall_pairs_.view();
   ContactHistory* whist = wall_pairs_.history.data();
@@ -145,7 +145,7 @@ double Simulation::critical_timestep_estimate() const {
         double m = kInf;
         for (std::size_t i = b; i < e; ++i) {
           const auto ii = static_cast<std::uint32_t>(i);
-          const BodyStiffness s = gather_body_stiffness(pv, ii, pl, pr, pairs_.result.data(), wl,
+          const BodyStiffness s = gather_body_stiffness(pv, ii, pl, pr, pairs_.overlap.data(), wl,
                                                         wall_pairs_.result.data(), planes_.data(), mat);
           m = std::min(m, body_critical_timestep(pv.mass[i], particles_.moment_of_inertia(ii), s));
         }
@@ -171,7 +171,7 @@ void Simulation::update_timestep_and_scaling() {
     parallel_for_blocks(pv.count, [&](std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) {
         const auto ii = static_cast<std::uint32_t>(i);
-        const BodyStiffness s = gather_body_stiffness(pv, ii, pl, pr, pairs_.result.data(), wl,
+        const BodyStiffness s = gather_body_stiffness(pv, ii, pl, pr, pairs_.overlap.data(), wl,
                                                       wall_pairs_.result.data(), planes_.data(), mat);
         particles_.inv_mass[i] = 1.0 / std::max(pv.mass[i], s.translational * f);
         particles_.inv_inertia[i] = 1.0 / std::max(particles_.moment_of_inertia(ii), s.rotational * f);
@@ -210,7 +210,7 @@ void Simulation::step() {
   const double max_disp2 = deterministic_reduce(
       pv.count, 0.0,
       [&](std::size_t b, std::size_t e) {
-        return gather_and_integrate(pv, pl, pr, pairs_.result.data(), wl, wall_pairs_.result.data(), ip,
+        return gather_and_integrate(pv, pl, pr, pairs_.overlap.data(), pairs_.load.data(), wl, wall_pairs_.result.data(), ip,
                                     static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e));
       },
       [](double a, double b) { return std::max(a, b); }, kBlock);

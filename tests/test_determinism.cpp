@@ -1,0 +1,158 @@
+// Determinism: bitwise-identical state for any thread count and across repeated runs; the neighbour
+// skin changes only the summation order, so the physics agrees to rounding.
+#include "tests/test_support.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "runtime/parallel.hpp"
+#include "runtime/simulation.hpp"
+
+using namespace grainlab;
+
+namespace {
+
+constexpr double kR0 = 1.0e-3;      // m
+constexpr std::uint32_t kPerAxis = 13;  // 2197 balls
+constexpr double kSpacing = 2.05 * kR0;
+
+double box_edge() { return kPerAxis * kSpacing; }
+
+/// ~2000 frictional rrlinear balls, slightly overlapping on a jittered lattice with random velocities and
+/// spins, in a box of six planes moving inward. The input is a pure function of the seed.
+Simulation make_box(double skin, std::uint32_t reorder_interval, double local_damping, unsigned seed = 2024) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  struct Ball { Vec3 x, v, w; double r; };
+  std::vector<Ball> balls;
+  for (std::uint32_t i = 0; i < kPerAxis; ++i)
+    for (std::uint32_t j = 0; j < kPerAxis; ++j)
+      for (std::uint32_t k = 0; k < kPerAxis; ++k)
+        balls.push_back({{(i + 0.5) * kSpacing + 0.02 * kR0 * u(rng), (j + 0.5) * kSpacing + 0.02 * kR0 * u(rng),
+                          (k + 0.5) * kSpacing + 0.02 * kR0 * u(rng)},
+                         {0.2 * u(rng), 0.2 * u(rng), 0.2 * u(rng)},
+                         {50.0 * u(rng), 50.0 * u(rng), 50.0 * u(rng)},
+                         kR0 * (1.0 + 0.05 * u(rng))});
+  std::shuffle(balls.begin(), balls.end(), rng);  // index order unrelated to space: reordering has work to do
+  ParticleStore store;
+  for (const Ball& b : balls) store.add(b.x, b.r, 2650.0);
+  for (std::uint32_t k = 0; k < store.size(); ++k) {
+    store.vx[k] = balls[k].v.x; store.vy[k] = balls[k].v.y; store.vz[k] = balls[k].v.z;
+    store.wx[k] = balls[k].w.x; store.wy[k] = balls[k].w.y; store.wz[k] = balls[k].w.z;
+  }
+  MaterialTable mat;
+  MaterialPair bb;
+  bb.kn = 1.0e4;
+  bb.ks = 2.0e3;
+  bb.friction = 0.42;
+  bb.rolling_friction = 0.36;
+  MaterialPair bw;
+  bw.kn = 1.0e4;
+  bw.ks = 2.0e3;
+  bw.friction = 0.3;
+  mat.ball_ball = {bb};
+  mat.ball_wall = {bw};
+  SimulationSettings set;
+  set.timestep = 3.0e-6;
+  set.local_damping = local_damping;
+  set.gravity = {0.0, 0.0, -9.81};
+  set.skin = skin;
+  set.reorder_interval = reorder_interval;
+  Simulation sim(std::move(store), mat, set);
+  const double L = box_edge();
+  const Vec3 axes[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  for (const Vec3& e : axes) {
+    sim.add_plane(Vec3{}, e, 0.2 * e);
+    sim.add_plane(L * e, -1.0 * e, -0.2 * e);
+  }
+  return sim;
+}
+
+struct Trace {
+  std::vector<std::uint64_t> hashes;  // every 25 steps
+  std::uint64_t rebuilds = 0;
+  std::size_t active_contacts = 0;
+};
+
+Trace run_with_threads(std::size_t threads, std::uint64_t steps) {
+  ThreadLimit limit(threads);
+  Simulation sim = make_box(0.1 * kR0, 2, 0.3);
+  Trace t;
+  for (std::uint64_t s = 0; s < steps; ++s) {
+    sim.step();
+    if (sim.step_count() % 25 == 0) t.hashes.push_back(sim.state_hash());
+  }
+  t.rebuilds = sim.rebuild_count();
+  for (double o : sim.ball_contacts().overlap) t.active_contacts += o >= 0.0;
+  return t;
+}
+
+}  // namespace
+
+TEST_CASE("state hash is bitwise identical for 1, 2 and 4 threads and across repeated runs", "[determinism]") {
+  const std::uint64_t steps = 300;
+  const Trace one = run_with_threads(1, steps);
+  // The run must be non-trivial: contacts, several rebuilds and hence several reorderings (every 2nd).
+  CHECK(one.active_contacts > 1000);
+  CHECK(one.rebuilds >= 4);
+  for (std::size_t threads : {2u, 4u, 1u, 4u}) {
+    INFO("threads " << threads);
+    const Trace t = run_with_threads(threads, steps);
+    CHECK(t.rebuilds == one.rebuilds);
+    REQUIRE(t.hashes.size() == one.hashes.size());
+    for (std::size_t k = 0; k < t.hashes.size(); ++k) {
+      INFO("after step " << 25 * (k + 1));
+      CHECK(t.hashes[k] == one.hashes[k]);
+    }
+  }
+}
+
+TEST_CASE("ThreadLimit bounds the threads in use and is released", "[determinism]") {
+  const std::size_t before = available_threads();
+  {
+    ThreadLimit limit(1);
+    CHECK(available_threads() == 1);
+  }
+  CHECK(available_threads() == before);
+}
+
+TEST_CASE("the neighbour skin does not change the physics beyond rounding", "[determinism]") {
+  // No local damping: its sign(v) switch would turn rounding differences into finite ones.
+  const std::uint64_t steps = 300;
+  Simulation ref = make_box(0.1 * kR0, 2, 0.0);
+  ref.run(steps);
+  const double L = box_edge();
+  std::size_t active_ref = 0;
+  for (double o : ref.ball_contacts().overlap) active_ref += o >= 0.0;
+  CHECK(active_ref > 1000);
+  for (double skin_factor : {0.02, 0.05, 0.3, 1.0}) {
+    for (std::uint32_t reorder : {1u, 8u, 0u}) {
+      INFO("skin " << skin_factor << " R, reorder_interval " << reorder);
+      Simulation sim = make_box(skin_factor * kR0, reorder, 0.0);
+      sim.run(steps);
+      CHECK(sim.state_hash() != 0);
+      const ParticleStore& a = ref.particles();
+      const ParticleStore& b = sim.particles();
+      double dx = 0.0, dv = 0.0, vmax = 0.0;
+      for (std::uint32_t id = 0; id < a.size(); ++id) {
+        const std::uint32_t i = a.index_of_id[id], j = b.index_of_id[id];
+        dx = std::max({dx, std::fabs(a.x[i] - b.x[j]), std::fabs(a.y[i] - b.y[j]), std::fabs(a.z[i] - b.z[j])});
+        dv = std::max({dv, std::fabs(a.vx[i] - b.vx[j]), std::fabs(a.vy[i] - b.vy[j]), std::fabs(a.vz[i] - b.vz[j])});
+        vmax = std::max({vmax, std::fabs(a.vx[i]), std::fabs(a.vy[i]), std::fabs(a.vz[i])});
+      }
+      INFO("max |dx| / L = " << dx / L << ", max |dv| / v_max = " << dv / vmax << ", rebuilds " << sim.rebuild_count()
+                             << " vs " << ref.rebuild_count());
+      CHECK(dx <= 1e-9 * L);
+      CHECK(dv <= 1e-6 * vmax);
+      for (std::uint32_t w = 0; w < ref.wall_count(); ++w) {
+        const Vec3 fa = ref.wall_load(w).force, fb = sim.wall_load(w).force;
+        CHECK(norm(fa - fb) <= 1e-6 * norm(fa) + 1e-12);
+        CHECK(ref.wall_load(w).contacts == sim.wall_load(w).contacts);
+      }
+      CHECK(sim.time() == ref.time());
+    }
+  }
+}
