@@ -28,9 +28,12 @@ endif()
 
 # Warnings are part of the contract: the tree builds clean with -Wall -Wextra.
 # -ffp-contract=off keeps a*b+c from being fused differently by different builds (determinism).
-# -fno-math-errno lets sqrt compile to one instruction (no errno side effect); results are unchanged.
+# -fno-math-errno lets sqrt compile to one instruction (no errno side effect) and -fno-trapping-math lets
+# selects on doubles be if-converted; neither changes any computed value. The alias-check budget lets GCC
+# vectorise the contact force loop (it versions the loop on its many columns).
 add_library(grainlab_flags INTERFACE)
-target_compile_options(grainlab_flags INTERFACE -Wall -Wextra -Wpedantic -ffp-contract=off -fno-math-errno)
+target_compile_options(grainlab_flags INTERFACE -Wall -Wextra -Wpedantic -ffp-contract=off -fno-math-errno
+  -fno-trapping-math $<$<CXX_COMPILER_ID:GNU>:--param=vect-max-version-for-alias-checks=100>)
 if(GRAINLAB_SANITIZE)
   target_compile_options(grainlab_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   target_link_options(grainlab_flags INTERFACE -fsanitize=address,undefined)

@@ -19,8 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "kernels/contact_passes.hpp"
-#include "kernels/integrate.hpp"
+#include "runtime/phases.hpp"
 #include "runtime/config.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/engine_config.hpp"
@@ -148,46 +147,20 @@ inline void report_case(benchmark::State& state, const DenseBox& box) {
   state.counters["candidates_per_particle"] = static_cast<double>(bc.size()) / n;
 }
 
-// ---- The passes exactly as Simulation runs them. This is the one place in bench/ that knows the kernel
-// signatures: keep it in step with Simulation::compute_contact_forces() and Simulation::step().
+// ---- The passes exactly as Simulation runs them: the runtime's phase functions (runtime/phases.hpp).
 
-/// ball_ball_force_pass over all owners (writes bc.history, bc.overlap, bc.load).
 inline void ball_ball_pass_all(const ParticleView& pv, const MaterialTableView& mat, BallBallContacts& bc, double dt) {
-  const PairListView pl = bc.pairs();
-  ContactHistory* hist = bc.history.data();
-  double* overlap = bc.overlap.data();
-  ContactLoad* load = bc.load.data();
-  parallel_for_blocks(pv.count, [&](std::size_t b, std::size_t e) {
-    ball_ball_force_pass(pv, pl, mat, hist, overlap, load, dt, static_cast<std::uint32_t>(b),
-                         static_cast<std::uint32_t>(e));
-  });
+  compute_ball_ball_forces(pv, mat, false, bc, dt);
 }
 
-/// ball_plane_force_pass over all wall candidates (writes wc.history, wc.result).
-inline void ball_plane_pass_all(const ParticleView& pv, const MaterialTableView& mat, const PlaneWall* planes,
-                                BallWallContacts& wc, double dt) {
-  const WallListView wl = wc.view();
-  ContactHistory* hist = wc.history.data();
-  WallContactResult* res = wc.result.data();
-  parallel_for_blocks(wc.size(), [&](std::size_t b, std::size_t e) {
-    ball_plane_force_pass(pv, wl, planes, mat, hist, res, dt, static_cast<std::uint32_t>(b),
-                          static_cast<std::uint32_t>(e));
-  });
+inline void ball_plane_pass_all(const ParticleView& pv, const MaterialTableView& mat,
+                                const std::vector<PlaneWall>& planes, BallWallContacts& wc, double dt) {
+  compute_ball_plane_forces(pv, planes, mat, wc, dt);
 }
 
-/// gather_and_integrate over all balls with the max-displacement reduction (writes the particles of pv).
 inline double gather_integrate_all(const ParticleView& pv, const BallBallContacts& bc, const BallWallContacts& wc,
                                    const IntegrationParams& ip) {
-  const PairListView pl = bc.pairs();
-  const PartnerListView pr = bc.partners();
-  const WallListView wl = wc.view();
-  return deterministic_reduce(
-      pv.count, 0.0,
-      [&](std::size_t b, std::size_t e) {
-        return gather_and_integrate(pv, pl, pr, bc.overlap.data(), bc.load.data(), wl, wc.result.data(), ip,
-                                    static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e));
-      },
-      [](double a, double b) { return a < b ? b : a; }, kBlock);
+  return integrate_balls(pv, bc, wc, ip);
 }
 
 /// Active (closed) ball–ball contacts after the last force pass.

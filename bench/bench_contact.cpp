@@ -54,7 +54,7 @@ void BM_BallPlaneForcePass(benchmark::State& state) {
   BallWallContacts wc = sim.wall_contacts();
   const double dt = sim.timestep();
   for (auto _ : state) {
-    ball_plane_pass_all(pv, mat, planes.data(), wc, dt);
+    ball_plane_pass_all(pv, mat, planes, wc, dt);
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(wc.size()));

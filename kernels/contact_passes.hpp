@@ -10,59 +10,81 @@
 
 namespace grainlab {
 
-/// Ball–ball force pass for owners [begin, end): geometry (§1.1), history transport, rrlinear update.
-/// Writes overlap[c] (−1 for an open contact) and the contact's load into the owner's and the partner's
-/// load slots. Open contacts (δ < 0) get their history reset (physics.md Q23) and zero loads.
-inline void ball_ball_force_pass(const ParticleView& p, const PairListView& pairs, const MaterialTableView& mat,
-                                 ContactHistory* history, double* overlap_out, ContactLoad* load, double dt,
-                                 std::uint32_t begin, std::uint32_t end) {
-  for (std::uint32_t i = begin; i < end; ++i) {
-    const Vec3 xi = position(p, i);
-    const double ri = p.radius[i];
-    const MaterialPair* row_materials = mat.ball_ball + p.material[i] * mat.ball_materials;
-    const std::uint32_t row = pairs.row_begin[i];
-    ContactLoad* owner_load = load + pairs.load_begin[i] - row;
-    for (std::uint32_t c = row; c < pairs.row_begin[i + 1]; ++c) {
-      const std::uint32_t j = pairs.partner[c];
-      const Vec3 d = position(p, j) - xi;
-      const double rj = p.radius[j];
-      const double rsum = ri + rj;
-      const double dist2 = norm2(d);
-      if (dist2 >= rsum * rsum) {
-        history[c] = ContactHistory{};
-        overlap_out[c] = -1.0;
-        owner_load[c] = ContactLoad{};
-        load[pairs.partner_slot[c]] = ContactLoad{};
-        continue;
-      }
-      const double dist = std::sqrt(dist2);
-      const double inv_dist = dist > 0.0 ? 1.0 / dist : 0.0;
-      const Vec3 n = dist > 0.0 ? inv_dist * d : Vec3{0.0, 0.0, 1.0};
-      const double overlap = rsum - dist;
-      const ContactGeometry g{n, overlap, ri - 0.5 * overlap, rj - 0.5 * overlap};
-      const RollingLinearParams params =
-          resolve_ball_ball(row_materials[p.material[j]], ri, rj, p.inv_mass[i], p.inv_mass[j]);
-      const Vec3 vi = velocity(p, i), vj = velocity(p, j);
-      const Vec3 wi = spin(p, i), wj = spin(p, j);
-      // Normal tilt over the last step from the relative centre displacement (first order, §1.1).
-      const Vec3 rotation =
-          frame_rotation(n, (dt * inv_dist) * cross(n, vj - vi), 0.5 * dt * dot(wi + wj, n));
-      ContactHistory& h = history[c];
-      transport_to_contact_plane(h.shear_force, n, rotation);
-      transport_to_contact_plane(h.rolling_moment, n, rotation);
-      const ContactForces f =
-          rolling_linear_update(params, g, contact_relative_velocity(g, vi, wi, vj, wj), wj - wi, h, dt);
-      overlap_out[c] = overlap;
-      owner_load[c] = ContactLoad{-f.force_on_2, f.moment_on_1};
-      load[pairs.partner_slot[c]] = ContactLoad{f.force_on_2, f.moment_on_2};
-    }
+/// The loop of ball_ball_force_pass. Every written column is a restrict-qualified parameter: GCC then
+/// knows the columns never alias and vectorises the loop across contacts (particle data are gathered).
+template <bool SingleMaterial, bool WithDashpots>
+inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pairs, const MaterialTableView& mat,
+                                 double* __restrict__ h0, double* __restrict__ h1, double* __restrict__ h2,
+                                 double* __restrict__ h3, double* __restrict__ h4, double* __restrict__ h5,
+                                 double* __restrict__ fx, double* __restrict__ fy, double* __restrict__ fz,
+                                 double* __restrict__ m1x, double* __restrict__ m1y, double* __restrict__ m1z,
+                                 double* __restrict__ m2x, double* __restrict__ m2y, double* __restrict__ m2z,
+                                 double* __restrict__ overlap_out, double dt, std::uint32_t begin, std::uint32_t end) {
+  const double* __restrict__ x = p.x; const double* __restrict__ y = p.y; const double* __restrict__ z = p.z;
+  const double* __restrict__ vx = p.vx; const double* __restrict__ vy = p.vy; const double* __restrict__ vz = p.vz;
+  const double* __restrict__ wx = p.wx; const double* __restrict__ wy = p.wy; const double* __restrict__ wz = p.wz;
+  const double* __restrict__ radius = p.radius;
+  const double* __restrict__ inv_mass = p.inv_mass;
+  const std::uint32_t* __restrict__ material = p.material;
+  const std::uint32_t* __restrict__ owner = pairs.owner;
+  const std::uint32_t* __restrict__ partner = pairs.partner;
+  const MaterialPair* __restrict__ table = mat.ball_ball;
+  const std::uint32_t n_materials = mat.ball_materials;
+
+  for (std::uint32_t c = begin; c < end; ++c) {
+    const std::uint32_t i = owner[c], j = partner[c];
+    const Vec3 d{x[j] - x[i], y[j] - y[i], z[j] - z[i]};
+    const double ri = radius[i], rj = radius[j];
+    const double rsum = ri + rj;
+    const double dist2 = norm2(d);
+    const bool active = dist2 < rsum * rsum;
+    const double dist = std::sqrt(dist2);
+    const double inv_dist = 1.0 / (dist > 0.0 ? dist : rsum);
+    const Vec3 n = dist > 0.0 ? inv_dist * d : Vec3{0.0, 0.0, 1.0};
+    const double overlap = rsum - dist;
+    const ContactGeometry g{n, overlap, ri - 0.5 * overlap, rj - 0.5 * overlap};
+    const MaterialPair& m = SingleMaterial ? table[0] : table[material[i] * n_materials + material[j]];
+    const RollingLinearParams params = resolve_ball_ball<WithDashpots>(m, ri, rj, inv_mass[i], inv_mass[j]);
+    const Vec3 vi{vx[i], vy[i], vz[i]}, vj{vx[j], vy[j], vz[j]};
+    const Vec3 wi{wx[i], wy[i], wz[i]}, wj{wx[j], wy[j], wz[j]};
+    // Normal tilt over the last step from the relative centre displacement (first order, §1.1).
+    const Vec3 rotation = frame_rotation(n, (dt * inv_dist) * cross(n, vj - vi), 0.5 * dt * dot(wi + wj, n));
+    ContactHistory h{{h0[c], h1[c], h2[c]}, {h3[c], h4[c], h5[c]}};
+    transport_to_contact_plane(h.shear_force, n, rotation);
+    transport_to_contact_plane(h.rolling_moment, n, rotation);
+    const ContactForces f =
+        rolling_linear_update<WithDashpots>(params, g, contact_relative_velocity(g, vi, wi, vj, wj), wj - wi, h, dt);
+    const double keep = active ? 1.0 : 0.0;  // open contacts: zero history and results (a select, not a branch)
+    h0[c] = keep * h.shear_force.x; h1[c] = keep * h.shear_force.y; h2[c] = keep * h.shear_force.z;
+    h3[c] = keep * h.rolling_moment.x; h4[c] = keep * h.rolling_moment.y; h5[c] = keep * h.rolling_moment.z;
+    fx[c] = keep * f.force_on_2.x; fy[c] = keep * f.force_on_2.y; fz[c] = keep * f.force_on_2.z;
+    m1x[c] = keep * f.moment_on_1.x; m1y[c] = keep * f.moment_on_1.y; m1z[c] = keep * f.moment_on_1.z;
+    m2x[c] = keep * f.moment_on_2.x; m2y[c] = keep * f.moment_on_2.y; m2z[c] = keep * f.moment_on_2.z;
+    overlap_out[c] = active ? overlap : -1.0;
   }
+}
+
+/// Ball–ball force pass over contacts [begin, end) of the half list: geometry (§1.1), history transport,
+/// rrlinear update, straight-line code over structure-of-arrays columns. Open contacts (δ < 0) get their
+/// history reset (physics.md Q23), zero results and overlap −1.
+/// @tparam SingleMaterial  every ball has material 0 (the property table is then one entry, broadcast)
+/// @tparam WithDashpots    some material pair has βn or βs > 0
+template <bool SingleMaterial, bool WithDashpots>
+inline void ball_ball_force_pass(const ParticleView& p, const PairListView& pairs, const MaterialTableView& mat,
+                                 const HistoryView& history, const PairResultView& result, double dt,
+                                 std::uint32_t begin, std::uint32_t end) {
+  const HistoryView& h = history;
+  const PairResultView& r = result;
+  ball_ball_force_loop<SingleMaterial, WithDashpots>(
+      p, pairs, mat, h.column[0], h.column[1], h.column[2], h.column[3], h.column[4], h.column[5], r.force[0],
+      r.force[1], r.force[2], r.moment_on_owner[0], r.moment_on_owner[1], r.moment_on_owner[2],
+      r.moment_on_partner[0], r.moment_on_partner[1], r.moment_on_partner[2], r.overlap, dt, begin, end);
 }
 
 /// Ball–plane force pass for wall contacts [begin, end) (physics.md §3.3, §3.6): the same contact law
 /// with the wall as piece 2 (arm2 = 0, no spin; a plane only translates, so its normal never tilts).
 inline void ball_plane_force_pass(const ParticleView& p, const WallListView& walls, const PlaneWall* planes,
-                                  const MaterialTableView& mat, ContactHistory* history, WallContactResult* result,
+                                  const MaterialTableView& mat, const HistoryView& history, WallContactResult* result,
                                   double dt, std::uint32_t begin, std::uint32_t end) {
   for (std::uint32_t c = begin; c < end; ++c) {
     const std::uint32_t b = walls.ball[c];
@@ -72,8 +94,8 @@ inline void ball_plane_force_pass(const ParticleView& p, const WallListView& wal
     const double s = dot(xb - w.point, w.normal);
     const double overlap = r - s;
     if (overlap < 0.0) {
-      history[c] = ContactHistory{};
-      result[c].overlap = -1.0;
+      store_history(history, c, ContactHistory{});
+      result[c] = WallContactResult{};
       continue;
     }
     const Vec3 n = -w.normal;
@@ -81,12 +103,13 @@ inline void ball_plane_force_pass(const ParticleView& p, const WallListView& wal
     const RollingLinearParams params =
         resolve_ball_wall(mat.ball_wall[p.material[b] * mat.wall_materials + w.material], r, p.inv_mass[b]);
     const Vec3 vb = velocity(p, b), wb = spin(p, b);
-    ContactHistory& h = history[c];
+    ContactHistory h = load_history(history, c);
     const Vec3 rotation = frame_rotation(n, Vec3{}, 0.5 * dt * dot(wb, n));
     transport_to_contact_plane(h.shear_force, n, rotation);
     transport_to_contact_plane(h.rolling_moment, n, rotation);
     const ContactForces f =
         rolling_linear_update(params, g, contact_relative_velocity(g, vb, wb, w.velocity, Vec3{}), -wb, h, dt);
+    store_history(history, c, h);
     result[c] = WallContactResult{f.force_on_2, f.moment_on_1, xb + g.arm1 * n, overlap, params.kn};
   }
 }

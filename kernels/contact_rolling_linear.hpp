@@ -65,19 +65,12 @@ struct ContactForces {
 inline Vec3 frame_rotation(const Vec3& normal, const Vec3& tilt, double twist) { return tilt + twist * normal; }
 
 /// Rotate a stored contact-plane vector by the frame rotation b and re-project it onto the contact plane.
-/// For |b| ≤ 1e-3 (every quasi-static step) the rotation is expanded to second order,
-/// v + b×v + ½ b×(b×v), whose magnitude error is O(|b|⁴) per step (1e-12 at |b| = 1e-3): a rigid rotation
-/// of a loaded pair keeps |v| without any division or square root. Larger rotations use Rodrigues' formula.
+/// The rotation is expanded to second order, v + b×v + ½ b×(b×v), whose magnitude error is O(|b|⁴) per
+/// step (1e-12 at |b| = 1e-3, while quasi-static steps have |b| ≲ 1e-6): a rigid rotation of a loaded pair
+/// keeps |v| without a division, a square root or a branch, so the force pass vectorises.
 inline void transport_to_contact_plane(Vec3& v, const Vec3& normal, const Vec3& rotation) {
-  const double angle2 = norm2(rotation);
-  if (angle2 <= 1e-6) {
-    const Vec3 bv = cross(rotation, v);
-    v += bv + 0.5 * cross(rotation, bv);
-  } else {
-    const double angle = std::sqrt(angle2);
-    const Vec3 k = (1.0 / angle) * rotation;
-    v = std::cos(angle) * v + std::sin(angle) * cross(k, v) + ((1.0 - std::cos(angle)) * dot(k, v)) * k;
-  }
+  const Vec3 bv = cross(rotation, v);
+  v += bv + 0.5 * cross(rotation, bv);
   v -= dot(v, normal) * normal;
 }
 
@@ -95,11 +88,12 @@ inline Vec3 contact_relative_velocity(const ContactGeometry& g, const Vec3& v1, 
 }
 
 /// Coulomb-limited update of a spring vector: returns true when the trial value exceeded the limit.
+/// Written as a select (no branch) so that loops over contacts vectorise.
 inline bool limit_magnitude(Vec3& v, double limit) {
   const double m2 = norm2(v);
-  if (m2 <= limit * limit) return false;
-  v = (m2 > 0.0 ? limit / std::sqrt(m2) : 0.0) * v;
-  return true;
+  const bool slip = m2 > limit * limit;
+  v = (slip ? limit / std::sqrt(m2) : 1.0) * v;
+  return slip;
 }
 
 /// rrlinear force–displacement update for one active contact (physics.md §1.2, §1.4; order as in the
@@ -108,6 +102,9 @@ inline bool limit_magnitude(Vec3& v, double limit) {
 /// @param rel_velocity  U̇ from contact_relative_velocity, m/s (half-step velocities)
 /// @param rel_spin      ω2 − ω1, rad/s
 /// @param dt            timestep, s
+/// @tparam WithDashpots  false skips the dashpot terms (exactly zero when βn = βs = 0); the force pass
+///                       picks it at setup so its vectorised loop carries no integer mode logic
+template <bool WithDashpots = true>
 inline ContactForces rolling_linear_update(const RollingLinearParams& p, const ContactGeometry& g,
                                            const Vec3& rel_velocity, const Vec3& rel_spin, ContactHistory& h,
                                            double dt) {
@@ -120,23 +117,20 @@ inline ContactForces rolling_linear_update(const RollingLinearParams& p, const C
   h.shear_force -= (p.ks * dt) * us;
   out.slip = limit_magnitude(h.shear_force, p.friction * fn_spring);
 
-  if (p.rolling_friction > 0.0) {
-    const Vec3 dtheta = dt * rel_spin;
-    const Vec3 dtheta_bend = dtheta - dot(dtheta, n) * n;
-    h.rolling_moment -= p.kr * dtheta_bend;
-    out.rolling_slip = limit_magnitude(h.rolling_moment, p.rolling_friction * p.rolling_radius * fn_spring);
-  } else {
-    h.rolling_moment = Vec3{};
-  }
+  // With μr = 0 the limit is 0 and the moment vanishes: the linear model needs no branch of its own.
+  const Vec3 dtheta = dt * rel_spin;
+  const Vec3 dtheta_bend = dtheta - dot(dtheta, n) * n;
+  h.rolling_moment -= p.kr * dtheta_bend;
+  out.rolling_slip = limit_magnitude(h.rolling_moment, p.rolling_friction * p.rolling_radius * fn_spring);
 
+  // Dashpots (physics.md §1.2, modes 0–3) as selects, without branches.
   double fn_total = fn_spring;
   Vec3 fs_total = h.shear_force;
-  if (p.normal_dashpot > 0.0) {
+  if constexpr (WithDashpots) {
     fn_total -= p.normal_dashpot * un;
-    if ((p.dashpot_mode & kDashpotNoTension) && fn_total < 0.0) fn_total = 0.0;
-  }
-  if (p.shear_dashpot > 0.0 && !((p.dashpot_mode & kDashpotNoSlipShear) && out.slip)) {
-    fs_total -= p.shear_dashpot * us;
+    fn_total = ((p.dashpot_mode & kDashpotNoTension) && fn_total < 0.0) ? 0.0 : fn_total;
+    const bool shear_dashpot_on = !((p.dashpot_mode & kDashpotNoSlipShear) && out.slip);
+    fs_total -= (shear_dashpot_on ? p.shear_dashpot : 0.0) * us;
   }
 
   out.normal_force_spring = fn_spring;

@@ -24,28 +24,30 @@ struct MaterialPair {
 constexpr double kPi = 3.14159265358979323846;
 
 /// Ball–ball: kn = π E* r̄²/L with r̄ = min(R1,R2), L = R1+R2; R̄ = R1R2/(R1+R2); kr = ks R̄².
-/// Masses enter only through the dashpots (m_c = m1 m2/(m1+m2)).
+/// Masses enter only through the dashpots (m_c = m1 m2/(m1+m2)); `WithDashpots = false` skips them (the
+/// force pass picks it at setup when no material pair has a dashpot, saving two square roots per contact).
+template <bool WithDashpots = true>
 inline RollingLinearParams resolve_ball_ball(const MaterialPair& m, double r1, double r2, double inv_mass1,
                                              double inv_mass2) {
   RollingLinearParams p;
   const double inv_sum = 1.0 / (r1 + r2);  // one division serves R̄ and kn
   p.rolling_radius = r1 * r2 * inv_sum;
-  if (m.emod > 0.0) {
-    const double rmin = r1 < r2 ? r1 : r2;
-    p.kn = kPi * m.emod * rmin * rmin * inv_sum;
-    p.ks = p.kn / m.kratio;
-  } else {
-    p.kn = m.kn;
-    p.ks = m.ks;
-  }
+  const double rmin = r1 < r2 ? r1 : r2;
+  const double kn_deformability = kPi * m.emod * rmin * rmin * inv_sum;
+  // Selects, not branches: the force pass vectorises over contacts.
+  p.kn = m.emod > 0.0 ? kn_deformability : m.kn;
+  p.ks = m.emod > 0.0 ? kn_deformability / m.kratio : m.ks;
   p.friction = m.friction;
   p.rolling_friction = m.rolling_friction;
   p.kr = p.ks * p.rolling_radius * p.rolling_radius;
   p.dashpot_mode = m.dashpot_mode;
-  if (m.normal_damping_ratio > 0.0 || m.shear_damping_ratio > 0.0) {
+  if constexpr (WithDashpots) {
     const double reduced_mass = 1.0 / (inv_mass1 + inv_mass2);
     p.normal_dashpot = 2.0 * m.normal_damping_ratio * std::sqrt(reduced_mass * p.kn);
     p.shear_dashpot = 2.0 * m.shear_damping_ratio * std::sqrt(reduced_mass * p.ks);
+  } else {
+    (void)inv_mass1;
+    (void)inv_mass2;
   }
   return p;
 }

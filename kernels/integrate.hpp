@@ -18,34 +18,41 @@ struct BodyLoad {
   std::uint32_t wall_contacts = 0;  ///< active ball–wall contacts
 };
 
-/// Gather the loads on ball i in a fixed order: its load slots (owner row, then partner row), then its
-/// wall row. The order is a function of the lists alone, so the sum is bitwise the same for any thread
-/// count. `WithMagnitudes` also sums |F_c| and counts active contacts (diagnostics only).
+/// Gather the loads on ball i in a fixed order: its owner row, its partner row, its wall row. The order
+/// is a function of the lists alone, so the sum is bitwise the same for any thread count. Open contacts
+/// carry zero results, so the sums need no branch. `WithMagnitudes` also sums |F_c| and counts active
+/// contacts (diagnostics only).
 template <bool WithMagnitudes = true>
 inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, const PartnerListView& partners,
-                                 const double* pair_overlap, const ContactLoad* pair_load, const WallListView& walls,
+                                 const PairResultView& pair, const WallListView& walls,
                                  const WallContactResult* wall_result) {
   BodyLoad load;
-  for (std::uint32_t s = pairs.load_begin[i]; s < pairs.load_begin[i + 1]; ++s) {
-    load.force += pair_load[s].force;
-    load.moment += pair_load[s].moment;
+  for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
+    const Vec3 f = column3(pair.force, c);
+    load.force -= f;
+    load.moment += column3(pair.moment_on_owner, c);
+    if constexpr (WithMagnitudes) {
+      load.force_magnitudes += norm(f);
+      load.ball_contacts += pair.overlap[c] >= 0.0;
+    }
   }
-  if constexpr (WithMagnitudes) {
-    for (std::uint32_t s = pairs.load_begin[i]; s < pairs.load_begin[i + 1]; ++s)
-      load.force_magnitudes += norm(pair_load[s].force);
-    for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c)
-      load.ball_contacts += pair_overlap[c] >= 0.0;
-    for (std::uint32_t k = partners.row_begin[i]; k < partners.row_begin[i + 1]; ++k)
-      load.ball_contacts += pair_overlap[partners.contact[k]] >= 0.0;
+  for (std::uint32_t k = partners.row_begin[i]; k < partners.row_begin[i + 1]; ++k) {
+    const std::uint32_t c = partners.contact[k];
+    const Vec3 f = column3(pair.force, c);
+    load.force += f;
+    load.moment += column3(pair.moment_on_partner, c);
+    if constexpr (WithMagnitudes) {
+      load.force_magnitudes += norm(f);
+      load.ball_contacts += pair.overlap[c] >= 0.0;
+    }
   }
   for (std::uint32_t c = walls.row_begin[i]; c < walls.row_begin[i + 1]; ++c) {
     const WallContactResult& r = wall_result[c];
-    if (r.overlap < 0.0) continue;
     load.force -= r.force_on_wall;
     load.moment += r.moment_on_ball;
     if constexpr (WithMagnitudes) {
       load.force_magnitudes += norm(r.force_on_wall);
-      ++load.wall_contacts;
+      load.wall_contacts += r.overlap >= 0.0;
     }
   }
   return load;
@@ -68,12 +75,12 @@ struct IntegrationParams {
 /// Gather + damping + velocity and position update for balls [begin, end).
 /// Returns the largest squared displacement since the last neighbour build in the range (m²).
 inline double gather_and_integrate(const ParticleView& p, const PairListView& pairs, const PartnerListView& partners,
-                                   const double* pair_overlap, const ContactLoad* pair_load, const WallListView& walls,
+                                   const PairResultView& pair, const WallListView& walls,
                                    const WallContactResult* wall_result, const IntegrationParams& ip,
                                    std::uint32_t begin, std::uint32_t end) {
   double max_disp2 = 0.0;
   for (std::uint32_t i = begin; i < end; ++i) {
-    const BodyLoad load = gather_body_load<false>(i, pairs, partners, pair_overlap, pair_load, walls, wall_result);
+    const BodyLoad load = gather_body_load<false>(i, pairs, partners, pair, walls, wall_result);
     const Vec3 force = load.force + p.mass[i] * ip.gravity;
     Vec3 v = velocity(p, i), w = spin(p, i);
     v += (ip.dt * p.inv_mass[i]) * locally_damped(force, v, ip.local_damping);

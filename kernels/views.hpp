@@ -30,24 +30,35 @@ inline Vec3 spin(const ParticleView& p, std::uint32_t i) { return {p.wx[i], p.wy
 
 /// Ball–ball half pair list in CSR form. Row i holds the partners of owner i (partners rank below the
 /// owner by (radius, id)), sorted by partner id. `row_begin` has count + 1 entries.
-///
-/// Load slots: every ball b owns the contiguous slots [load_begin[b], load_begin[b+1]) — first one per
-/// contact of its owner row (in row order), then one per contact where it is the partner. The force pass
-/// writes each contact's load on both balls into their slots (a unique slot each: no atomics), so the
-/// gather reads one contiguous range per ball.
 struct PairListView {
   const std::uint32_t* row_begin = nullptr;
   const std::uint32_t* partner = nullptr;
-  const std::uint32_t* owner = nullptr;         ///< owner of each contact (the row it sits in)
-  const std::uint32_t* load_begin = nullptr;    ///< count + 1
-  const std::uint32_t* partner_slot = nullptr;  ///< slot of each contact's load on its partner
+  const std::uint32_t* owner = nullptr;  ///< owner of each contact (the row it sits in)
 };
 
-/// Load of one contact on one ball: force (N) and moment about the ball centre (N·m).
-struct ContactLoad {
-  Vec3 force;
-  Vec3 moment;
+/// Contact history columns (structure of arrays): shear force F_s (N) then rolling moment M_r (N·m).
+struct HistoryView {
+  double* column[6] = {};
 };
+
+inline ContactHistory load_history(const HistoryView& h, std::uint32_t c) {
+  return {{h.column[0][c], h.column[1][c], h.column[2][c]}, {h.column[3][c], h.column[4][c], h.column[5][c]}};
+}
+inline void store_history(const HistoryView& h, std::uint32_t c, const ContactHistory& v) {
+  h.column[0][c] = v.shear_force.x; h.column[1][c] = v.shear_force.y; h.column[2][c] = v.shear_force.z;
+  h.column[3][c] = v.rolling_moment.x; h.column[4][c] = v.rolling_moment.y; h.column[5][c] = v.rolling_moment.z;
+}
+
+/// Per-step results of the ball–ball contacts (structure of arrays, one entry per contact):
+/// force on the partner F_c (N), moment on the owner and on the partner (N·m), overlap (m, −1 if open).
+struct PairResultView {
+  double* force[3] = {};
+  double* moment_on_owner[3] = {};
+  double* moment_on_partner[3] = {};
+  double* overlap = nullptr;
+};
+
+inline Vec3 column3(double* const (&a)[3], std::uint32_t c) { return {a[0][c], a[1][c], a[2][c]}; }
 
 /// The same pairs seen from the partner side: row j lists the contact indices where j is the partner.
 struct PartnerListView {

@@ -4,8 +4,14 @@
 
 namespace grainlab {
 
+void BallBallContacts::resize_per_contact() {
+  history.resize(size());
+  for (auto& r : result) r.assign(size(), 0.0);
+  overlap.assign(size(), -1.0);
+}
+
 void carry_history(std::uint32_t rows, const std::uint32_t* new_row_begin, const std::uint32_t* new_key,
-                   const std::uint32_t* old_row_of, const KeyedRows& old_rows, ContactHistory* new_history) {
+                   const std::uint32_t* old_row_of, const KeyedRows& old_rows, const HistoryView& new_history) {
   parallel_for_blocks(rows, [&](std::size_t rb, std::size_t re) {
     for (std::size_t r = rb; r < re; ++r) {
       const std::uint32_t o = old_row_of ? old_row_of[r] : static_cast<std::uint32_t>(r);
@@ -13,7 +19,8 @@ void carry_history(std::uint32_t rows, const std::uint32_t* new_row_begin, const
       const std::uint32_t a_end = old_rows.row_begin[o + 1];
       for (std::uint32_t c = new_row_begin[r]; c < new_row_begin[r + 1]; ++c) {
         while (a < a_end && old_rows.key[a] < new_key[c]) ++a;
-        new_history[c] = (a < a_end && old_rows.key[a] == new_key[c]) ? old_rows.history[a] : ContactHistory{};
+        const bool survived = a < a_end && old_rows.key[a] == new_key[c];
+        store_history(new_history, c, survived ? load_history(old_rows.history, a) : ContactHistory{});
       }
     }
   });
@@ -26,14 +33,6 @@ void build_partner_rows(std::uint32_t n, BallBallContacts& c) {
   c.partner_contact.resize(c.partner.size());
   std::vector<std::uint32_t> cursor(c.partner_row_begin.begin(), c.partner_row_begin.end() - 1);
   for (std::uint32_t k = 0; k < c.size(); ++k) c.partner_contact[cursor[c.partner[k]]++] = k;
-  c.load_begin.resize(n + 1);
-  for (std::uint32_t b = 0; b <= n; ++b) c.load_begin[b] = c.row_begin[b] + c.partner_row_begin[b];
-  c.partner_slot.resize(c.size());
-  for (std::uint32_t j = 0; j < n; ++j)
-    for (std::uint32_t k = c.partner_row_begin[j]; k < c.partner_row_begin[j + 1]; ++k)
-      c.partner_slot[c.partner_contact[k]] = c.row_begin[j + 1] + k;
-  c.overlap.assign(c.size(), -1.0);
-  c.load.assign(2 * std::size_t(c.size()), ContactLoad{});
 }
 
 }  // namespace grainlab

@@ -2,6 +2,7 @@
 /// @file contact_store.hpp
 /// @brief Persistent contact lists: CSR candidates with history, carried across rebuilds by merging
 /// rows sorted by stable keys (no hash maps, no locks, no per-particle cap).
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -9,26 +10,48 @@
 
 namespace grainlab {
 
-/// Ball–ball half list, its partner-side transpose, load slots, history and per-step results.
+/// History columns of a contact list (F_s x, y, z, then M_r x, y, z), one entry per contact.
+struct HistoryColumns {
+  std::array<std::vector<double>, 6> column;
+
+  void resize(std::size_t n) { for (auto& c : column) c.assign(n, 0.0); }
+  HistoryView view() const {
+    HistoryView v;
+    for (int k = 0; k < 6; ++k) v.column[k] = const_cast<double*>(column[k].data());
+    return v;
+  }
+  ContactHistory at(std::uint32_t c) const { return load_history(view(), c); }
+};
+
+/// Ball–ball half list, its partner-side transpose, history and per-step results.
 struct BallBallContacts {
   std::vector<std::uint32_t> row_begin;  ///< N + 1
   std::vector<std::uint32_t> partner;
   std::vector<std::uint32_t> owner;
   std::vector<std::uint32_t> partner_row_begin;  ///< N + 1
   std::vector<std::uint32_t> partner_contact;
-  std::vector<std::uint32_t> load_begin;     ///< N + 1 (see PairListView)
-  std::vector<std::uint32_t> partner_slot;   ///< per contact
-  std::vector<ContactHistory> history;       ///< per contact
-  std::vector<double> overlap;               ///< per contact, this step; −1 when open, m
-  std::vector<ContactLoad> load;             ///< 2 per contact: owner's and partner's slot
+  HistoryColumns history;
+  std::array<std::vector<double>, 9> result;  ///< force on partner (3), moment on owner (3), on partner (3)
+  std::vector<double> overlap;                ///< this step, m; −1 when open
 
   std::uint32_t size() const { return static_cast<std::uint32_t>(partner.size()); }
-  PairListView pairs() const {
-    return {row_begin.data(), partner.data(), owner.data(), load_begin.data(), partner_slot.data()};
-  }
-  /// Force of contact c on its partner (piece 2), N: read from the owner's slot.
-  Vec3 force_on_partner(std::uint32_t c) const { return -load[partner_row_begin[owner[c]] + c].force; }
+  PairListView pairs() const { return {row_begin.data(), partner.data(), owner.data()}; }
   PartnerListView partners() const { return {partner_row_begin.data(), partner_contact.data()}; }
+  PairResultView results() const {
+    PairResultView v;
+    for (int k = 0; k < 3; ++k) {
+      v.force[k] = const_cast<double*>(result[k].data());
+      v.moment_on_owner[k] = const_cast<double*>(result[3 + k].data());
+      v.moment_on_partner[k] = const_cast<double*>(result[6 + k].data());
+    }
+    v.overlap = const_cast<double*>(overlap.data());
+    return v;
+  }
+  bool active(std::uint32_t c) const { return overlap[c] >= 0.0; }
+  /// Force of contact c on its partner (piece 2), N.
+  Vec3 force_on_partner(std::uint32_t c) const { return {result[0][c], result[1][c], result[2][c]}; }
+  /// Size the per-contact arrays after the rows changed (results zero, all contacts open).
+  void resize_per_contact();
 };
 
 /// Ball–wall candidates in CSR by ball, with history and per-step results.
@@ -36,7 +59,7 @@ struct BallWallContacts {
   std::vector<std::uint32_t> row_begin;  ///< N + 1
   std::vector<std::uint32_t> ball;
   std::vector<std::uint32_t> wall;
-  std::vector<ContactHistory> history;
+  HistoryColumns history;
   std::vector<WallContactResult> result;
 
   std::uint32_t size() const { return static_cast<std::uint32_t>(ball.size()); }
@@ -47,18 +70,16 @@ struct BallWallContacts {
 struct KeyedRows {
   const std::uint32_t* row_begin = nullptr;
   const std::uint32_t* key = nullptr;
-  const ContactHistory* history = nullptr;
+  HistoryView history;
 };
 
 /// Carry history from `old_rows` into a new list: new row r corresponds to old row `old_row_of[r]`
 /// (nullptr: the same row). Within a row both key lists are ascending, so one linear merge per row
 /// finds every surviving contact. New contacts start from zero history.
 void carry_history(std::uint32_t rows, const std::uint32_t* new_row_begin, const std::uint32_t* new_key,
-                   const std::uint32_t* old_row_of, const KeyedRows& old_rows, ContactHistory* new_history);
+                   const std::uint32_t* old_row_of, const KeyedRows& old_rows, const HistoryView& new_history);
 
-/// Build the partner-side transpose (counting sort by partner, contacts in ascending order per row) and
-/// the load slots: owner slot of contact c = partner_row_begin[owner] + c, partner slot = row_begin[j+1] + k
-/// for the k-th entry of the partner rows.
+/// Build the partner-side transpose (counting sort by partner, contacts in ascending order per row).
 void build_partner_rows(std::uint32_t n_particles, BallBallContacts& c);
 
 }  // namespace grainlab

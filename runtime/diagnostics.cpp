@@ -45,7 +45,7 @@ Diagnostics compute_diagnostics(const Simulation& sim) {
         BodySums s;
         for (std::size_t i = begin; i < end; ++i) {
           const auto ii = static_cast<std::uint32_t>(i);
-          const BodyLoad load = gather_body_load(ii, pl, pr, bc.overlap.data(), bc.load.data(), wl, wc.result.data());
+          const BodyLoad load = gather_body_load(ii, pl, pr, bc.results(), wl, wc.result.data());
           const Vec3 weight = p.mass[i] * g;
           const double fu = norm(load.force + weight);
           const double fa = load.force_magnitudes + norm(weight);

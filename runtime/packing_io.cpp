@@ -20,9 +20,16 @@ Packing read_packing_text(const std::string& path) {
   long long n = 0;
   {
     std::istringstream h(line);
-    std::string hash, extra;
-    if (!(h >> hash >> n >> p.box_edge) || hash != "#" || (h >> extra))
+    std::string hash, count, extra;
+    if (!(h >> hash >> count >> p.box_edge) || hash != "#" || (h >> extra))
       fail(1, "expected a header '# N L' (sphere count, cube edge in m), got '" + line + "'");
+    std::size_t used = 0;
+    try {
+      n = std::stoll(count, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != count.size()) fail(1, "header '# N L': sphere count N = '" + count + "' is not an integer");
     if (n <= 0 || n > 100000000) fail(1, "sphere count N = " + std::to_string(n) + " is out of range [1, 1e8]");
     if (!(p.box_edge > 0.0) || !std::isfinite(p.box_edge)) fail(1, "cube edge L must be a positive length in m");
   }

@@ -9,6 +9,7 @@
 #include "kernels/integrate.hpp"
 #include "kernels/timestep.hpp"
 #include "runtime/parallel.hpp"
+#include "runtime/phases.hpp"
 
 namespace grainlab {
 
@@ -33,6 +34,9 @@ Simulation::Simulation(ParticleStore particles, MaterialTable materials, Simulat
   if (materials_.ball_ball.size() != std::size_t(materials_.ball_materials) * materials_.ball_materials ||
       materials_.ball_wall.size() != std::size_t(materials_.ball_materials) * materials_.wall_materials)
     throw std::invalid_argument("Simulation: material table sizes do not match the material counts");
+  for (const auto* table : {&materials_.ball_ball, &materials_.ball_wall})
+    for (const MaterialPair& m : *table)
+      has_dashpots_ = has_dashpots_ || m.normal_damping_ratio > 0.0 || m.shear_damping_ratio > 0.0;
   dt_ = settings_.timestep;
   if (settings_.auto_timestep) {
     const ParticleView pv = particles_.view();
@@ -69,10 +73,10 @@ void Simulation::rebuild_neighbors() {
     });
   }
   std::vector<std::uint32_t> old_pair_rows = std::move(pairs_.row_begin);
-  std::vector<ContactHistory> old_pair_history = std::move(pairs_.history);
+  HistoryColumns old_pair_history = std::move(pairs_.history);
   std::vector<std::uint32_t> old_wall_rows = std::move(wall_pairs_.row_begin);
   std::vector<std::uint32_t> old_wall_key = std::move(wall_pairs_.wall);
-  std::vector<ContactHistory> old_wall_history = std::move(wall_pairs_.history);
+  HistoryColumns old_wall_history = std::move(wall_pairs_.history);
   if (old_pair_rows.size() != n + 1) old_pair_rows.assign(n + 1, 0);
   if (old_wall_rows.size() != n + 1) old_wall_rows.assign(n + 1, 0);
 
@@ -95,16 +99,16 @@ void Simulation::rebuild_neighbors() {
   parallel_for_blocks(pairs_.size(), [&](std::size_t b, std::size_t e) {
     for (std::size_t c = b; c < e; ++c) new_pair_key[c] = pv.id[pairs_.partner[c]];
   });
-  pairs_.history.resize(pairs_.size());
+  pairs_.resize_per_contact();
   carry_history(n, pairs_.row_begin.data(), new_pair_key.data(), old_row_of,
-                KeyedRows{old_pair_rows.data(), old_pair_key.data(), old_pair_history.data()}, pairs_.history.data());
+                KeyedRows{old_pair_rows.data(), old_pair_key.data(), old_pair_history.view()}, pairs_.history.view());
   build_partner_rows(n, pairs_);
 
   build_plane_rows(pv, planes_, settings_.skin, wall_pairs_);
   wall_pairs_.history.resize(wall_pairs_.size());
   carry_history(n, wall_pairs_.row_begin.data(), wall_pairs_.wall.data(), old_row_of,
-                KeyedRows{old_wall_rows.data(), old_wall_key.data(), old_wall_history.data()},
-                wall_pairs_.history.data());
+                KeyedRows{old_wall_rows.data(), old_wall_key.data(), old_wall_history.view()},
+                wall_pairs_.history.view());
   wall_pairs_.result.assign(wall_pairs_.size(), WallContactResult{});
   for (std::size_t w = 0; w < planes_.size(); ++w) wall_ref_points_[w] = planes_[w].point;
   ++rebuilds_;
@@ -114,21 +118,8 @@ void Simulation::rebuild_neighbors() {
 void Simulation::compute_contact_forces() {
   const ParticleView pv = particles_.view();
   const MaterialTableView mat = materials_.view();
-  const PairListView pl = pairs_.pairs();
-  ContactHistory* hist = pairs_.history.data();
-  double* overlap = pairs_.overlap.data();
-  ContactLoad* load = pairs_.load.data();
-  const double dt = dt_;
-  parallel_for_blocks(pv.count, [&](std::size_t b, std::size_t e) {
-    ball_ball_force_pass(pv, pl, mat, hist, overlap, load, dt, static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e));
-  });
-  const WallListView wl = wall_pairs_.view();
-  ContactHistory* whist = wall_pairs_.history.data();
-  WallContactResult* wres = wall_pairs_.result.data();
-  parallel_for_blocks(wall_pairs_.size(), [&](std::size_t b, std::size_t e) {
-    ball_plane_force_pass(pv, wl, planes_.data(), mat, whist, wres, dt, static_cast<std::uint32_t>(b),
-                          static_cast<std::uint32_t>(e));
-  });
+  compute_ball_ball_forces(pv, mat, has_dashpots_, pairs_, dt_);
+  compute_ball_plane_forces(pv, planes_, mat, wall_pairs_, dt_);
   forces_current_ = true;
 }
 
@@ -202,18 +193,8 @@ void Simulation::step() {
     update_timestep_and_scaling();
   sum_wall_loads();
 
-  const ParticleView pv = particles_.view();
-  const PairListView pl = pairs_.pairs();
-  const PartnerListView pr = pairs_.partners();
-  const WallListView wl = wall_pairs_.view();
   const IntegrationParams ip{dt_, settings_.local_damping, settings_.gravity};
-  const double max_disp2 = deterministic_reduce(
-      pv.count, 0.0,
-      [&](std::size_t b, std::size_t e) {
-        return gather_and_integrate(pv, pl, pr, pairs_.overlap.data(), pairs_.load.data(), wl, wall_pairs_.result.data(), ip,
-                                    static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e));
-      },
-      [](double a, double b) { return std::max(a, b); }, kBlock);
+  const double max_disp2 = integrate_balls(particles_.view(), pairs_, wall_pairs_, ip);
 
   double max_wall_disp = 0.0;
   for (std::size_t w = 0; w < planes_.size(); ++w) {
@@ -251,13 +232,14 @@ std::uint64_t Simulation::state_hash() const {
   for (std::uint32_t c = 0; c < pairs_.size(); ++c) {
     f.add(p.id[pairs_.owner[c]]);
     f.add(p.id[pairs_.partner[c]]);
-    f.add(pairs_.history[c].shear_force);
-    f.add(pairs_.history[c].rolling_moment);
+    const ContactHistory h = pairs_.history.at(c);
+    f.add(h.shear_force);
+    f.add(h.rolling_moment);
   }
   for (std::uint32_t c = 0; c < wall_pairs_.size(); ++c) {
     f.add(p.id[wall_pairs_.ball[c]]);
     f.add(wall_pairs_.wall[c]);
-    f.add(wall_pairs_.history[c].shear_force);
+    f.add(wall_pairs_.history.at(c).shear_force);
   }
   for (const PlaneWall& w : planes_) f.add(w.point);
   f.add(time_);

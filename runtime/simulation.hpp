@@ -100,6 +100,7 @@ class Simulation {
   std::uint64_t rebuilds_ = 0;
   bool need_rebuild_ = true;
   bool forces_current_ = false;
+  bool has_dashpots_ = false;
 };
 
 }  // namespace grainlab

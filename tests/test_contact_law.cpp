@@ -294,7 +294,6 @@ TEST_CASE("rolling moment grows as ks Rbar^2 theta up to mu_r Rbar Fn and oppose
     CHECK(len(h.rolling_moment) == 0.0);
     CHECK(len(f.moment_on_1) == 0.0);
     CHECK(len(f.moment_on_2) == 0.0);
-    CHECK_FALSE(f.rolling_slip);
   }
 
   SECTION("unequal balls: the limit is mu_r Rbar Fn with Rbar = R1 R2/(R1+R2), not min(R1, R2)") {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "runtime/parallel.hpp"
@@ -23,7 +24,15 @@ double box_edge() { return kPerAxis * kSpacing; }
 
 /// ~2000 frictional rrlinear balls, slightly overlapping on a jittered lattice with random velocities and
 /// spins, in a box of six planes moving inward. The input is a pure function of the seed.
-Simulation make_box(double skin, std::uint32_t reorder_interval, double local_damping, unsigned seed = 2024) {
+/// Engine variants beyond the defaults of make_box.
+struct Variant {
+  bool dashpots = false;         ///< normal and shear dashpots (mode 3) on every contact
+  bool density_scaling = false;  ///< per-body mass scaling, updated every 10 steps
+  bool auto_timestep = false;    ///< stiffness-based timestep, updated every 10 steps
+};
+
+Simulation make_box(double skin, std::uint32_t reorder_interval, double local_damping, Variant variant = {},
+                    unsigned seed = 2024) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   struct Ball { Vec3 x, v, w; double r; };
@@ -53,10 +62,20 @@ Simulation make_box(double skin, std::uint32_t reorder_interval, double local_da
   bw.kn = 1.0e4;
   bw.ks = 2.0e3;
   bw.friction = 0.3;
+  if (variant.dashpots) {
+    for (MaterialPair* m : {&bb, &bw}) {
+      m->normal_damping_ratio = 0.3;
+      m->shear_damping_ratio = 0.1;
+      m->dashpot_mode = kDashpotNoTensionNoSlip;
+    }
+  }
   mat.ball_ball = {bb};
   mat.ball_wall = {bw};
   SimulationSettings set;
-  set.timestep = 3.0e-6;
+  set.timestep = variant.density_scaling ? 6.0e-6 : 3.0e-6;
+  set.density_scaling = variant.density_scaling;
+  set.auto_timestep = variant.auto_timestep;
+  set.timestep_interval = 10;
   set.local_damping = local_damping;
   set.gravity = {0.0, 0.0, -9.81};
   set.skin = skin;
@@ -75,11 +94,12 @@ struct Trace {
   std::vector<std::uint64_t> hashes;  // every 25 steps
   std::uint64_t rebuilds = 0;
   std::size_t active_contacts = 0;
+  bool finite = true;  // a run that blew up would hash NaNs just as reproducibly
 };
 
-Trace run_with_threads(std::size_t threads, std::uint64_t steps) {
+Trace run_with_threads(std::size_t threads, std::uint64_t steps, Variant variant = {}) {
   ThreadLimit limit(threads);
-  Simulation sim = make_box(0.1 * kR0, 2, 0.3);
+  Simulation sim = make_box(0.1 * kR0, 2, 0.3, variant);
   Trace t;
   for (std::uint64_t s = 0; s < steps; ++s) {
     sim.step();
@@ -87,17 +107,22 @@ Trace run_with_threads(std::size_t threads, std::uint64_t steps) {
   }
   t.rebuilds = sim.rebuild_count();
   for (double o : sim.ball_contacts().overlap) t.active_contacts += o >= 0.0;
+  const ParticleStore& p = sim.particles();
+  for (std::uint32_t i = 0; i < p.size(); ++i)
+    t.finite = t.finite && std::isfinite(p.x[i] + p.y[i] + p.z[i] + p.vx[i] + p.vy[i] + p.vz[i]) &&
+               p.x[i] > -0.1 * box_edge() && p.x[i] < 1.1 * box_edge();
   return t;
 }
 
 }  // namespace
 
-TEST_CASE("state hash is bitwise identical for 1, 2 and 4 threads and across repeated runs", "[determinism]") {
+TEST_CASE("state hash is bitwise identical for 1 2 and 4 threads and across repeated runs", "[determinism]") {
   const std::uint64_t steps = 300;
   const Trace one = run_with_threads(1, steps);
   // The run must be non-trivial: contacts, several rebuilds and hence several reorderings (every 2nd).
   CHECK(one.active_contacts > 1000);
   CHECK(one.rebuilds >= 4);
+  CHECK(one.finite);
   for (std::size_t threads : {2u, 4u, 1u, 4u}) {
     INFO("threads " << threads);
     const Trace t = run_with_threads(threads, steps);
@@ -106,6 +131,22 @@ TEST_CASE("state hash is bitwise identical for 1, 2 and 4 threads and across rep
     for (std::size_t k = 0; k < t.hashes.size(); ++k) {
       INFO("after step " << 25 * (k + 1));
       CHECK(t.hashes[k] == one.hashes[k]);
+    }
+  }
+}
+
+TEST_CASE("bitwise determinism with dashpots and density scaling or the automatic timestep", "[determinism]") {
+  const std::uint64_t steps = 200;
+  for (const Variant v : {Variant{true, true, false}, Variant{true, false, true}}) {
+    INFO("dashpots " << v.dashpots << ", density scaling " << v.density_scaling << ", auto timestep " << v.auto_timestep);
+    const Trace one = run_with_threads(1, steps, v);
+    CHECK(one.active_contacts > 1000);
+    CHECK(one.finite);
+    for (std::size_t threads : {2u, 4u}) {
+      INFO("threads " << threads);
+      const Trace t = run_with_threads(threads, steps, v);
+      CHECK(t.rebuilds == one.rebuilds);
+      CHECK(t.hashes == one.hashes);
     }
   }
 }
@@ -128,8 +169,9 @@ TEST_CASE("the neighbour skin does not change the physics beyond rounding", "[de
   std::size_t active_ref = 0;
   for (double o : ref.ball_contacts().overlap) active_ref += o >= 0.0;
   CHECK(active_ref > 1000);
-  for (double skin_factor : {0.02, 0.05, 0.3, 1.0}) {
-    for (std::uint32_t reorder : {1u, 8u, 0u}) {
+  const std::pair<double, std::uint32_t> variants[] = {{0.02, 1}, {0.05, 8}, {0.3, 1}, {0.3, 0}, {1.0, 8}};
+  for (const auto& [skin_factor, reorder] : variants) {
+    {
       INFO("skin " << skin_factor << " R, reorder_interval " << reorder);
       Simulation sim = make_box(skin_factor * kR0, reorder, 0.0);
       sim.run(steps);

@@ -108,7 +108,7 @@ TEST_CASE("config: unknown keys are rejected by name", "[input]") {
   CHECK_NOTHROW(cfg.reject_unknown_keys());
 }
 
-TEST_CASE("config: out-of-range values name file, key, value and allowed range", "[input]") {
+TEST_CASE("config: out-of-range values name file and key and value and allowed range", "[input]") {
   TempDir dir("cfg");
   const std::string path = dir.file("range.toml");
   ConfigReader cfg = config_from(dir, "range.toml",
@@ -327,8 +327,6 @@ TEST_CASE("read_packing_text: errors name file and line", "[input]") {
       {"header with negative edge", "# 1 -0.01\n0.001 0.001 0.001 0.0001\n", ":1:", "edge"},
       {"header with a fractional count", "# 2.5 0.01\n0.001 0.001 0.001 0.0001\n0.002 0.002 0.002 0.0001\n", ":1:",
        ""},
-      {"header with a fractional count and no edge", "# 2.5\n0.001 0.001 0.001 0.0001\n0.002 0.002 0.002 0.0001\n",
-       ":1:", "header"},
       {"fewer spheres than N", "# 3 0.01\n0.001 0.001 0.001 0.0001\n0.002 0.002 0.002 0.0001\n", ":3:", "N = 3"},
       {"more spheres than N", "# 1 0.01\n0.001 0.001 0.001 0.0001\n0.002 0.002 0.002 0.0001\n", ":3:", "N = 1"},
       {"non-numeric line", "# 2 0.01\n0.001 0.001 0.001 0.0001\n0.002 abc 0.002 0.0001\n", ":3:", "4 numbers"},
@@ -350,6 +348,23 @@ TEST_CASE("read_packing_text: errors name file and line", "[input]") {
   }
   const std::string missing = dir.file("missing.txt");
   CHECK(contains(input_error([&] { read_packing_text(missing); }), missing));
+}
+
+TEST_CASE("read_packing_text: a non-integer sphere count is rejected", "[input]") {
+  // '# 2.5' is not a valid '# N L' header. Reading N with `>> long long` stops at the '.', and the rest,
+  // '.5', is then taken as the cube edge L = 0.5 m: the file is accepted with a silently wrong box.
+  TempDir dir("pack");
+  const std::string path = dir.file("fractional.txt");
+  write_text(path, "# 2.5\n0.001 0.001 0.001 0.0001\n0.002 0.002 0.002 0.0001\n");
+  const std::string msg = input_error([&] {
+    const Packing p = read_packing_text(path);
+    INFO("accepted with N = " << p.radii.size() << ", L = " << p.box_edge << " m");
+    CHECK(p.box_edge != 0.5);
+  });
+  CHECK(contains(msg, path + ":1:"));
+  // Likewise a count written as a float with an edge after it must not pass as N = 2, L = 0.5 + garbage.
+  write_text(path, "# 2.0 0.01\n0.001 0.001 0.001 0.0001\n0.002 0.002 0.002 0.0001\n");
+  CHECK(contains(input_error([&] { read_packing_text(path); }), path + ":1:"));
 }
 
 // ---------------------------------------------------------------------------------------------------
@@ -413,7 +428,7 @@ std::string json_value(const std::string& json, const std::string& key) {
 
 }  // namespace
 
-TEST_CASE("CLI: run, manifest, series, rerun is a no-op", "[input]") {
+TEST_CASE("CLI: a run writes manifest and series and a rerun is a no-op", "[input]") {
   TempDir dir("cli");
   write_small_packing(dir.file("packing.txt"));
   write_text(dir.file("cfg.toml"), box_config());
@@ -514,6 +529,16 @@ TEST_CASE("CLI: bad input exits with code 2 and writes no run directory", "[inpu
   }
   SECTION("warm-up not shorter than the run") {
     run_case(box_config(), "--set job.warmup_steps=20", "job.warmup_steps");
+  }
+  SECTION("missing config file and unknown option") {
+    const std::string out = dir.file("out_missing");
+    CHECK(run_grainlab("run " + quoted(dir.file("no_such.toml")) + " --out " + quoted(out), err) == 2);
+    CHECK_FALSE(fs::exists(out));
+    CHECK(contains(read_text(err), "no_such.toml"));
+    write_text(dir.file("good.toml"), box_config());
+    CHECK(run_grainlab("run " + quoted(dir.file("good.toml")) + " --out " + quoted(out) + " --frobnicate", err) == 2);
+    CHECK_FALSE(fs::exists(out));
+    CHECK(contains(read_text(err), "--frobnicate"));
   }
   SECTION("malformed --set and bad --threads") {
     run_case(box_config(), "--set nonsense", "nonsense");

@@ -28,6 +28,36 @@ using Pair = std::pair<std::uint32_t, std::uint32_t>;
 
 constexpr double kDensity = 2650.0;
 
+// Accessors of the contact store, kept in one place: how history and results are laid out (AoS or SoA
+// columns) is an implementation detail the tests should not depend on elsewhere.
+ContactHistory pair_history(const BallBallContacts& c, std::uint32_t k) { return c.history.at(k); }
+ContactHistory wall_history(const BallWallContacts& c, std::uint32_t k) { return c.history.at(k); }
+bool pair_active(const BallBallContacts& c, std::uint32_t k) { return c.overlap[k] >= 0.0; }
+bool wall_active(const BallWallContacts& c, std::uint32_t k) { return c.result[k].overlap >= 0.0; }
+
+/// History columns for carry_history from a list of values, and back.
+HistoryColumns history_columns(const std::vector<ContactHistory>& v) {
+  HistoryColumns h;
+  h.resize(v.size());
+  for (std::size_t k = 0; k < v.size(); ++k) store_history(h.view(), static_cast<std::uint32_t>(k), v[k]);
+  return h;
+}
+std::vector<ContactHistory> history_values(const HistoryColumns& h, std::size_t n) {
+  std::vector<ContactHistory> v;
+  for (std::size_t k = 0; k < n; ++k) v.push_back(h.at(static_cast<std::uint32_t>(k)));
+  return v;
+}
+void run_carry_history(std::uint32_t rows, const std::vector<std::uint32_t>& new_begin,
+                       const std::vector<std::uint32_t>& new_key, const std::uint32_t* old_row_of,
+                       const std::vector<std::uint32_t>& old_begin, const std::vector<std::uint32_t>& old_key,
+                       const std::vector<ContactHistory>& old_hist, std::vector<ContactHistory>& out) {
+  const HistoryColumns old_cols = history_columns(old_hist);
+  HistoryColumns new_cols = history_columns(out);  // pre-filled: carry_history must overwrite every entry
+  const KeyedRows old_rows{old_begin.data(), old_key.data(), old_cols.view()};
+  carry_history(rows, new_begin.data(), new_key.data(), old_row_of, old_rows, new_cols.view());
+  out = history_values(new_cols, out.size());
+}
+
 struct Cloud {
   std::vector<Vec3> x;
   std::vector<double> r;
@@ -176,6 +206,7 @@ std::size_t check_pair_lists(const ParticleStore& store, double skin) {
   }
   CHECK(transpose_bad == 0);
   CHECK(std::all_of(hits.begin(), hits.end(), [](std::uint32_t h) { return h == 1; }));
+
   return got.size();
 }
 
@@ -424,7 +455,7 @@ TEST_CASE("Verlet criterion: no contact is missed between rebuilds", "[neighbor]
       const BallBallContacts& bc = sim.ball_contacts();
       std::vector<Pair> active;
       for (std::uint32_t c = 0; c < bc.size(); ++c)
-        if (bc.overlap[c] >= 0.0) active.emplace_back(p.id[bc.owner[c]], p.id[bc.partner[c]]);
+        if (pair_active(bc, c)) active.emplace_back(p.id[bc.owner[c]], p.id[bc.partner[c]]);
       std::sort(active.begin(), active.end());
       const std::vector<Pair> ref = overlapping_pairs(before);
       std::vector<Pair> diff;
@@ -438,7 +469,7 @@ TEST_CASE("Verlet criterion: no contact is missed between rebuilds", "[neighbor]
       const BallWallContacts& wc = sim.wall_contacts();
       std::vector<Pair> wactive;
       for (std::uint32_t c = 0; c < wc.size(); ++c)
-        if (wc.result[c].overlap >= 0.0) wactive.emplace_back(p.id[wc.ball[c]], wc.wall[c]);
+        if (wall_active(wc, c)) wactive.emplace_back(p.id[wc.ball[c]], wc.wall[c]);
       std::sort(wactive.begin(), wactive.end());
       const std::vector<Pair> wref = overlapping_wall_pairs(before);
       diff.clear();
@@ -460,6 +491,58 @@ TEST_CASE("Verlet criterion: no contact is missed between rebuilds", "[neighbor]
     CHECK(wall_steps > 500);
     CHECK(sim.rebuild_count() > 5);
     CHECK(sim.rebuild_count() < steps / 2);
+  }
+}
+
+TEST_CASE("Verlet criterion: head-on approach across a gap just wider than the skin", "[neighbor]") {
+  // Two balls (and a ball and a wall) start 1.01 skin apart, outside each other's list, and close in at
+  // the same speed. Each covers only half the gap before they touch, so the list must be rebuilt once a
+  // ball has moved more than skin/2; a criterion any looser misses the contact.
+  const double r = 1.0e-3, skin = 0.1 * r, dt = 1.0e-5, v = skin / 40.0 / dt;
+  for (std::uint32_t reorder : {0u, 1u}) {
+    INFO("reorder_interval " << reorder);
+    ParticleStore store;
+    store.add({0.0, 0.0, 0.0}, r, kDensity);
+    store.add({2.0 * r + 1.01 * skin, 0.0, 0.0}, r, kDensity);
+    store.add({0.0, 10.0 * r, 0.0}, r, kDensity);  // approaches the wall y = 10 r + r + 1.01 skin
+    store.vx[0] = v;
+    store.vx[1] = -v;
+    store.vy[2] = v;
+    MaterialTable mat;
+    MaterialPair m;
+    m.kn = 1.0e3;
+    m.ks = 1.0e2;
+    mat.ball_ball = {m};
+    mat.ball_wall = {m};
+    SimulationSettings set;
+    set.timestep = dt;
+    set.local_damping = 0.0;
+    set.skin = skin;
+    set.reorder_interval = reorder;
+    Simulation sim(std::move(store), mat, set);
+    sim.add_plane({0.0, 11.0 * r + 1.01 * skin, 0.0}, {0.0, -1.0, 0.0}, {0.0, -v, 0.0});
+    std::size_t missed = 0, wall_missed = 0, touching_steps = 0, wall_touching_steps = 0;
+    for (int s = 0; s < 60; ++s) {
+      const Snapshot before = snapshot(sim);
+      sim.step();
+      const ParticleStore& p = sim.particles();
+      const std::vector<Pair> ref = overlapping_pairs(before);
+      std::size_t active = 0;
+      for (std::uint32_t c = 0; c < sim.ball_contacts().size(); ++c) active += pair_active(sim.ball_contacts(), c);
+      touching_steps += ref.size();
+      missed += ref.size() - std::min(ref.size(), active);
+      const std::vector<Pair> wref = overlapping_wall_pairs(before);
+      std::size_t wactive = 0;
+      for (std::uint32_t c = 0; c < sim.wall_contacts().size(); ++c) {
+        wactive += wall_active(sim.wall_contacts(), c) && p.id[sim.wall_contacts().ball[c]] == 2;
+      }
+      wall_touching_steps += wref.size();
+      wall_missed += wref.size() - std::min(wref.size(), wactive);
+    }
+    CHECK(touching_steps > 0);
+    CHECK(wall_touching_steps > 0);
+    CHECK(missed == 0);
+    CHECK(wall_missed == 0);
   }
 }
 
@@ -517,7 +600,7 @@ std::map<Key, ContactHistory> pair_history_by_id(const Simulation& sim) {
   std::map<Key, ContactHistory> out;
   const ParticleStore& p = sim.particles();
   const BallBallContacts& c = sim.ball_contacts();
-  for (std::uint32_t k = 0; k < c.size(); ++k) out[{p.id[c.owner[k]], p.id[c.partner[k]]}] = c.history[k];
+  for (std::uint32_t k = 0; k < c.size(); ++k) out[{p.id[c.owner[k]], p.id[c.partner[k]]}] = pair_history(c, k);
   return out;
 }
 
@@ -525,7 +608,7 @@ std::map<Key, ContactHistory> wall_history_by_id(const Simulation& sim) {
   std::map<Key, ContactHistory> out;
   const ParticleStore& p = sim.particles();
   const BallWallContacts& c = sim.wall_contacts();
-  for (std::uint32_t k = 0; k < c.size(); ++k) out[{p.id[c.ball[k]], c.wall[k]}] = c.history[k];
+  for (std::uint32_t k = 0; k < c.size(); ++k) out[{p.id[c.ball[k]], c.wall[k]}] = wall_history(c, k);
   return out;
 }
 
@@ -563,7 +646,7 @@ void check_ids_consistent(const ParticleStore& p, const std::vector<double>& rad
 
 }  // namespace
 
-TEST_CASE("contact history survives a forced rebuild with reordering; ids stay stable", "[neighbor]") {
+TEST_CASE("contact history survives a forced rebuild with reordering and ids stay stable", "[neighbor]") {
   for (const auto& [skin_factor, wait] : {std::pair<double, std::uint32_t>{0.3, 55}, {0.5, 80}, {1.0, 120}}) {
     INFO("skin " << skin_factor << " R");
     Simulation a = make_packing(7, skin_factor);
@@ -627,7 +710,7 @@ TEST_CASE("contact history survives a forced rebuild with reordering; ids stay s
   }
 }
 
-TEST_CASE("carry_history merges keyed rows: surviving, new and removed contacts", "[neighbor]") {
+TEST_CASE("carry_history merges keyed rows: surviving and new and removed contacts", "[neighbor]") {
   auto h = [](double v) {
     ContactHistory c;
     c.shear_force = {v, -v, 0.5 * v};
@@ -639,7 +722,6 @@ TEST_CASE("carry_history merges keyed rows: surviving, new and removed contacts"
   const std::vector<std::uint32_t> old_key = {1, 3, 5, 2, 7, 0, 9, 4};
   std::vector<ContactHistory> old_hist;
   for (std::uint32_t k = 0; k < old_key.size(); ++k) old_hist.push_back(h(10.0 * (k + 1)));
-  const KeyedRows old_rows{old_begin.data(), old_key.data(), old_hist.data()};
 
   SECTION("same row order") {
     // New rows: row0 {0, 3, 4, 5, 6} (3, 5 survive; 0, 4, 6 new; 1 removed)
@@ -650,7 +732,7 @@ TEST_CASE("carry_history merges keyed rows: surviving, new and removed contacts"
     const std::vector<std::uint32_t> nb = {0, 5, 6, 6, 7, 10};
     const std::vector<std::uint32_t> nk = {0, 3, 4, 5, 6, 8, 9, 1, 4, 11};
     std::vector<ContactHistory> out(nk.size(), h(-99.0));  // garbage that must be overwritten
-    carry_history(5, nb.data(), nk.data(), nullptr, old_rows, out.data());
+    run_carry_history(5, nb, nk, nullptr, old_begin, old_key, old_hist, out);
     const std::vector<ContactHistory> expect = {ContactHistory{}, h(20), ContactHistory{}, h(30), ContactHistory{},
                                                 ContactHistory{}, h(70), ContactHistory{}, h(80), ContactHistory{}};
     for (std::size_t k = 0; k < nk.size(); ++k) {
@@ -667,7 +749,7 @@ TEST_CASE("carry_history merges keyed rows: surviving, new and removed contacts"
     const std::vector<std::uint32_t> nb = {0, 2, 5, 5, 6, 7};
     const std::vector<std::uint32_t> nk = {0, 9, 1, 5, 6, 7, 3};
     std::vector<ContactHistory> out(nk.size(), h(-99.0));
-    carry_history(5, nb.data(), nk.data(), old_row_of.data(), old_rows, out.data());
+    run_carry_history(5, nb, nk, old_row_of.data(), old_begin, old_key, old_hist, out);
     const std::vector<ContactHistory> expect = {h(60), h(70), h(10), h(30), ContactHistory{}, h(50), ContactHistory{}};
     for (std::size_t k = 0; k < nk.size(); ++k) {
       INFO("new contact " << k << " key " << nk[k]);
@@ -698,7 +780,7 @@ TEST_CASE("carry_history merges keyed rows: surviving, new and removed contacts"
       nb.push_back(static_cast<std::uint32_t>(nk.size()));
     }
     std::vector<ContactHistory> out(nk.size(), h(-1.0));
-    carry_history(rows, nb.data(), nk.data(), nullptr, KeyedRows{ob.data(), ok.data(), oh.data()}, out.data());
+    run_carry_history(rows, nb, nk, nullptr, ob, ok, oh, out);
     std::size_t bad = 0;
     for (std::size_t k = 0; k < out.size(); ++k)
       if (!same(out[k], expect[k])) ++bad;

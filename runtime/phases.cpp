@@ -1,0 +1,85 @@
+#include "runtime/phases.hpp"
+
+#include <algorithm>
+
+#include "kernels/contact_passes.hpp"
+#include "runtime/parallel.hpp"
+
+namespace grainlab {
+
+namespace {
+
+// One clone per instruction set: the kernel is inlined into each and vectorised for it.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define GRAINLAB_SIMD_CLONES __attribute__((target_clones("avx2", "default"), flatten))
+#else
+#define GRAINLAB_SIMD_CLONES __attribute__((flatten))
+#endif
+
+
+GRAINLAB_SIMD_CLONES void pass_single(const ParticleView& p, const PairListView& l, const MaterialTableView& m,
+                                      const HistoryView& h, const PairResultView& r, double dt, std::uint32_t b,
+                                      std::uint32_t e) {
+  ball_ball_force_pass<true, false>(p, l, m, h, r, dt, b, e);
+}
+GRAINLAB_SIMD_CLONES void pass_single_dashpots(const ParticleView& p, const PairListView& l, const MaterialTableView& m,
+                                               const HistoryView& h, const PairResultView& r, double dt,
+                                               std::uint32_t b, std::uint32_t e) {
+  ball_ball_force_pass<true, true>(p, l, m, h, r, dt, b, e);
+}
+GRAINLAB_SIMD_CLONES void pass_table(const ParticleView& p, const PairListView& l, const MaterialTableView& m,
+                                     const HistoryView& h, const PairResultView& r, double dt, std::uint32_t b,
+                                     std::uint32_t e) {
+  ball_ball_force_pass<false, false>(p, l, m, h, r, dt, b, e);
+}
+GRAINLAB_SIMD_CLONES void pass_table_dashpots(const ParticleView& p, const PairListView& l, const MaterialTableView& m,
+                                              const HistoryView& h, const PairResultView& r, double dt,
+                                              std::uint32_t b, std::uint32_t e) {
+  ball_ball_force_pass<false, true>(p, l, m, h, r, dt, b, e);
+}
+
+}  // namespace
+
+void compute_ball_ball_forces(const ParticleView& p, const MaterialTableView& mat, bool with_dashpots,
+                              BallBallContacts& contacts, double dt) {
+  const bool single = mat.ball_materials == 1;
+  auto* pass = single ? (with_dashpots ? pass_single_dashpots : pass_single)
+                      : (with_dashpots ? pass_table_dashpots : pass_table);
+  const PairListView pairs = contacts.pairs();
+  const HistoryView history = contacts.history.view();
+  const PairResultView result = contacts.results();
+  parallel_for_blocks(
+      contacts.size(),
+      [&](std::size_t b, std::size_t e) {
+        pass(p, pairs, mat, history, result, dt, static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e));
+      },
+      4 * kBlock);
+}
+
+void compute_ball_plane_forces(const ParticleView& p, const std::vector<PlaneWall>& planes,
+                               const MaterialTableView& mat, BallWallContacts& contacts, double dt) {
+  const WallListView list = contacts.view();
+  const HistoryView history = contacts.history.view();
+  WallContactResult* result = contacts.result.data();
+  parallel_for_blocks(contacts.size(), [&](std::size_t b, std::size_t e) {
+    ball_plane_force_pass(p, list, planes.data(), mat, history, result, dt, static_cast<std::uint32_t>(b),
+                          static_cast<std::uint32_t>(e));
+  });
+}
+
+double integrate_balls(const ParticleView& p, const BallBallContacts& pairs, const BallWallContacts& walls,
+                       const IntegrationParams& params) {
+  const PairListView pl = pairs.pairs();
+  const PartnerListView pr = pairs.partners();
+  const PairResultView res = pairs.results();
+  const WallListView wl = walls.view();
+  return deterministic_reduce(
+      p.count, 0.0,
+      [&](std::size_t b, std::size_t e) {
+        return gather_and_integrate(p, pl, pr, res, wl, walls.result.data(), params, static_cast<std::uint32_t>(b),
+                                    static_cast<std::uint32_t>(e));
+      },
+      [](double a, double b) { return std::max(a, b); }, kBlock);
+}
+
+}  // namespace grainlab

@@ -1,0 +1,26 @@
+#pragma once
+/// @file phases.hpp
+/// @brief The parallel phases of one cycle, each a kernel driven over index blocks. Simulation::step()
+/// calls them in the order of physics.md §2.1; benchmarks call them one by one.
+#include <vector>
+
+#include "kernels/integrate.hpp"
+#include "runtime/contact_store.hpp"
+
+namespace grainlab {
+
+/// Ball–ball contact forces for every candidate pair ("contact.forces"). Vectorised; on x86-64 an AVX2
+/// clone is chosen at load time where the CPU has it (same IEEE operations, no FMA: identical results).
+void compute_ball_ball_forces(const ParticleView& p, const MaterialTableView& mat, bool with_dashpots,
+                              BallBallContacts& contacts, double dt);
+
+/// Ball–plane contact forces for every wall candidate ("contact.walls").
+void compute_ball_plane_forces(const ParticleView& p, const std::vector<PlaneWall>& planes,
+                               const MaterialTableView& mat, BallWallContacts& contacts, double dt);
+
+/// Gather + damping + leap-frog update of every ball ("integrate"); returns the largest squared
+/// displacement since the last neighbour build, m².
+double integrate_balls(const ParticleView& p, const BallBallContacts& pairs, const BallWallContacts& walls,
+                       const IntegrationParams& params);
+
+}  // namespace grainlab
