@@ -31,6 +31,7 @@ BodyStiffness self_contact_stiffness(const ParticleView& p, const MaterialTableV
 Simulation::Simulation(ParticleStore particles, MaterialTable materials, SimulationSettings settings)
     : particles_(std::move(particles)), materials_(std::move(materials)), settings_(settings) {
   if (!(settings_.skin > 0.0)) throw std::invalid_argument("Simulation: neighbour skin must be > 0 m");
+  if (particles_.size() == 0) throw std::invalid_argument("Simulation: needs at least one particle");
   if (materials_.ball_ball.size() != std::size_t(materials_.ball_materials) * materials_.ball_materials ||
       materials_.ball_wall.size() != std::size_t(materials_.ball_materials) * materials_.wall_materials)
     throw std::invalid_argument("Simulation: material table sizes do not match the material counts");
@@ -72,6 +73,10 @@ void Simulation::rebuild_neighbors() {
       for (std::size_t c = b; c < e; ++c) old_pair_key[c] = id[pairs_.partner[c]];
     });
   }
+  // Per-step results are recomputed after the rebuild: release them first to keep the peak memory low.
+  for (auto& r : pairs_.result) std::vector<double>().swap(r);
+  std::vector<double>().swap(pairs_.overlap);
+  std::vector<WallContactResult>().swap(wall_pairs_.result);
   std::vector<std::uint32_t> old_pair_rows = std::move(pairs_.row_begin);
   HistoryColumns old_pair_history = std::move(pairs_.history);
   std::vector<std::uint32_t> old_wall_rows = std::move(wall_pairs_.row_begin);

@@ -76,7 +76,9 @@ class Simulation {
   /// Estimate of the stable timestep from the current contacts (f_s · min_b Δt_b, physics.md §2.3).
   double critical_timestep_estimate() const;
 
-  /// FNV-1a hash of the full dynamic state in id order (positions, velocities, spins, contact history).
+  /// FNV-1a hash of the full dynamic state: particles in id order (positions, velocities, spins), then the
+  /// contact lists in list order (keys and history). Equal for any thread count; the list order depends
+  /// on the skin and the reorder schedule, so compare across those with tolerances, not hashes.
   std::uint64_t state_hash() const;
 
  private:

@@ -647,44 +647,37 @@ void check_ids_consistent(const ParticleStore& p, const std::vector<double>& rad
 }  // namespace
 
 TEST_CASE("contact history survives a forced rebuild with reordering and ids stay stable", "[neighbor]") {
-  for (const auto& [skin_factor, wait] : {std::pair<double, std::uint32_t>{0.3, 55}, {0.5, 80}, {1.0, 120}}) {
+  for (double skin_factor : {0.1, 0.3, 1.0}) {
     INFO("skin " << skin_factor << " R");
     Simulation a = make_packing(7, skin_factor);
-    Simulation b = make_packing(7, skin_factor);
     std::vector<double> radius_by_id(a.particles().size());
     for (std::uint32_t i = 0; i < a.particles().size(); ++i) radius_by_id[a.particles().id[i]] = a.particles().radius[i];
     a.run(300);
-    b.run(300);
-    REQUIRE(a.state_hash() == b.state_hash());
 
-    // Force the rebuild of b at a step where a does not rebuild by itself, and long enough after a's last
-    // rebuild that the compression has moved balls across cell faces (so that the permutation into cell
-    // order is not the identity). The walls (0.5 m/s) trigger a rebuild every ~60 (skin 0.3 R) or ~200
-    // (skin R) steps.
-    bool tested = false;
-    std::uint32_t since_rebuild = 0;
-    for (int attempt = 0; attempt < 1000 && !tested; ++attempt) {
-      const std::uint64_t a_rebuilds = a.rebuild_count();
-      a.step();
-      if (a.rebuild_count() != a_rebuilds || since_rebuild < wait) {  // keep both in lock step, try later
-        since_rebuild = a.rebuild_count() != a_rebuilds ? 0 : since_rebuild + 1;
-        b.step();
-        continue;
-      }
-      tested = true;
-      INFO("forced rebuild at step " << b.step_count() + 1 << ", " << since_rebuild << " steps after the last one");
+    // At each step, b = a copy of a whose list is rebuilt (and, reorder_interval = 1, permuted into cell
+    // order) by force. Steps where a rebuilds by itself, or where the permutation is the identity (no ball
+    // changed cell since a's last rebuild), teach nothing and are skipped.
+    int tested = 0, skipped_identity = 0;
+    for (int attempt = 0; attempt < 600 && tested < 3; ++attempt) {
+      Simulation b = a;
+      REQUIRE(b.state_hash() == a.state_hash());
       const std::vector<std::uint32_t> order_before = b.particles().id;
-      const auto loaded_before = pair_history_by_id(b);
       std::size_t loaded = 0;
-      for (const auto& kv : loaded_before)
+      for (const auto& kv : pair_history_by_id(b))
         if (norm2(kv.second.shear_force) > 0.0) ++loaded;
-      const std::uint64_t b_rebuilds = b.rebuild_count();
+      const std::uint64_t rebuilds = a.rebuild_count();
+      a.step();
+      if (a.rebuild_count() != rebuilds) continue;
       b.invalidate_neighbors();
       b.step();
-      REQUIRE(b.rebuild_count() == b_rebuilds + 1);
-      const bool permuted = b.particles().id != order_before;
-      CHECK(permuted);     // the rebuild really permuted the balls
-      CHECK(loaded > 50);  // and there was shear history to carry
+      REQUIRE(b.rebuild_count() == rebuilds + 1);
+      if (b.particles().id == order_before) {
+        ++skipped_identity;
+        continue;
+      }
+      ++tested;
+      INFO("forced rebuild at step " << b.step_count());
+      CHECK(loaded > 50);  // there was shear history to carry
 
       // The contact update of this step only reads the pair's own state and the carried history, so the
       // history after it must be bitwise the same whether or not the list was rebuilt and reordered.
@@ -692,7 +685,7 @@ TEST_CASE("contact history survives a forced rebuild with reordering and ids sta
       CHECK(history_differences(wall_history_by_id(a), wall_history_by_id(b)) == 0);
       check_ids_consistent(b.particles(), radius_by_id);
 
-      // Same balls at the same places (gather order differs, so to rounding only).
+      // Same balls at the same places (the gather order differs, so to rounding only).
       const ParticleStore& pa = a.particles();
       const ParticleStore& pb = b.particles();
       double worst = 0.0;
@@ -701,12 +694,13 @@ TEST_CASE("contact history survives a forced rebuild with reordering and ids sta
         worst = std::max({worst, std::fabs(pa.x[ia] - pb.x[ib]), std::fabs(pa.y[ia] - pb.y[ib]), std::fabs(pa.z[ia] - pb.z[ib])});
       }
       CHECK(worst <= 1e-15);
+
+      // And the reordered copy goes on like the original.
+      b.run(20);
+      check_ids_consistent(b.particles(), radius_by_id);
     }
-    REQUIRE(tested);
-    // And the physics goes on: both runs stay close for a while more.
-    a.run(50);
-    b.run(50);
-    check_ids_consistent(b.particles(), radius_by_id);
+    INFO("steps skipped because the permutation was the identity: " << skipped_identity);
+    REQUIRE(tested > 0);
   }
 }
 
