@@ -155,7 +155,7 @@ inline void ball_ball_pass_all(const ParticleView& pv, const MaterialTableView& 
 
 inline void ball_plane_pass_all(const ParticleView& pv, const MaterialTableView& mat,
                                 const std::vector<PlaneWall>& planes, BallWallContacts& wc, double dt) {
-  compute_ball_plane_forces(pv, planes, mat, wc, dt);
+  compute_ball_plane_forces(pv, planes, mat, false, wc, dt);
 }
 
 inline double gather_integrate_all(const ParticleView& pv, const BallBallContacts& bc, const BallWallContacts& wc,

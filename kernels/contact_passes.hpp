@@ -81,37 +81,65 @@ inline void ball_ball_force_pass(const ParticleView& p, const PairListView& pair
       r.moment_on_partner[0], r.moment_on_partner[1], r.moment_on_partner[2], r.overlap, dt, begin, end);
 }
 
-/// Ball–plane force pass for wall contacts [begin, end) (physics.md §3.3, §3.6): the same contact law
-/// with the wall as piece 2 (arm2 = 0, no spin; a plane only translates, so its normal never tilts).
-inline void ball_plane_force_pass(const ParticleView& p, const WallListView& walls, const PlaneWall* planes,
-                                  const MaterialTableView& mat, const HistoryView& history, WallContactResult* result,
-                                  double dt, std::uint32_t begin, std::uint32_t end) {
+/// The loop of ball_plane_force_pass; written columns are restrict-qualified parameters (see
+/// ball_ball_force_loop), so it vectorises across wall contacts.
+template <bool WithDashpots>
+inline void ball_plane_force_loop(const ParticleView& p, const WallListView& walls, const PlaneWall* planes,
+                                  const MaterialTableView& mat, double* __restrict__ h0, double* __restrict__ h1,
+                                  double* __restrict__ h2, double* __restrict__ h3, double* __restrict__ h4,
+                                  double* __restrict__ h5, double* __restrict__ fx, double* __restrict__ fy,
+                                  double* __restrict__ fz, double* __restrict__ mx, double* __restrict__ my,
+                                  double* __restrict__ mz, double* __restrict__ qx, double* __restrict__ qy,
+                                  double* __restrict__ qz, double* __restrict__ overlap_out,
+                                  double* __restrict__ kn_out, double dt, std::uint32_t begin, std::uint32_t end) {
+  const std::uint32_t* __restrict__ ball = walls.ball;
+  const std::uint32_t* __restrict__ wall = walls.wall;
+  const double* __restrict__ radius = p.radius;
+  const double* __restrict__ inv_mass = p.inv_mass;
+  const std::uint32_t* __restrict__ material = p.material;
   for (std::uint32_t c = begin; c < end; ++c) {
-    const std::uint32_t b = walls.ball[c];
-    const PlaneWall& w = planes[walls.wall[c]];
+    const std::uint32_t b = ball[c];
+    const PlaneWall& w = planes[wall[c]];
     const Vec3 xb = position(p, b);
-    const double r = p.radius[b];
-    const double s = dot(xb - w.point, w.normal);
-    const double overlap = r - s;
-    if (overlap < 0.0) {
-      store_history(history, c, ContactHistory{});
-      result[c] = WallContactResult{};
-      continue;
-    }
+    const double r = radius[b];
+    const double overlap = r - dot(xb - w.point, w.normal);
+    const bool active = overlap >= 0.0;
     const Vec3 n = -w.normal;
     const ContactGeometry g{n, overlap, r - 0.5 * overlap, 0.0};
-    const RollingLinearParams params =
-        resolve_ball_wall(mat.ball_wall[p.material[b] * mat.wall_materials + w.material], r, p.inv_mass[b]);
+    const RollingLinearParams params = resolve_ball_wall<WithDashpots>(
+        mat.ball_wall[material[b] * mat.wall_materials + w.material], r, inv_mass[b]);
     const Vec3 vb = velocity(p, b), wb = spin(p, b);
-    ContactHistory h = load_history(history, c);
+    ContactHistory h{{h0[c], h1[c], h2[c]}, {h3[c], h4[c], h5[c]}};
     const Vec3 rotation = frame_rotation(n, Vec3{}, 0.5 * dt * dot(wb, n));
     transport_to_contact_plane(h.shear_force, n, rotation);
     transport_to_contact_plane(h.rolling_moment, n, rotation);
-    const ContactForces f =
-        rolling_linear_update(params, g, contact_relative_velocity(g, vb, wb, w.velocity, Vec3{}), -wb, h, dt);
-    store_history(history, c, h);
-    result[c] = WallContactResult{f.force_on_2, f.moment_on_1, xb + g.arm1 * n, overlap, params.kn};
+    const ContactForces f = rolling_linear_update<WithDashpots>(
+        params, g, contact_relative_velocity(g, vb, wb, w.velocity, Vec3{}), -wb, h, dt);
+    const double keep = active ? 1.0 : 0.0;  // open contacts: zero history and results
+    const Vec3 q = xb + g.arm1 * n;
+    h0[c] = keep * h.shear_force.x; h1[c] = keep * h.shear_force.y; h2[c] = keep * h.shear_force.z;
+    h3[c] = keep * h.rolling_moment.x; h4[c] = keep * h.rolling_moment.y; h5[c] = keep * h.rolling_moment.z;
+    fx[c] = keep * f.force_on_2.x; fy[c] = keep * f.force_on_2.y; fz[c] = keep * f.force_on_2.z;
+    mx[c] = keep * f.moment_on_1.x; my[c] = keep * f.moment_on_1.y; mz[c] = keep * f.moment_on_1.z;
+    qx[c] = q.x; qy[c] = q.y; qz[c] = q.z;
+    overlap_out[c] = active ? overlap : -1.0;
+    kn_out[c] = keep * params.kn;
   }
+}
+
+/// Ball–plane force pass for wall contacts [begin, end) (physics.md §3.3, §3.6): the same contact law
+/// with the wall as piece 2 (arm2 = 0, no spin; a plane only translates, so its normal never tilts).
+template <bool WithDashpots>
+inline void ball_plane_force_pass(const ParticleView& p, const WallListView& walls, const PlaneWall* planes,
+                                  const MaterialTableView& mat, const HistoryView& history,
+                                  const WallResultView& result, double dt, std::uint32_t begin, std::uint32_t end) {
+  const HistoryView& h = history;
+  const WallResultView& r = result;
+  ball_plane_force_loop<WithDashpots>(p, walls, planes, mat, h.column[0], h.column[1], h.column[2], h.column[3],
+                                      h.column[4], h.column[5], r.force_on_wall[0], r.force_on_wall[1],
+                                      r.force_on_wall[2], r.moment_on_ball[0], r.moment_on_ball[1],
+                                      r.moment_on_ball[2], r.contact_point[0], r.contact_point[1],
+                                      r.contact_point[2], r.overlap, r.kn, dt, begin, end);
 }
 
 }  // namespace grainlab

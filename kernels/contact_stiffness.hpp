@@ -53,24 +53,23 @@ inline RollingLinearParams resolve_ball_ball(const MaterialPair& m, double r1, d
 }
 
 /// Ball–wall: the wall has no radius, so r̄ = L = R and kn = π E* R; R̄ = R; m_c = m_ball.
+template <bool WithDashpots = true>
 inline RollingLinearParams resolve_ball_wall(const MaterialPair& m, double r, double inv_mass) {
   RollingLinearParams p;
   p.rolling_radius = r;
-  if (m.emod > 0.0) {
-    p.kn = kPi * m.emod * r;
-    p.ks = p.kn / m.kratio;
-  } else {
-    p.kn = m.kn;
-    p.ks = m.ks;
-  }
+  const double kn_deformability = kPi * m.emod * r;
+  p.kn = m.emod > 0.0 ? kn_deformability : m.kn;
+  p.ks = m.emod > 0.0 ? kn_deformability / m.kratio : m.ks;
   p.friction = m.friction;
   p.rolling_friction = m.rolling_friction;
   p.kr = p.ks * r * r;
   p.dashpot_mode = m.dashpot_mode;
-  if (m.normal_damping_ratio > 0.0 || m.shear_damping_ratio > 0.0) {
+  if constexpr (WithDashpots) {
     const double mass = 1.0 / inv_mass;
     p.normal_dashpot = 2.0 * m.normal_damping_ratio * std::sqrt(mass * p.kn);
     p.shear_dashpot = 2.0 * m.shear_damping_ratio * std::sqrt(mass * p.ks);
+  } else {
+    (void)inv_mass;
   }
   return p;
 }

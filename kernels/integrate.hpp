@@ -25,7 +25,7 @@ struct BodyLoad {
 template <bool WithMagnitudes = true>
 inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, const PartnerListView& partners,
                                  const PairResultView& pair, const WallListView& walls,
-                                 const WallContactResult* wall_result) {
+                                 const WallResultView& wall) {
   BodyLoad load;
   for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
     const Vec3 f = column3(pair.force, c);
@@ -47,18 +47,19 @@ inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, con
     }
   }
   for (std::uint32_t c = walls.row_begin[i]; c < walls.row_begin[i + 1]; ++c) {
-    const WallContactResult& r = wall_result[c];
-    load.force -= r.force_on_wall;
-    load.moment += r.moment_on_ball;
+    const Vec3 f = column3(wall.force_on_wall, c);
+    load.force -= f;
+    load.moment += column3(wall.moment_on_ball, c);
     if constexpr (WithMagnitudes) {
-      load.force_magnitudes += norm(r.force_on_wall);
-      load.wall_contacts += r.overlap >= 0.0;
+      load.force_magnitudes += norm(f);
+      load.wall_contacts += wall.overlap[c] >= 0.0;
     }
   }
   return load;
 }
 
-inline double sign_or_zero(double v) { return v > 0.0 ? 1.0 : (v < 0.0 ? -1.0 : 0.0); }
+/// sign(v) with sign(0) = 0, branch-free.
+inline double sign_or_zero(double v) { return static_cast<double>((v > 0.0) - (v < 0.0)); }
 
 /// Cundall's local damping per degree of freedom: F_k − α |F_k| sign(v_k) (physics.md §2.2).
 inline Vec3 locally_damped(const Vec3& f, const Vec3& v, double alpha) {
@@ -76,11 +77,11 @@ struct IntegrationParams {
 /// Returns the largest squared displacement since the last neighbour build in the range (m²).
 inline double gather_and_integrate(const ParticleView& p, const PairListView& pairs, const PartnerListView& partners,
                                    const PairResultView& pair, const WallListView& walls,
-                                   const WallContactResult* wall_result, const IntegrationParams& ip,
+                                   const WallResultView& wall, const IntegrationParams& ip,
                                    std::uint32_t begin, std::uint32_t end) {
   double max_disp2 = 0.0;
   for (std::uint32_t i = begin; i < end; ++i) {
-    const BodyLoad load = gather_body_load<false>(i, pairs, partners, pair, walls, wall_result);
+    const BodyLoad load = gather_body_load<false>(i, pairs, partners, pair, walls, wall);
     const Vec3 force = load.force + p.mass[i] * ip.gravity;
     Vec3 v = velocity(p, i), w = spin(p, i);
     v += (ip.dt * p.inv_mass[i]) * locally_damped(force, v, ip.local_damping);

@@ -32,7 +32,7 @@ inline void add_contact_stiffness(BodyStiffness& s, const MaterialPair& m, const
 /// Stiffness of ball i over its active contacts (owner row, partner row, plane walls).
 inline BodyStiffness gather_body_stiffness(const ParticleView& p, std::uint32_t i, const PairListView& pairs,
                                            const PartnerListView& partners, const double* pair_overlap,
-                                           const WallListView& walls, const WallContactResult* wall_result,
+                                           const WallListView& walls, const double* wall_overlap,
                                            const PlaneWall* planes, const MaterialTableView& mat) {
   BodyStiffness s;
   const double ri = p.radius[i];
@@ -48,9 +48,9 @@ inline BodyStiffness gather_body_stiffness(const ParticleView& p, std::uint32_t 
     add_pair(pairs.owner[c], pair_overlap[c]);
   }
   for (std::uint32_t c = walls.row_begin[i]; c < walls.row_begin[i + 1]; ++c) {
-    if (wall_result[c].overlap < 0.0) continue;
+    if (wall_overlap[c] < 0.0) continue;
     const MaterialPair& m = mat.ball_wall[p.material[i] * mat.wall_materials + planes[walls.wall[c]].material];
-    add_contact_stiffness(s, m, resolve_ball_wall(m, ri, p.inv_mass[i]), ri - 0.5 * wall_result[c].overlap);
+    add_contact_stiffness(s, m, resolve_ball_wall(m, ri, p.inv_mass[i]), ri - 0.5 * wall_overlap[c]);
   }
   return s;
 }

@@ -81,13 +81,15 @@ struct MaterialTableView {
   std::uint32_t wall_materials = 0;
 };
 
-/// Result of one ball–wall contact for the current step (the ball is piece 1, the wall piece 2).
-struct WallContactResult {
-  Vec3 force_on_wall;   ///< F_c, N
-  Vec3 moment_on_ball;  ///< N·m
-  Vec3 contact_point;   ///< x_c, m
-  double overlap = -1.0;
-  double kn = 0.0;      ///< normal stiffness of this contact, N/m (servo gain)
+/// Per-step results of the ball–wall contacts (structure of arrays; the ball is piece 1, the wall piece 2):
+/// force on the wall F_c (N), moment on the ball (N·m), contact point x_c (m), overlap (m, −1 if open) and
+/// the contact's normal stiffness kn (N/m, for servo gains).
+struct WallResultView {
+  double* force_on_wall[3] = {};
+  double* moment_on_ball[3] = {};
+  double* contact_point[3] = {};
+  double* overlap = nullptr;
+  double* kn = nullptr;
 };
 
 /// An infinite one-sided plane (physics.md §3.3); the normal points into the sample.

@@ -60,10 +60,26 @@ struct BallWallContacts {
   std::vector<std::uint32_t> ball;
   std::vector<std::uint32_t> wall;
   HistoryColumns history;
-  std::vector<WallContactResult> result;
+  /// force on the wall (3), moment on the ball (3), contact point (3), overlap (−1 when open), kn
+  std::array<std::vector<double>, 11> result;
 
   std::uint32_t size() const { return static_cast<std::uint32_t>(ball.size()); }
   WallListView view() const { return {row_begin.data(), ball.data(), wall.data()}; }
+  WallResultView results() const {
+    WallResultView v;
+    for (int k = 0; k < 3; ++k) {
+      v.force_on_wall[k] = const_cast<double*>(result[k].data());
+      v.moment_on_ball[k] = const_cast<double*>(result[3 + k].data());
+      v.contact_point[k] = const_cast<double*>(result[6 + k].data());
+    }
+    v.overlap = const_cast<double*>(result[9].data());
+    v.kn = const_cast<double*>(result[10].data());
+    return v;
+  }
+  bool active(std::uint32_t c) const { return result[9][c] >= 0.0; }
+  Vec3 force_on_wall(std::uint32_t c) const { return {result[0][c], result[1][c], result[2][c]}; }
+  /// Size the per-contact arrays after the rows changed (results zero, all contacts open).
+  void resize_per_contact();
 };
 
 /// Rows of an old contact list, sorted within each row by a stable key, as the history merge reads them.

@@ -38,6 +38,17 @@ GRAINLAB_SIMD_CLONES void pass_table_dashpots(const ParticleView& p, const PairL
   ball_ball_force_pass<false, true>(p, l, m, h, r, dt, b, e);
 }
 
+GRAINLAB_SIMD_CLONES void plane_pass(const ParticleView& p, const WallListView& l, const PlaneWall* planes,
+                                     const MaterialTableView& m, const HistoryView& h, const WallResultView& r,
+                                     double dt, std::uint32_t b, std::uint32_t e) {
+  ball_plane_force_pass<false>(p, l, planes, m, h, r, dt, b, e);
+}
+GRAINLAB_SIMD_CLONES void plane_pass_dashpots(const ParticleView& p, const WallListView& l, const PlaneWall* planes,
+                                              const MaterialTableView& m, const HistoryView& h,
+                                              const WallResultView& r, double dt, std::uint32_t b, std::uint32_t e) {
+  ball_plane_force_pass<true>(p, l, planes, m, h, r, dt, b, e);
+}
+
 }  // namespace
 
 void compute_ball_ball_forces(const ParticleView& p, const MaterialTableView& mat, bool with_dashpots,
@@ -57,13 +68,15 @@ void compute_ball_ball_forces(const ParticleView& p, const MaterialTableView& ma
 }
 
 void compute_ball_plane_forces(const ParticleView& p, const std::vector<PlaneWall>& planes,
-                               const MaterialTableView& mat, BallWallContacts& contacts, double dt) {
+                               const MaterialTableView& mat, bool with_dashpots, BallWallContacts& contacts,
+                               double dt) {
+  auto* pass = with_dashpots ? plane_pass_dashpots : plane_pass;
   const WallListView list = contacts.view();
   const HistoryView history = contacts.history.view();
-  WallContactResult* result = contacts.result.data();
+  const WallResultView result = contacts.results();
   parallel_for_blocks(contacts.size(), [&](std::size_t b, std::size_t e) {
-    ball_plane_force_pass(p, list, planes.data(), mat, history, result, dt, static_cast<std::uint32_t>(b),
-                          static_cast<std::uint32_t>(e));
+    pass(p, list, planes.data(), mat, history, result, dt, static_cast<std::uint32_t>(b),
+         static_cast<std::uint32_t>(e));
   });
 }
 
@@ -73,10 +86,11 @@ double integrate_balls(const ParticleView& p, const BallBallContacts& pairs, con
   const PartnerListView pr = pairs.partners();
   const PairResultView res = pairs.results();
   const WallListView wl = walls.view();
+  const WallResultView wres = walls.results();
   return deterministic_reduce(
       p.count, 0.0,
       [&](std::size_t b, std::size_t e) {
-        return gather_and_integrate(p, pl, pr, res, wl, walls.result.data(), params, static_cast<std::uint32_t>(b),
+        return gather_and_integrate(p, pl, pr, res, wl, wres, params, static_cast<std::uint32_t>(b),
                                     static_cast<std::uint32_t>(e));
       },
       [](double a, double b) { return std::max(a, b); }, kBlock);

@@ -16,7 +16,8 @@ void compute_ball_ball_forces(const ParticleView& p, const MaterialTableView& ma
 
 /// Ball–plane contact forces for every wall candidate ("contact.walls").
 void compute_ball_plane_forces(const ParticleView& p, const std::vector<PlaneWall>& planes,
-                               const MaterialTableView& mat, BallWallContacts& contacts, double dt);
+                               const MaterialTableView& mat, bool with_dashpots, BallWallContacts& contacts,
+                               double dt);
 
 /// Gather + damping + leap-frog update of every ball ("integrate"); returns the largest squared
 /// displacement since the last neighbour build, m².

@@ -76,7 +76,7 @@ void Simulation::rebuild_neighbors() {
   // Per-step results are recomputed after the rebuild: release them first to keep the peak memory low.
   for (auto& r : pairs_.result) std::vector<double>().swap(r);
   std::vector<double>().swap(pairs_.overlap);
-  std::vector<WallContactResult>().swap(wall_pairs_.result);
+  for (auto& r : wall_pairs_.result) std::vector<double>().swap(r);
   std::vector<std::uint32_t> old_pair_rows = std::move(pairs_.row_begin);
   HistoryColumns old_pair_history = std::move(pairs_.history);
   std::vector<std::uint32_t> old_wall_rows = std::move(wall_pairs_.row_begin);
@@ -110,11 +110,10 @@ void Simulation::rebuild_neighbors() {
   build_partner_rows(n, pairs_);
 
   build_plane_rows(pv, planes_, settings_.skin, wall_pairs_);
-  wall_pairs_.history.resize(wall_pairs_.size());
+  wall_pairs_.resize_per_contact();
   carry_history(n, wall_pairs_.row_begin.data(), wall_pairs_.wall.data(), old_row_of,
                 KeyedRows{old_wall_rows.data(), old_wall_key.data(), old_wall_history.view()},
                 wall_pairs_.history.view());
-  wall_pairs_.result.assign(wall_pairs_.size(), WallContactResult{});
   for (std::size_t w = 0; w < planes_.size(); ++w) wall_ref_points_[w] = planes_[w].point;
   ++rebuilds_;
   need_rebuild_ = false;
@@ -124,7 +123,7 @@ void Simulation::compute_contact_forces() {
   const ParticleView pv = particles_.view();
   const MaterialTableView mat = materials_.view();
   compute_ball_ball_forces(pv, mat, has_dashpots_, pairs_, dt_);
-  compute_ball_plane_forces(pv, planes_, mat, wall_pairs_, dt_);
+  compute_ball_plane_forces(pv, planes_, mat, has_dashpots_, wall_pairs_, dt_);
   forces_current_ = true;
 }
 
@@ -142,7 +141,7 @@ double Simulation::critical_timestep_estimate() const {
         for (std::size_t i = b; i < e; ++i) {
           const auto ii = static_cast<std::uint32_t>(i);
           const BodyStiffness s = gather_body_stiffness(pv, ii, pl, pr, pairs_.overlap.data(), wl,
-                                                        wall_pairs_.result.data(), planes_.data(), mat);
+                                                        wall_pairs_.result[9].data(), planes_.data(), mat);
           m = std::min(m, body_critical_timestep(pv.mass[i], particles_.moment_of_inertia(ii), s));
         }
         return m;
@@ -168,7 +167,7 @@ void Simulation::update_timestep_and_scaling() {
       for (std::size_t i = b; i < e; ++i) {
         const auto ii = static_cast<std::uint32_t>(i);
         const BodyStiffness s = gather_body_stiffness(pv, ii, pl, pr, pairs_.overlap.data(), wl,
-                                                      wall_pairs_.result.data(), planes_.data(), mat);
+                                                      wall_pairs_.result[9].data(), planes_.data(), mat);
         particles_.inv_mass[i] = 1.0 / std::max(pv.mass[i], s.translational * f);
         particles_.inv_inertia[i] = 1.0 / std::max(particles_.moment_of_inertia(ii), s.rotational * f);
       }
@@ -179,15 +178,16 @@ void Simulation::update_timestep_and_scaling() {
 void Simulation::sum_wall_loads() {
   for (WallLoad& l : wall_loads_) l = WallLoad{};
   // Serial and in list order: a few thousand contacts, and the sums feed servos, so the order is fixed.
+  const WallResultView r = wall_pairs_.results();
   for (std::uint32_t c = 0; c < wall_pairs_.size(); ++c) {
-    const WallContactResult& r = wall_pairs_.result[c];
-    if (r.overlap < 0.0) continue;
+    if (r.overlap[c] < 0.0) continue;
     const std::uint32_t w = wall_pairs_.wall[c];
     WallLoad& l = wall_loads_[w];
-    l.force += r.force_on_wall;
-    l.moment += cross(r.contact_point - planes_[w].point, r.force_on_wall);
+    const Vec3 f = column3(r.force_on_wall, c);
+    l.force += f;
+    l.moment += cross(column3(r.contact_point, c) - planes_[w].point, f);
     ++l.contacts;
-    l.normal_stiffness += r.kn;
+    l.normal_stiffness += r.kn[c];
   }
 }
 

@@ -201,6 +201,54 @@ TEST_CASE("a ball rolling on a plane with mu_r > 0 stops after s = 0.7 v0^2 / (m
 }
 
 // ---------------------------------------------------------------------------------------------------------
+// Engine-level shear at a wall (physics.md §9 (b)) with a neighbour rebuild every step.
+// ---------------------------------------------------------------------------------------------------------
+TEST_CASE("a plane sliding under a pressed ball: Fs = ks u up to mu P, then mu P, history kept across rebuilds",
+          "[physics][engine]") {
+  // The ball is held at overlap δ0 on a floor (state re-imposed before each step) while the floor moves
+  // along t̂ at speed V. Force on the wall (piece 2): F_c = −P ẑ + F_s, with P = kn δ0, kn = π E* R, and
+  // F_s = −min(ks V t, μ P) t̂ (it opposes the wall's motion relative to the ball). Moment on the ball:
+  // (x_c − x_b) × (−F_c) with x_c − x_b = −arm ẑ. A rebuild is requested every step: the stored shear force
+  // must survive it (if it were lost, |F_s| would stay at ks V Δt).
+  const double R = 1e-3, E = 1e6, d0 = 1e-6, dt = 1e-6, V = 0.01;
+  MaterialPair m;
+  m.emod = E;
+  m.kratio = 2.0;
+  m.friction = 0.3;
+  const double kn = kPi * E * R, ks = kn / m.kratio, P = kn * d0, mu = m.friction, arm = R - 0.5 * d0;
+  const double mass = sphere_mass(R), inertia = 0.4 * mass * R * R;
+  const Vec3 t = unit(Vec3{1.0, -2.0, 0.0});
+  const Vec3 x0{0.0, 0.0, R - d0}, zero{};
+  ParticleStore ps;
+  ps.add(x0, R, kRho);
+  SimulationSettings s;
+  s.timestep = dt;
+  s.local_damping = 0.0;
+  s.skin = 0.2 * R;
+  Simulation sim = make_sim(std::move(ps), m, m, s);
+  const std::uint32_t floor = sim.add_plane({0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, V * t);
+  const int steps = 150;  // slip after μ P/(ks V Δt) = 60 steps
+  bool slid = false;
+  for (int k = 1; k <= steps; ++k) {
+    set_state(sim, 0, &x0, &zero, &zero);
+    sim.invalidate_neighbors();
+    sim.step();
+    const double fs = std::min(ks * V * dt * k, mu * P);
+    slid = slid || ks * V * dt * k > mu * P;
+    const Vec3 fc_expected = -P * Vec3{0.0, 0.0, 1.0} - fs * t;
+    const WallLoad& wl = sim.wall_load(floor);
+    CHECK(wl.contacts == 1u);
+    CHECK(dist(wl.force, fc_expected) < 1e-9 * P);
+    // What the ball received, read back from its velocity and spin change.
+    CHECK(dist((mass / dt) * vel(sim, 0), -1.0 * fc_expected) < 1e-9 * P);
+    const Vec3 moment_expected = cr(Vec3{0.0, 0.0, -arm}, -1.0 * fc_expected);
+    CHECK(dist((inertia / dt) * spn(sim, 0), moment_expected) < 1e-9 * arm * mu * P);
+  }
+  CHECK(slid);
+  CHECK(sim.rebuild_count() >= static_cast<std::uint64_t>(steps));
+}
+
+// ---------------------------------------------------------------------------------------------------------
 // 8. Energy conservation with μ = μr = 0, no damping, no gravity (physics.md §9 (e)).
 // ---------------------------------------------------------------------------------------------------------
 //
@@ -282,14 +330,14 @@ SimulationSettings conservative(double dt, double R) {
 }  // namespace
 
 TEST_CASE("elastic collisions in a box of planes conserve KE + sum 1/2 kn delta^2", "[physics][engine]") {
-  // 8 balls in a 10 mm box, ~0.1 m/s in assorted directions, for 0.2 s: several tens of ball–ball and
-  // ball–wall collisions. ω_c Δt = 0.05 with ω_c = sqrt(kn_bw/m) = sqrt(kn_bb/(m/2)) (both equal here).
+  // 8 balls in a 10 mm box, ~0.1 m/s in assorted directions, for 0.3 s: several tens of ball–ball and
+  // ball–wall collisions. ω_c Δt = 0.03 with ω_c = sqrt(kn_bw/m) = sqrt(kn_bb/(m/2)) (both equal here).
   EnergyRig rig;
   const double L = 10e-3, R = rig.R;
   const double mass = sphere_mass(R);
   const double omega = std::sqrt(rig.kn_bw() / mass);
-  const double dt = 0.05 / omega;
-  const double t_end = 0.2;
+  const double dt = 0.03 / omega;
+  const double t_end = 0.3;
   ParticleStore ps;
   std::vector<Vec3> v0;
   for (int k = 0; k < 8; ++k) {
@@ -322,10 +370,10 @@ TEST_CASE("elastic collisions in a box of planes conserve KE + sum 1/2 kn delta^
   INFO("contact onsets " << onsets << ", worst error at contact-free instants " << worst_free
                          << ", worst error overall " << worst_all);
   CHECK(onsets >= 20);  // not vacuous: many collisions happened
-  // Per collision the leap-frog energy error is O((ω_c Δt)²) ≈ 2.5e-3 of the colliding energy, with a sign
-  // that depends on where the contact starts and ends within a step; the sum over the run stays far below
-  // (ω_c Δt)². A missing or doubled force, a lost wall reaction or a first-order integrator would give O(1)
-  // or O(ω_c Δt) errors instead.
+  // Per collision the leap-frog energy error is O((ω_c Δt)²) (≈ 2e-4 of the colliding energy here), with a
+  // sign that depends on where the contact opens and closes within a step, so the errors of successive
+  // collisions partly cancel; the total stays of order (ω_c Δt)² ≈ 1e-3. A missing or doubled force, a lost
+  // wall reaction or a first-order integrator would give O(1) or O(ω_c Δt) errors instead.
   CHECK(worst_free < 1e-3);
   CHECK(worst_all < 2.5e-3);
   // The balls are still in the box.

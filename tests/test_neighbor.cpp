@@ -33,7 +33,7 @@ constexpr double kDensity = 2650.0;
 ContactHistory pair_history(const BallBallContacts& c, std::uint32_t k) { return c.history.at(k); }
 ContactHistory wall_history(const BallWallContacts& c, std::uint32_t k) { return c.history.at(k); }
 bool pair_active(const BallBallContacts& c, std::uint32_t k) { return c.overlap[k] >= 0.0; }
-bool wall_active(const BallWallContacts& c, std::uint32_t k) { return c.result[k].overlap >= 0.0; }
+bool wall_active(const BallWallContacts& c, std::uint32_t k) { return c.active(k); }
 
 /// History columns for carry_history from a list of values, and back.
 HistoryColumns history_columns(const std::vector<ContactHistory>& v) {
