@@ -121,7 +121,8 @@ inline ContactForces rolling_linear_update(const RollingLinearParams& p, const C
   const Vec3 dtheta = dt * rel_spin;
   const Vec3 dtheta_bend = dtheta - dot(dtheta, n) * n;
   h.rolling_moment -= p.kr * dtheta_bend;
-  out.rolling_slip = limit_magnitude(h.rolling_moment, p.rolling_friction * p.rolling_radius * fn_spring);
+  out.rolling_slip =
+      limit_magnitude(h.rolling_moment, p.rolling_friction * p.rolling_radius * fn_spring) && p.rolling_friction > 0.0;
 
   // Dashpots (physics.md §1.2, modes 0–3) as selects, without branches.
   double fn_total = fn_spring;

@@ -57,7 +57,7 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
   mat.ball_wall = {read_material_pair(cfg, "contact.ball_wall", "linear")};
   const auto series_interval = static_cast<std::uint64_t>(cfg.integer("output.series_interval", 100, 1, 1000000000));
   const double progress_interval = cfg.number("output.progress_interval", 2.0, Range::positive(), "s");
-  const Packing packing = read_packing_text(packing_file);
+  Packing packing = read_packing_text(packing_file);
   double mean_radius = 0.0;
   for (double r : packing.radii) mean_radius += r;
   mean_radius /= static_cast<double>(packing.radii.size());
@@ -94,8 +94,10 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
   try {
     ParticleStore store;
     for (std::size_t k = 0; k < packing.radii.size(); ++k) store.add(packing.centres[k], packing.radii[k], density);
-    Simulation sim(std::move(store), mat, settings);
+    const auto n_particles = static_cast<double>(packing.radii.size());
     const double L = packing.box_edge;
+    packing = Packing{};  // the store holds the spheres now
+    Simulation sim(std::move(store), mat, settings);
     const Vec3 axes[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
     for (const Vec3& a : axes) {
       sim.add_plane(Vec3{}, a, wall_speed * a);          // lower face, normal into the box
@@ -134,7 +136,7 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
         std::fprintf(stderr, "[box] step %llu/%llu (%.1f %%)  %.0f steps/s  %.2e particle-steps/s  time left %.0f s\n",
                      static_cast<unsigned long long>(s + 1), static_cast<unsigned long long>(steps),
                      100.0 * static_cast<double>(s + 1) / static_cast<double>(steps), rate,
-                     rate * static_cast<double>(packing.radii.size()), static_cast<double>(steps - s - 1) / rate);
+                     rate * n_particles, static_cast<double>(steps - s - 1) / rate);
       }
     }
     timed_seconds = seconds_since(t_timed);
@@ -147,10 +149,10 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
         .set("simulated_time", sim.time())
         .set("timestep", sim.timestep())
         .set("neighbor_rebuilds", static_cast<std::int64_t>(sim.rebuild_count()))
-        .set("neighbor_pairs_per_particle", static_cast<double>(sim.ball_contacts().size()) / static_cast<double>(packing.radii.size()))
+        .set("neighbor_pairs_per_particle", static_cast<double>(sim.ball_contacts().size()) / n_particles)
         .set("wall_seconds", seconds_since(t_start))
         .set("timed_seconds", timed_seconds)
-        .set("particle_steps_per_second", static_cast<double>(packing.radii.size()) * timed_steps / timed_seconds)
+        .set("particle_steps_per_second", n_particles * timed_steps / timed_seconds)
         .set("peak_resident_bytes", static_cast<std::int64_t>(peak_resident_bytes()))
         .set("final_Z", d.coordination)
         .set("final_contacts_per_particle", d.contacts_per_particle)
@@ -159,7 +161,7 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
     write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
     std::fprintf(stderr, "[box] finished: %llu steps, %.3g particle-steps/s, Z = %.3f, run directory %s\n",
                  static_cast<unsigned long long>(sim.step_count()),
-                 static_cast<double>(packing.radii.size()) * timed_steps / timed_seconds, d.coordination,
+                 n_particles * timed_steps / timed_seconds, d.coordination,
                  opt.out_dir.c_str());
   } catch (const std::exception& e) {
     manifest.set("status", "failed").set("exit_reason", e.what()).set("wall_seconds", seconds_since(t_start));

@@ -4,14 +4,12 @@
 
 namespace grainlab {
 
-void BallBallContacts::resize_per_contact() {
-  history.resize(size());
+void BallBallContacts::resize_results() {
   for (auto& r : result) r.assign(size(), 0.0);
   overlap.assign(size(), -1.0);
 }
 
-void BallWallContacts::resize_per_contact() {
-  history.resize(size());
+void BallWallContacts::resize_results() {
   for (auto& r : result) r.assign(size(), 0.0);
   result[9].assign(size(), -1.0);
 }

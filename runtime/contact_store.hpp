@@ -50,8 +50,8 @@ struct BallBallContacts {
   bool active(std::uint32_t c) const { return overlap[c] >= 0.0; }
   /// Force of contact c on its partner (piece 2), N.
   Vec3 force_on_partner(std::uint32_t c) const { return {result[0][c], result[1][c], result[2][c]}; }
-  /// Size the per-contact arrays after the rows changed (results zero, all contacts open).
-  void resize_per_contact();
+  /// Size the per-step result arrays after the rows changed (results zero, all contacts open).
+  void resize_results();
 };
 
 /// Ball–wall candidates in CSR by ball, with history and per-step results.
@@ -78,8 +78,8 @@ struct BallWallContacts {
   }
   bool active(std::uint32_t c) const { return result[9][c] >= 0.0; }
   Vec3 force_on_wall(std::uint32_t c) const { return {result[0][c], result[1][c], result[2][c]}; }
-  /// Size the per-contact arrays after the rows changed (results zero, all contacts open).
-  void resize_per_contact();
+  /// Size the per-step result arrays after the rows changed (results zero, all contacts open).
+  void resize_results();
 };
 
 /// Rows of an old contact list, sorted within each row by a stable key, as the history merge reads them.

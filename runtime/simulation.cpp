@@ -104,16 +104,23 @@ void Simulation::rebuild_neighbors() {
   parallel_for_blocks(pairs_.size(), [&](std::size_t b, std::size_t e) {
     for (std::size_t c = b; c < e; ++c) new_pair_key[c] = pv.id[pairs_.partner[c]];
   });
-  pairs_.resize_per_contact();
+  pairs_.history.resize(pairs_.size());
   carry_history(n, pairs_.row_begin.data(), new_pair_key.data(), old_row_of,
                 KeyedRows{old_pair_rows.data(), old_pair_key.data(), old_pair_history.view()}, pairs_.history.view());
   build_partner_rows(n, pairs_);
 
   build_plane_rows(pv, planes_, settings_.skin, wall_pairs_);
-  wall_pairs_.resize_per_contact();
+  wall_pairs_.history.resize(wall_pairs_.size());
   carry_history(n, wall_pairs_.row_begin.data(), wall_pairs_.wall.data(), old_row_of,
                 KeyedRows{old_wall_rows.data(), old_wall_key.data(), old_wall_history.view()},
                 wall_pairs_.history.view());
+  // Old history and keys go before the new results are allocated: the peak memory holds one history only.
+  HistoryColumns().column.swap(old_pair_history.column);
+  HistoryColumns().column.swap(old_wall_history.column);
+  std::vector<std::uint32_t>().swap(old_pair_key);
+  std::vector<std::uint32_t>().swap(new_pair_key);
+  pairs_.resize_results();
+  wall_pairs_.resize_results();
   for (std::size_t w = 0; w < planes_.size(); ++w) wall_ref_points_[w] = planes_[w].point;
   ++rebuilds_;
   need_rebuild_ = false;
@@ -245,6 +252,7 @@ std::uint64_t Simulation::state_hash() const {
     f.add(p.id[wall_pairs_.ball[c]]);
     f.add(wall_pairs_.wall[c]);
     f.add(wall_pairs_.history.at(c).shear_force);
+    f.add(wall_pairs_.history.at(c).rolling_moment);
   }
   for (const PlaneWall& w : planes_) f.add(w.point);
   f.add(time_);

@@ -138,8 +138,9 @@ TEST_CASE("balls resting under gravity settle at delta = P/kn with kn = pi E* R/
 // ⇒ I a / R = −R m a − M ⇒ a = −M R / (I + m R²) = −μr g R² /(R² + I/m) = −μr g / 1.4.
 // The friction needed is |f| = m |a| = μr m g / 1.4 < μ m g for μ > μr/1.4 (no sliding).
 // Stopping distance from v0: s = v0² / (2 |a|) = 0.7 v0² / (μr g); stopping time t = 1.4 v0/(μr g).
-// (Without the rotational inertia one would get s = v0²/(2 μr g), 29 % shorter; with the friction force
-// ignored, 60 % shorter — both far outside the tolerance.)
+// (Without the rotational inertia one would get s = v0²/(2 μr g), 29 % shorter; from the rotation equation
+// alone, a = M R/I = 2.5 μr g, 71 % shorter; a factor 2 in R̄ or μr halves s — all far outside the 1 %
+// tolerance. The engine's lever arm R − δ/2 differs from R by δ/2R ≈ 1e-5, negligible here.)
 TEST_CASE("a ball rolling on a plane with mu_r > 0 stops after s = 0.7 v0^2 / (mu_r g)", "[physics][engine]") {
   const double R = 1e-3, E = 1e7, v0 = 0.05, mur = 0.1, mu = 0.5;
   MaterialPair bb;
@@ -246,6 +247,56 @@ TEST_CASE("a plane sliding under a pressed ball: Fs = ks u up to mu P, then mu P
   }
   CHECK(slid);
   CHECK(sim.rebuild_count() >= static_cast<std::uint64_t>(steps));
+}
+
+TEST_CASE("a ball drilling on a plane turns its stored shear force at half its spin (mean pair spin)",
+          "[physics][engine]") {
+  // physics.md §1.1: the contact frame turns about n by φ = ½ Δt (ω1 + ω2)·n per step; a plane has ω2 = 0,
+  // so a ball spinning at Ω about the floor normal turns the stored F_s by ½ Ω t (same sense as the spin),
+  // and keeps |F_s| (drilling moves the contact point along n × n = 0: no shear increment). This pins the
+  // specification's choice for walls (physics.md Q2); the sign of the twist is what a mistake would flip.
+  const double R = 1e-3, E = 1e6, d0 = 1e-6, dt = 1e-6, V = 0.01;
+  MaterialPair m;
+  m.emod = E;
+  m.kratio = 2.0;
+  m.friction = 0.3;
+  const double kn = kPi * E * R, ks = kn / m.kratio, P = kn * d0;
+  const Vec3 t{1.0, 0.0, 0.0}, zup{0.0, 0.0, 1.0};
+  const Vec3 x0{0.0, 0.0, R - d0}, zero{};
+  ParticleStore ps;
+  ps.add(x0, R, kRho);
+  SimulationSettings s;
+  s.timestep = dt;
+  s.local_damping = 0.0;
+  s.skin = 0.2 * R;
+  Simulation sim = make_sim(std::move(ps), m, m, s);
+  const std::uint32_t floor = sim.add_plane({0.0, 0.0, 0.0}, zup, V * t);
+  const int load_steps = 30;  // elastic: ks V Δt · 30 = 0.5 μ P
+  for (int k = 0; k < load_steps; ++k) {
+    set_state(sim, 0, &x0, &zero, &zero);
+    sim.step();
+  }
+  const Vec3 fs_loaded = sim.wall_load(floor).force + P * zup;  // shear part of the force on the wall
+  CHECK(dist(fs_loaded, (-ks * V * dt * load_steps) * t) < 1e-9 * P);
+  sim.set_wall_velocity(floor, zero);
+  const double Omega = 100.0;
+  const Vec3 w{0.0, 0.0, Omega};
+  const int spin_steps = 4000;  // the ball turns 0.4 rad, the frame 0.2 rad
+  double worst_norm = 0.0;
+  Vec3 fs{};
+  for (int k = 0; k < spin_steps; ++k) {
+    set_state(sim, 0, &x0, &zero, &w);
+    sim.step();
+    fs = sim.wall_load(floor).force + P * zup;
+    worst_norm = std::max(worst_norm, std::fabs(len(fs) / len(fs_loaded) - 1.0));
+  }
+  const double phi = 0.5 * Omega * dt * spin_steps;
+  const Vec3 fs_expected = rotate(fs_loaded, zup, phi);
+  INFO("Fs after drilling " << fs.x << " " << fs.y << " " << fs.z << ", expected " << fs_expected.x << " "
+                            << fs_expected.y << " " << fs_expected.z);
+  CHECK(worst_norm < 1e-11);
+  CHECK(dist(fs, fs_expected) < 1e-6 * len(fs_loaded));
+  CHECK(std::fabs(sim.wall_load(floor).force.z + P) < 1e-12 * P);
 }
 
 // ---------------------------------------------------------------------------------------------------------
