@@ -80,7 +80,19 @@ inline double gather_and_integrate(const ParticleView& p, const PairListView& pa
                                    const WallResultView& wall, const IntegrationParams& ip,
                                    std::uint32_t begin, std::uint32_t end) {
   double max_disp2 = 0.0;
+  constexpr std::uint32_t kAhead = 6;  // balls ahead whose partner-side results are fetched early
   for (std::uint32_t i = begin; i < end; ++i) {
+#if defined(__GNUC__)
+    // The partner rows point anywhere in a window of the contact arrays: start those loads early.
+    if (i + kAhead < end)
+      for (std::uint32_t k = partners.row_begin[i + kAhead]; k < partners.row_begin[i + kAhead + 1]; ++k) {
+        const std::uint32_t c = partners.contact[k];
+        for (int d = 0; d < 3; ++d) {
+          __builtin_prefetch(pair.force[d] + c);
+          __builtin_prefetch(pair.moment_on_partner[d] + c);
+        }
+      }
+#endif
     const BodyLoad load = gather_body_load<false>(i, pairs, partners, pair, walls, wall);
     const Vec3 force = load.force + p.mass[i] * ip.gravity;
     Vec3 v = velocity(p, i), w = spin(p, i);
