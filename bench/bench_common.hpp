@@ -158,10 +158,6 @@ inline void ball_plane_pass_all(const ParticleView& pv, const MaterialTableView&
   compute_ball_plane_forces(pv, planes, mat, false, wc, dt);
 }
 
-inline double gather_integrate_all(const ParticleView& pv, const BallBallContacts& bc, const BallWallContacts& wc,
-                                   const IntegrationParams& ip) {
-  return integrate_balls(pv, bc, wc, ip);
-}
 
 /// Active (closed) ball–ball contacts after the last force pass.
 inline std::uint64_t active_ball_contacts(const BallBallContacts& bc) {

@@ -26,7 +26,7 @@ void BM_GatherIntegrate(benchmark::State& state) {
   const ParticleView pv = particles.view();
   const IntegrationParams ip{sim.timestep(), sim.settings().local_damping, sim.settings().gravity};
   for (auto _ : state) {
-    benchmark::DoNotOptimize(gather_integrate_all(pv, sim.ball_contacts(), sim.wall_contacts(), ip));
+    benchmark::DoNotOptimize(integrate_balls(pv, sim.ball_contacts(), sim.wall_contacts(), sim.mesh_contacts(), ip));
     benchmark::ClobberMemory();
   }
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(pv.count));

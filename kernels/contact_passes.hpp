@@ -6,6 +6,7 @@
 
 #include "kernels/contact_rolling_linear.hpp"
 #include "kernels/contact_stiffness.hpp"
+#include "kernels/triangle.hpp"
 #include "kernels/views.hpp"
 
 namespace grainlab {
@@ -140,6 +141,72 @@ inline void ball_plane_force_pass(const ParticleView& p, const WallListView& wal
                                       r.force_on_wall[2], r.moment_on_ball[0], r.moment_on_ball[1],
                                       r.moment_on_ball[2], r.contact_point[0], r.contact_point[1],
                                       r.contact_point[2], r.overlap, r.kn, dt, begin, end);
+}
+
+/// Candidate facets of the ball–mesh contacts and the mesh data they refer to.
+struct MeshListView {
+  const std::uint32_t* facet_begin = nullptr;  ///< contacts + 1
+  const std::uint32_t* facet = nullptr;
+  const FacetRef* facets = nullptr;
+  const Vec3* vertices = nullptr;
+  const MeshWall* walls = nullptr;
+};
+
+/// Ball–mesh force pass over contacts [begin, end), one per (ball, mesh wall): the accepted facet hits are
+/// combined into one contact (triangle.hpp), the history is rotated from the previous contact normal to the
+/// new one (exact tilt n_old × n_new: the contact may have moved to another facet) and the same contact law
+/// as for every other contact applies. Scalar: mesh contacts are few next to ball–ball contacts.
+inline void ball_mesh_force_pass(const ParticleView& p, const WallListView& contacts, const MeshListView& mesh,
+                                 const MaterialTableView& mat, const HistoryView& history,
+                                 const HistoryView& previous_normal, const WallResultView& result,
+                                 FacetHit* scratch_hit, double* scratch_dist, double dt, std::uint32_t begin,
+                                 std::uint32_t end) {
+  for (std::uint32_t c = begin; c < end; ++c) {
+    const std::uint32_t b = contacts.ball[c];
+    const MeshWall& w = mesh.walls[contacts.wall[c]];
+    const Vec3 xb = position(p, b);
+    const double r = p.radius[b];
+    const std::uint32_t f0 = mesh.facet_begin[c];
+    const MeshContactGeometry mg = combine_facet_hits(xb, r, mesh.facet + f0, mesh.facet_begin[c + 1] - f0,
+                                                      mesh.facets, mesh.vertices, scratch_hit + f0, scratch_dist + f0);
+    if (mg.hits == 0) {
+      store_history(history, c, ContactHistory{});
+      store_history(previous_normal, c, ContactHistory{});
+      for (int k = 0; k < 3; ++k) {
+        result.force_on_wall[k][c] = 0.0;
+        result.moment_on_ball[k][c] = 0.0;
+        result.contact_point[k][c] = 0.0;
+      }
+      result.overlap[c] = -1.0;
+      result.kn[c] = 0.0;
+      continue;
+    }
+    const Vec3 n = mg.normal;
+    const ContactGeometry g{n, mg.overlap, r - 0.5 * mg.overlap, 0.0};
+    const Vec3 q = xb + g.arm1 * n;
+    const RollingLinearParams params =
+        resolve_ball_wall(mat.ball_wall[p.material[b] * mat.wall_materials + w.material], r, p.inv_mass[b]);
+    const Vec3 vb = velocity(p, b), wb = spin(p, b);
+    ContactHistory h = load_history(history, c);
+    const Vec3 n_old = load_history(previous_normal, c).shear_force;
+    const Vec3 rotation = frame_rotation(n, cross(n_old, n), 0.5 * dt * dot(wb, n));
+    transport_to_contact_plane(h.shear_force, n, rotation);
+    transport_to_contact_plane(h.rolling_moment, n, rotation);
+    const ContactForces f =
+        rolling_linear_update(params, g, contact_relative_velocity(g, vb, wb, mesh_surface_velocity(w, q), Vec3{}),
+                              -wb, h, dt);
+    store_history(history, c, h);
+    store_history(previous_normal, c, ContactHistory{n, Vec3{}});
+    const Vec3* out[3] = {&f.force_on_2, &f.moment_on_1, &q};
+    double* const* columns[3] = {result.force_on_wall, result.moment_on_ball, result.contact_point};
+    for (int k = 0; k < 3; ++k) {
+      columns[k][0][c] = out[k]->x;
+      columns[k][1][c] = out[k]->y;
+      columns[k][2][c] = out[k]->z;
+    }
+    result.overlap[c] = mg.overlap;
+    result.kn[c] = params.kn;
+  }
 }
 
 }  // namespace grainlab

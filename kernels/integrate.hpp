@@ -25,7 +25,8 @@ struct BodyLoad {
 template <bool WithMagnitudes = true>
 inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, const PartnerListView& partners,
                                  const PairResultView& pair, const WallListView& walls,
-                                 const WallResultView& wall) {
+                                 const WallResultView& wall, const WallListView& meshes,
+                                 const WallResultView& mesh) {
   BodyLoad load;
   for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
     const Vec3 f = column3(pair.force, c);
@@ -46,13 +47,20 @@ inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, con
       load.ball_contacts += pair.overlap[c] >= 0.0;
     }
   }
-  for (std::uint32_t c = walls.row_begin[i]; c < walls.row_begin[i + 1]; ++c) {
-    const Vec3 f = column3(wall.force_on_wall, c);
-    load.force -= f;
-    load.moment += column3(wall.moment_on_ball, c);
-    if constexpr (WithMagnitudes) {
-      load.force_magnitudes += norm(f);
-      load.wall_contacts += wall.overlap[c] >= 0.0;
+  // Plane walls, then mesh walls: open wall contacts carry zero results as well.
+  const WallListView* lists[2] = {&walls, &meshes};
+  const WallResultView* results[2] = {&wall, &mesh};
+  for (int kind = 0; kind < 2; ++kind) {
+    const WallListView& l = *lists[kind];
+    const WallResultView& r = *results[kind];
+    for (std::uint32_t c = l.row_begin[i]; c < l.row_begin[i + 1]; ++c) {
+      const Vec3 f = column3(r.force_on_wall, c);
+      load.force -= f;
+      load.moment += column3(r.moment_on_ball, c);
+      if constexpr (WithMagnitudes) {
+        load.force_magnitudes += norm(f);
+        load.wall_contacts += r.overlap[c] >= 0.0;
+      }
     }
   }
   return load;
@@ -77,7 +85,8 @@ struct IntegrationParams {
 /// Returns the largest squared displacement since the last neighbour build in the range (m²).
 inline double gather_and_integrate(const ParticleView& p, const PairListView& pairs, const PartnerListView& partners,
                                    const PairResultView& pair, const WallListView& walls,
-                                   const WallResultView& wall, const IntegrationParams& ip,
+                                   const WallResultView& wall, const WallListView& meshes,
+                                   const WallResultView& mesh, const IntegrationParams& ip,
                                    std::uint32_t begin, std::uint32_t end) {
   double max_disp2 = 0.0;
   constexpr std::uint32_t kAhead = 6;  // balls ahead whose partner-side results are fetched early
@@ -93,7 +102,7 @@ inline double gather_and_integrate(const ParticleView& p, const PairListView& pa
         }
       }
 #endif
-    const BodyLoad load = gather_body_load<false>(i, pairs, partners, pair, walls, wall);
+    const BodyLoad load = gather_body_load<false>(i, pairs, partners, pair, walls, wall, meshes, mesh);
     const Vec3 force = load.force + p.mass[i] * ip.gravity;
     Vec3 v = velocity(p, i), w = spin(p, i);
     v += (ip.dt * p.inv_mass[i]) * locally_damped(force, v, ip.local_damping);

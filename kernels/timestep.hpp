@@ -29,11 +29,10 @@ inline void add_contact_stiffness(BodyStiffness& s, const MaterialPair& m, const
   ++s.contacts;
 }
 
-/// Stiffness of ball i over its active contacts (owner row, partner row, plane walls).
+/// Stiffness of ball i over its active ball–ball contacts (owner row and partner row).
 inline BodyStiffness gather_body_stiffness(const ParticleView& p, std::uint32_t i, const PairListView& pairs,
                                            const PartnerListView& partners, const double* pair_overlap,
-                                           const WallListView& walls, const double* wall_overlap,
-                                           const PlaneWall* planes, const MaterialTableView& mat) {
+                                           const MaterialTableView& mat) {
   BodyStiffness s;
   const double ri = p.radius[i];
   auto add_pair = [&](std::uint32_t j, double overlap) {
@@ -47,12 +46,19 @@ inline BodyStiffness gather_body_stiffness(const ParticleView& p, std::uint32_t 
     if (pair_overlap[c] < 0.0) continue;
     add_pair(pairs.owner[c], pair_overlap[c]);
   }
+  return s;
+}
+
+/// Add the active wall contacts of ball i from one wall list; `wall_material[w]` is wall w's material.
+inline void add_wall_stiffness(BodyStiffness& s, const ParticleView& p, std::uint32_t i, const WallListView& walls,
+                               const double* wall_overlap, const std::uint32_t* wall_material,
+                               const MaterialTableView& mat) {
+  const double ri = p.radius[i];
   for (std::uint32_t c = walls.row_begin[i]; c < walls.row_begin[i + 1]; ++c) {
     if (wall_overlap[c] < 0.0) continue;
-    const MaterialPair& m = mat.ball_wall[p.material[i] * mat.wall_materials + planes[walls.wall[c]].material];
+    const MaterialPair& m = mat.ball_wall[p.material[i] * mat.wall_materials + wall_material[walls.wall[c]]];
     add_contact_stiffness(s, m, resolve_ball_wall(m, ri, p.inv_mass[i]), ri - 0.5 * wall_overlap[c]);
   }
-  return s;
 }
 
 /// Critical timestep of one body, min(sqrt(m/k_tran), sqrt(I/k_rot)); +inf without contacts.

@@ -45,7 +45,7 @@ Diagnostics compute_diagnostics(const Simulation& sim) {
         BodySums s;
         for (std::size_t i = begin; i < end; ++i) {
           const auto ii = static_cast<std::uint32_t>(i);
-          const BodyLoad load = gather_body_load(ii, pl, pr, bc.results(), wl, wc.results());
+          const BodyLoad load = gather_body_load(ii, pl, pr, bc.results(), wl, wc.results(), sim.mesh_contacts().view(), sim.mesh_contacts().results());
           const Vec3 weight = p.mass[i] * g;
           const double fu = norm(load.force + weight);
           const double fa = load.force_magnitudes + norm(weight);
@@ -107,6 +107,9 @@ Diagnostics compute_diagnostics(const Simulation& sim) {
   double wall_force_sum = 0.0;
   for (std::uint32_t c = 0; c < wc.size(); ++c)
     if (wc.active(c)) wall_force_sum += norm(wc.force_on_wall(c));
+  const BallMeshContacts& mc = sim.mesh_contacts();
+  for (std::uint32_t c = 0; c < mc.size(); ++c)
+    if (mc.active(c)) wall_force_sum += norm(Vec3{mc.result[0][c], mc.result[1][c], mc.result[2][c]});
   const double mean_contact_force = active_contacts > 0 ? (ov.force_sum + wall_force_sum) / active_contacts : 0.0;
   d.ratio_pfc4 = mean_contact_force > 0.0 ? (b.unbalanced / n) / mean_contact_force : 0.0;
   d.coordination = 2.0 * d.ball_contacts / n;

@@ -80,17 +80,35 @@ void compute_ball_plane_forces(const ParticleView& p, const std::vector<PlaneWal
   });
 }
 
+void compute_ball_mesh_forces(const ParticleView& p, const MeshWalls& meshes, const MaterialTableView& mat,
+                              BallMeshContacts& contacts, double dt) {
+  const WallListView list = contacts.view();
+  const MeshListView mesh{contacts.facet_begin.data(), contacts.facet.data(), meshes.facets.data(),
+                          meshes.vertices.data(), meshes.walls.data()};
+  const HistoryView history = contacts.history.view();
+  const HistoryView normals = contacts.previous_normal.view();
+  const WallResultView result = contacts.results();
+  FacetHit* hits = contacts.scratch_hit.data();
+  double* dists = contacts.scratch_dist.data();
+  parallel_for_blocks(contacts.size(), [&](std::size_t b, std::size_t e) {
+    ball_mesh_force_pass(p, list, mesh, mat, history, normals, result, hits, dists, dt,
+                         static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e));
+  });
+}
+
 double integrate_balls(const ParticleView& p, const BallBallContacts& pairs, const BallWallContacts& walls,
-                       const IntegrationParams& params) {
+                       const BallMeshContacts& meshes, const IntegrationParams& params) {
   const PairListView pl = pairs.pairs();
   const PartnerListView pr = pairs.partners();
   const PairResultView res = pairs.results();
   const WallListView wl = walls.view();
   const WallResultView wres = walls.results();
+  const WallListView ml = meshes.view();
+  const WallResultView mres = meshes.results();
   return deterministic_reduce(
       p.count, 0.0,
       [&](std::size_t b, std::size_t e) {
-        return gather_and_integrate(p, pl, pr, res, wl, wres, params, static_cast<std::uint32_t>(b),
+        return gather_and_integrate(p, pl, pr, res, wl, wres, ml, mres, params, static_cast<std::uint32_t>(b),
                                     static_cast<std::uint32_t>(e));
       },
       [](double a, double b) { return std::max(a, b); }, kBlock);

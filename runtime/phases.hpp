@@ -6,6 +6,7 @@
 
 #include "kernels/integrate.hpp"
 #include "runtime/contact_store.hpp"
+#include "runtime/mesh_walls.hpp"
 
 namespace grainlab {
 
@@ -19,9 +20,13 @@ void compute_ball_plane_forces(const ParticleView& p, const std::vector<PlaneWal
                                const MaterialTableView& mat, bool with_dashpots, BallWallContacts& contacts,
                                double dt);
 
+/// Ball–mesh contact forces for every (ball, mesh wall) candidate ("contact.meshes").
+void compute_ball_mesh_forces(const ParticleView& p, const MeshWalls& meshes, const MaterialTableView& mat,
+                              BallMeshContacts& contacts, double dt);
+
 /// Gather + damping + leap-frog update of every ball ("integrate"); returns the largest squared
 /// displacement since the last neighbour build, m².
 double integrate_balls(const ParticleView& p, const BallBallContacts& pairs, const BallWallContacts& walls,
-                       const IntegrationParams& params);
+                       const BallMeshContacts& meshes, const IntegrationParams& params);
 
 }  // namespace grainlab

@@ -55,6 +55,7 @@ std::uint32_t Simulation::add_plane(const Vec3& point, const Vec3& normal, const
   if (!(len > 0.0)) throw std::invalid_argument("add_plane: normal must be non-zero");
   if (material >= materials_.wall_materials) throw std::invalid_argument("add_plane: unknown wall material");
   planes_.push_back(PlaneWall{point, (1.0 / len) * normal, velocity, material});
+  plane_material_.push_back(material);
   wall_ref_points_.push_back(point);
   wall_loads_.emplace_back();
   need_rebuild_ = true;
@@ -62,6 +63,28 @@ std::uint32_t Simulation::add_plane(const Vec3& point, const Vec3& normal, const
 }
 
 void Simulation::set_wall_velocity(std::uint32_t wall, const Vec3& velocity) { planes_.at(wall).velocity = velocity; }
+
+std::uint32_t Simulation::add_mesh_wall(const std::vector<Vec3>& vertices,
+                                        const std::vector<std::array<std::uint32_t, 3>>& triangles,
+                                        const Vec3& reference_point, const Vec3& velocity, std::uint32_t material) {
+  if (material >= materials_.wall_materials) throw std::invalid_argument("add_mesh_wall: unknown wall material");
+  const std::uint32_t id = meshes_.add(vertices, triangles, material, reference_point);
+  meshes_.walls[id].velocity = velocity;
+  mesh_loads_.emplace_back();
+  need_rebuild_ = true;
+  return id;
+}
+
+void Simulation::set_mesh_wall_velocity(std::uint32_t wall, const Vec3& velocity) { meshes_.walls.at(wall).velocity = velocity; }
+
+void Simulation::set_mesh_wall_radial_rate(std::uint32_t wall, double rate, const Vec3& axis_point, const Vec3& axis) {
+  MeshWall& m = meshes_.walls.at(wall);
+  const double len = norm(axis);
+  if (!(len > 0.0)) throw std::invalid_argument("set_mesh_wall_radial_rate: axis must be non-zero");
+  m.radial_rate = rate;
+  m.axis_point = axis_point;
+  m.axis = (1.0 / len) * axis;
+}
 
 void Simulation::rebuild_neighbors() {
   const std::uint32_t n = particles_.size();
@@ -79,6 +102,12 @@ void Simulation::rebuild_neighbors() {
   for (auto& r : wall_pairs_.result) std::vector<double>().swap(r);
   std::vector<std::uint32_t> old_pair_rows = std::move(pairs_.row_begin);
   HistoryColumns old_pair_history = std::move(pairs_.history);
+  for (auto& r : mesh_pairs_.result) std::vector<double>().swap(r);
+  std::vector<std::uint32_t> old_mesh_rows = std::move(mesh_pairs_.row_begin);
+  std::vector<std::uint32_t> old_mesh_key = std::move(mesh_pairs_.wall);
+  HistoryColumns old_mesh_history = std::move(mesh_pairs_.history);
+  HistoryColumns old_mesh_normal = std::move(mesh_pairs_.previous_normal);
+  if (old_mesh_rows.size() != n + 1) old_mesh_rows.assign(n + 1, 0);
   std::vector<std::uint32_t> old_wall_rows = std::move(wall_pairs_.row_begin);
   std::vector<std::uint32_t> old_wall_key = std::move(wall_pairs_.wall);
   HistoryColumns old_wall_history = std::move(wall_pairs_.history);
@@ -114,6 +143,21 @@ void Simulation::rebuild_neighbors() {
   carry_history(n, wall_pairs_.row_begin.data(), wall_pairs_.wall.data(), old_row_of,
                 KeyedRows{old_wall_rows.data(), old_wall_key.data(), old_wall_history.view()},
                 wall_pairs_.history.view());
+  if (meshes_.wall_count() > 0) {
+    double r_max = 0.0;
+    for (double r : particles_.radius) r_max = std::max(r_max, r);
+    meshes_.build_grid(r_max + settings_.skin);
+  }
+  build_mesh_rows(pv, meshes_, settings_.skin, mesh_pairs_);
+  mesh_pairs_.history.resize(mesh_pairs_.size());
+  mesh_pairs_.previous_normal.resize(mesh_pairs_.size());
+  for (HistoryColumns* cols : {&mesh_pairs_.history, &mesh_pairs_.previous_normal}) {
+    const HistoryColumns& old = cols == &mesh_pairs_.history ? old_mesh_history : old_mesh_normal;
+    carry_history(n, mesh_pairs_.row_begin.data(), mesh_pairs_.wall.data(), old_row_of,
+                  KeyedRows{old_mesh_rows.data(), old_mesh_key.data(), old.view()}, cols->view());
+  }
+  mesh_pairs_.resize_results();
+  mesh_displacement_ = 0.0;
   // Old history and keys go before the new results are allocated: the peak memory holds one history only.
   HistoryColumns().column.swap(old_pair_history.column);
   HistoryColumns().column.swap(old_wall_history.column);
@@ -131,25 +175,28 @@ void Simulation::compute_contact_forces() {
   const MaterialTableView mat = materials_.view();
   compute_ball_ball_forces(pv, mat, has_dashpots_, pairs_, dt_);
   compute_ball_plane_forces(pv, planes_, mat, has_dashpots_, wall_pairs_, dt_);
+  compute_ball_mesh_forces(pv, meshes_, mat, mesh_pairs_, dt_);
   forces_current_ = true;
 }
 
-double Simulation::critical_timestep_estimate() const {
+BodyStiffness Simulation::body_stiffness(std::uint32_t i) const {
   const ParticleView pv = particles_.view();
   const MaterialTableView mat = materials_.view();
-  const PairListView pl = pairs_.pairs();
-  const PartnerListView pr = pairs_.partners();
-  const WallListView wl = wall_pairs_.view();
-  if (pairs_.row_begin.size() != pv.count + 1u) return kInf;
+  BodyStiffness s = gather_body_stiffness(pv, i, pairs_.pairs(), pairs_.partners(), pairs_.overlap.data(), mat);
+  add_wall_stiffness(s, pv, i, wall_pairs_.view(), wall_pairs_.result[9].data(), plane_material_.data(), mat);
+  add_wall_stiffness(s, pv, i, mesh_pairs_.view(), mesh_pairs_.result[9].data(), meshes_.wall_material.data(), mat);
+  return s;
+}
+
+double Simulation::critical_timestep_estimate() const {
+  if (pairs_.row_begin.size() != particles_.size() + 1u) return kInf;
   const double dt = deterministic_reduce(
-      pv.count, kInf,
+      particles_.size(), kInf,
       [&](std::size_t b, std::size_t e) {
         double m = kInf;
         for (std::size_t i = b; i < e; ++i) {
           const auto ii = static_cast<std::uint32_t>(i);
-          const BodyStiffness s = gather_body_stiffness(pv, ii, pl, pr, pairs_.overlap.data(), wl,
-                                                        wall_pairs_.result[9].data(), planes_.data(), mat);
-          m = std::min(m, body_critical_timestep(pv.mass[i], particles_.moment_of_inertia(ii), s));
+          m = std::min(m, body_critical_timestep(particles_.mass[i], particles_.moment_of_inertia(ii), body_stiffness(ii)));
         }
         return m;
       },
@@ -164,18 +211,12 @@ void Simulation::update_timestep_and_scaling() {
   }
   if (settings_.density_scaling) {
     // m_i = max(m, k_tran Δt²/f_s²), I_i = max(I, k_rot Δt²/f_s²): every body at its own stability limit.
-    const ParticleView pv = particles_.view();
-    const MaterialTableView mat = materials_.view();
-    const PairListView pl = pairs_.pairs();
-    const PartnerListView pr = pairs_.partners();
-    const WallListView wl = wall_pairs_.view();
     const double f = dt_ * dt_ / (settings_.safety_factor * settings_.safety_factor);
-    parallel_for_blocks(pv.count, [&](std::size_t b, std::size_t e) {
+    parallel_for_blocks(particles_.size(), [&](std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) {
         const auto ii = static_cast<std::uint32_t>(i);
-        const BodyStiffness s = gather_body_stiffness(pv, ii, pl, pr, pairs_.overlap.data(), wl,
-                                                      wall_pairs_.result[9].data(), planes_.data(), mat);
-        particles_.inv_mass[i] = 1.0 / std::max(pv.mass[i], s.translational * f);
+        const BodyStiffness s = body_stiffness(ii);
+        particles_.inv_mass[i] = 1.0 / std::max(particles_.mass[i], s.translational * f);
         particles_.inv_inertia[i] = 1.0 / std::max(particles_.moment_of_inertia(ii), s.rotational * f);
       }
     });
@@ -196,6 +237,18 @@ void Simulation::sum_wall_loads() {
     ++l.contacts;
     l.normal_stiffness += r.kn[c];
   }
+  for (WallLoad& l : mesh_loads_) l = WallLoad{};
+  const WallResultView m = mesh_pairs_.results();
+  for (std::uint32_t c = 0; c < mesh_pairs_.size(); ++c) {
+    if (m.overlap[c] < 0.0) continue;
+    const std::uint32_t w = mesh_pairs_.wall[c];
+    WallLoad& l = mesh_loads_[w];
+    const Vec3 f = column3(m.force_on_wall, c);
+    l.force += f;
+    l.moment += cross(column3(m.contact_point, c) - meshes_.walls[w].reference_point, f);
+    ++l.contacts;
+    l.normal_stiffness += m.kn[c];
+  }
 }
 
 void Simulation::step() {
@@ -206,13 +259,15 @@ void Simulation::step() {
   sum_wall_loads();
 
   const IntegrationParams ip{dt_, settings_.local_damping, settings_.gravity};
-  const double max_disp2 = integrate_balls(particles_.view(), pairs_, wall_pairs_, ip);
+  const double max_disp2 = integrate_balls(particles_.view(), pairs_, wall_pairs_, mesh_pairs_, ip);
 
   double max_wall_disp = 0.0;
   for (std::size_t w = 0; w < planes_.size(); ++w) {
     planes_[w].point += dt_ * planes_[w].velocity;
     max_wall_disp = std::max(max_wall_disp, norm(planes_[w].point - wall_ref_points_[w]));
   }
+  mesh_displacement_ += meshes_.advance(dt_);
+  max_wall_disp = std::max(max_wall_disp, mesh_displacement_);
   time_ += dt_;
   ++steps_;
   // Verlet criterion: two balls each within skin/2 of their build position (or a ball and a wall) cannot

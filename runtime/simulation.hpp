@@ -6,7 +6,11 @@
 #include <string>
 #include <vector>
 
+#include <array>
+
+#include "kernels/timestep.hpp"
 #include "runtime/contact_store.hpp"
+#include "runtime/mesh_walls.hpp"
 #include "runtime/neighbor_search.hpp"
 #include "runtime/particle_store.hpp"
 
@@ -54,6 +58,22 @@ class Simulation {
   std::uint32_t wall_count() const { return static_cast<std::uint32_t>(planes_.size()); }
   const WallLoad& wall_load(std::uint32_t wall) const { return wall_loads_[wall]; }
 
+  /// Add a triangle-mesh wall group (kinematic rigid body): vertices in m, triangles as vertex indices.
+  /// Moments are taken about `reference_point`, which moves with the group. Returns the group index.
+  std::uint32_t add_mesh_wall(const std::vector<Vec3>& vertices,
+                              const std::vector<std::array<std::uint32_t, 3>>& triangles, const Vec3& reference_point,
+                              const Vec3& velocity = {}, std::uint32_t material = 0);
+  /// Prescribe the translational velocity of a mesh wall group (may change at any step), m/s.
+  void set_mesh_wall_velocity(std::uint32_t wall, const Vec3& velocity);
+  /// Prescribe a radial expansion rate Ṙ (m/s) about an axis: every vertex moves along its radial direction.
+  void set_mesh_wall_radial_rate(std::uint32_t wall, double rate, const Vec3& axis_point, const Vec3& axis);
+  const MeshWall& mesh_wall(std::uint32_t wall) const { return meshes_.walls.at(wall); }
+  std::uint32_t mesh_wall_count() const { return meshes_.wall_count(); }
+  /// Force, moment about the reference point, active contacts and Σ kn of a mesh wall group.
+  const WallLoad& mesh_wall_load(std::uint32_t wall) const { return mesh_loads_.at(wall); }
+  const MeshWalls& mesh_walls() const { return meshes_; }
+  const BallMeshContacts& mesh_contacts() const { return mesh_pairs_; }
+
   /// One cycle: rebuild if needed, contact forces, wall loads, gather + integrate, walls advance.
   void step();
   void run(std::uint64_t steps) { for (std::uint64_t s = 0; s < steps; ++s) step(); }
@@ -86,11 +106,17 @@ class Simulation {
   void compute_contact_forces();
   void update_timestep_and_scaling();
   void sum_wall_loads();
+  BodyStiffness body_stiffness(std::uint32_t i) const;
 
   ParticleStore particles_;
   MaterialTable materials_;
   SimulationSettings settings_;
   std::vector<PlaneWall> planes_;
+  std::vector<std::uint32_t> plane_material_;
+  MeshWalls meshes_;
+  BallMeshContacts mesh_pairs_;
+  std::vector<WallLoad> mesh_loads_;
+  double mesh_displacement_ = 0.0;  ///< upper bound of the largest vertex displacement since the last build, m
   std::vector<Vec3> wall_ref_points_;
   std::vector<WallLoad> wall_loads_;
   CellGrid grid_;

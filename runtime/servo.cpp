@@ -1,0 +1,247 @@
+#include "runtime/servo.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <utility>
+
+#include "runtime/diagnostics.hpp"
+
+namespace grainlab {
+
+namespace {
+
+void check_settings(double target_stress, double relaxation, double max_speed, std::uint32_t gain_interval) {
+  if (!(target_stress > 0.0) || !std::isfinite(target_stress))
+    throw std::invalid_argument("PlanarServo: target stress must be > 0 Pa (compression positive)");
+  if (!(relaxation > 0.0 && relaxation <= 1.0))
+    throw std::invalid_argument("PlanarServo: relaxation factor alpha must be in (0, 1]");
+  if (!(max_speed > 0.0) || !std::isfinite(max_speed))
+    throw std::invalid_argument("PlanarServo: maximum wall speed must be > 0 m/s");
+  if (gain_interval == 0) throw std::invalid_argument("PlanarServo: gain interval must be >= 1 cycle");
+}
+
+/// Compressive stress on plane w for a wall area A: −(F · n)/A.
+double plane_stress(const Simulation& sim, std::uint32_t w, double area) {
+  return -dot(sim.wall_load(w).force, sim.plane(w).normal) / area;
+}
+
+}  // namespace
+
+PlanarServo::PlanarServo(const Simulation& sim, std::uint32_t wall, double target_stress, AreaFunction area,
+                         const ServoSettings& settings)
+    : walls_{wall, wall}, pair_(false), area_(std::move(area)) {
+  state_.target_stress = target_stress;
+  state_.relaxation = settings.relaxation;
+  state_.max_speed = settings.max_speed;
+  state_.gain_interval = settings.gain_interval;
+  check_settings(target_stress, settings.relaxation, settings.max_speed, settings.gain_interval);
+  check_walls(sim);
+}
+
+PlanarServo::PlanarServo(const Simulation& sim, std::uint32_t wall_a, std::uint32_t wall_b, double target_stress,
+                         AreaFunction area, const ServoSettings& settings)
+    : walls_{wall_a, wall_b}, pair_(true), area_(std::move(area)) {
+  state_.target_stress = target_stress;
+  state_.relaxation = settings.relaxation;
+  state_.max_speed = settings.max_speed;
+  state_.gain_interval = settings.gain_interval;
+  check_settings(target_stress, settings.relaxation, settings.max_speed, settings.gain_interval);
+  check_walls(sim);
+}
+
+void PlanarServo::check_walls(const Simulation& sim) const {
+  if (!area_) throw std::invalid_argument("PlanarServo: an area rule is required");
+  for (std::uint32_t k = 0; k < wall_count(); ++k)
+    if (walls_[k] >= sim.wall_count())
+      throw std::invalid_argument("PlanarServo: wall " + std::to_string(walls_[k]) + " does not exist");
+  if (pair_) {
+    if (walls_[0] == walls_[1]) throw std::invalid_argument("PlanarServo: a wall pair needs two different walls");
+    if (!(dot(sim.plane(walls_[0]).normal, sim.plane(walls_[1]).normal) < -1.0 + 1e-6))
+      throw std::invalid_argument("PlanarServo: the walls of a pair must be opposite (antiparallel normals)");
+  }
+}
+
+double PlanarServo::wall_stress(const Simulation& sim, std::uint32_t k) const {
+  return plane_stress(sim, walls_[k], area_(sim));
+}
+
+double PlanarServo::stress(const Simulation& sim) const {
+  const double a = area_(sim);
+  if (!pair_) return plane_stress(sim, walls_[0], a);
+  return 0.5 * (plane_stress(sim, walls_[0], a) + plane_stress(sim, walls_[1], a));
+}
+
+double PlanarServo::relative_error(const Simulation& sim) const {
+  const double a = area_(sim);
+  double e = 0.0;
+  for (std::uint32_t k = 0; k < wall_count(); ++k)
+    e = std::max(e, std::abs(plane_stress(sim, walls_[k], a) - state_.target_stress) / state_.target_stress);
+  return e;
+}
+
+bool PlanarServo::converged(double tolerance) const {
+  if (!state_.measured) return false;
+  for (std::uint32_t k = 0; k < wall_count(); ++k)
+    if (!(std::abs(state_.wall_stress[k] - state_.target_stress) <= tolerance * state_.target_stress)) return false;
+  return true;
+}
+
+double PlanarServo::gain_now(const Simulation& sim) const {
+  double kn = 0.0;
+  for (std::uint32_t k = 0; k < wall_count(); ++k) kn += sim.wall_load(walls_[k]).normal_stiffness;
+  if (!(kn > 0.0)) return 0.0;
+  return state_.relaxation * static_cast<double>(wall_count()) * area_(sim) / (kn * sim.timestep());
+}
+
+void PlanarServo::update(Simulation& sim) {
+  const double a = area_(sim);
+  if (!(a > 0.0) || !std::isfinite(a)) throw std::domain_error("PlanarServo: wall area must be > 0 m^2");
+  ServoState& s = state_;
+  double force_sum = 0.0, kn = 0.0;
+  std::uint32_t contacts = 0;
+  for (std::uint32_t k = 0; k < wall_count(); ++k) {
+    const std::uint32_t w = walls_[k];
+    const WallLoad& load = sim.wall_load(w);
+    const double f = -dot(load.force, sim.plane(w).normal);  // compressive normal force, N
+    s.wall_stress[k] = f / a;
+    force_sum += f;
+    kn += load.normal_stiffness;
+    contacts += load.contacts;
+  }
+  if (!pair_) s.wall_stress[1] = 0.0;
+  const double servo_area = static_cast<double>(wall_count()) * a;  // the pair acts as one wall of area 2A
+  s.stress = force_sum / servo_area;
+  s.area = a;
+  s.normal_stiffness = kn;
+  s.contacts = contacts;
+  s.measured = true;
+  ++s.updates;
+
+  double v_out;
+  if (contacts == 0 || !(kn > 0.0)) {
+    v_out = -s.max_speed;  // nothing to push against: close in at full speed
+    s.gain = 0.0;          // the next contact forces a fresh gain
+    s.cycles_since_gain = 0;
+  } else {
+    if (s.gain <= 0.0 || s.cycles_since_gain + 1 >= s.gain_interval) {
+      s.gain = s.relaxation * servo_area / (kn * sim.timestep());  // G = α A/(Σkn Δt), §4.1
+      s.cycles_since_gain = 0;
+    } else {
+      ++s.cycles_since_gain;
+    }
+    const double error = s.stress - s.target_stress;  // > 0: over-stressed, move out
+    v_out = std::clamp(s.gain * error, -s.max_speed, s.max_speed);
+  }
+  s.outward_speed = v_out;
+  for (std::uint32_t k = 0; k < wall_count(); ++k) {
+    const std::uint32_t w = walls_[k];
+    sim.set_wall_velocity(w, -v_out * sim.plane(w).normal);  // the normal points inward
+  }
+}
+
+void PlanarServo::set_target_stress(double target_stress) {
+  check_settings(target_stress, state_.relaxation, state_.max_speed, state_.gain_interval);
+  state_.target_stress = target_stress;
+}
+
+void PlanarServo::set_max_speed(double max_speed) {
+  check_settings(state_.target_stress, state_.relaxation, max_speed, state_.gain_interval);
+  state_.max_speed = max_speed;
+}
+
+void PlanarServo::stop(Simulation& sim) const {
+  for (std::uint32_t k = 0; k < wall_count(); ++k) sim.set_wall_velocity(walls_[k], Vec3{});
+}
+
+void PlanarServo::restore(const ServoState& state) {
+  check_settings(state.target_stress, state.relaxation, state.max_speed, state.gain_interval);
+  state_ = state;
+}
+
+PlanarServo::AreaFunction constant_area(double area) {
+  if (!(area > 0.0) || !std::isfinite(area)) throw std::invalid_argument("constant_area: area must be > 0 m^2");
+  return [area](const Simulation&) { return area; };
+}
+
+double box_dimension(const Simulation& sim, const BoxWalls& box, int axis) {
+  if (axis < 0 || axis > 2) throw std::invalid_argument("box_dimension: axis must be 0, 1 or 2");
+  const PlaneWall& lower = sim.plane(box.wall[axis][0]);
+  const PlaneWall& upper = sim.plane(box.wall[axis][1]);
+  return dot(upper.point - lower.point, lower.normal);
+}
+
+double box_face_area(const Simulation& sim, const BoxWalls& box, int axis) {
+  if (axis < 0 || axis > 2) throw std::invalid_argument("box_face_area: axis must be 0, 1 or 2");
+  return box_dimension(sim, box, (axis + 1) % 3) * box_dimension(sim, box, (axis + 2) % 3);
+}
+
+PlanarServo::AreaFunction box_face_area_rule(const BoxWalls& box, int axis) {
+  if (axis < 0 || axis > 2) throw std::invalid_argument("box_face_area_rule: axis must be 0, 1 or 2");
+  return [box, axis](const Simulation& sim) { return box_face_area(sim, box, axis); };
+}
+
+std::vector<PlanarServo> make_box_servos(const Simulation& sim, const BoxWalls& box, const double (&targets)[3],
+                                         const ServoSettings& settings) {
+  std::vector<PlanarServo> servos;
+  servos.reserve(3);
+  for (int a = 0; a < 3; ++a)
+    servos.emplace_back(sim, box.wall[a][0], box.wall[a][1], targets[a], box_face_area_rule(box, a), settings);
+  return servos;
+}
+
+const char* to_string(ServoStageStatus status) {
+  switch (status) {
+    case ServoStageStatus::converged: return "converged";
+    case ServoStageStatus::step_limit: return "step_limit";
+  }
+  return "unknown";
+}
+
+ServoStageReport run_servo_stage(Simulation& sim, std::vector<PlanarServo>& servos, const ServoStageCriteria& criteria,
+                                 const ServoProgressFunction& progress) {
+  if (!(criteria.stress_tolerance > 0.0)) throw std::invalid_argument("run_servo_stage: stress tolerance must be > 0");
+  if (!(criteria.ratio_limit > 0.0)) throw std::invalid_argument("run_servo_stage: ratio limit must be > 0");
+  if (criteria.check_interval == 0) throw std::invalid_argument("run_servo_stage: check interval must be >= 1 step");
+  if (criteria.max_steps == 0) throw std::invalid_argument("run_servo_stage: max steps must be >= 1");
+
+  ServoStageReport report;
+  for (std::uint64_t s = 1; s <= criteria.max_steps; ++s) {
+    for (PlanarServo& servo : servos) servo.update(sim);
+    sim.step();
+    if (s % criteria.check_interval != 0 && s != criteria.max_steps) continue;
+    ServoStageProgress p;
+    p.steps = s;
+    for (const PlanarServo& servo : servos) p.max_stress_error = std::max(p.max_stress_error, servo.relative_error(sim));
+    p.stresses_converged = p.max_stress_error <= criteria.stress_tolerance;
+    p.ratio_average = compute_diagnostics(sim).ratio_average;
+    p.ratio_converged = p.ratio_average <= criteria.ratio_limit;
+    report.last = p;
+    if (progress) progress(p);
+    if (p.stresses_converged && p.ratio_converged) {
+      report.status = ServoStageStatus::converged;
+      break;
+    }
+  }
+  char line[320];
+  const ServoStageProgress& p = report.last;
+  if (report.converged()) {
+    std::snprintf(line, sizeof line,
+                  "servo stage converged after %llu steps: max stress error %.3g %% (tolerance %.3g %%), "
+                  "ratio_average %.3g (limit %.3g)",
+                  static_cast<unsigned long long>(p.steps), 100.0 * p.max_stress_error,
+                  100.0 * criteria.stress_tolerance, p.ratio_average, criteria.ratio_limit);
+  } else {
+    std::snprintf(line, sizeof line,
+                  "servo stage failed: not converged within the step limit of %llu steps: max stress error "
+                  "%.3g %% (tolerance %.3g %%)%s, ratio_average %.3g (limit %.3g)%s",
+                  static_cast<unsigned long long>(criteria.max_steps), 100.0 * p.max_stress_error,
+                  100.0 * criteria.stress_tolerance, p.stresses_converged ? "" : " not met", p.ratio_average,
+                  criteria.ratio_limit, p.ratio_converged ? "" : " not met");
+  }
+  report.message = line;
+  return report;
+}
+
+}  // namespace grainlab

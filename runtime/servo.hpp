@@ -1,0 +1,177 @@
+#pragma once
+/// @file servo.hpp
+/// @brief Servo control of planar walls to a target normal stress (physics.md §4.1–4.2, §10 Q29) and a
+/// runner for servo stages with the stop criteria of §4.1/§5.3/§5.5 (stress tolerance on every servo wall
+/// and the equilibrium ratio R_avg).
+///
+/// Use, once per cycle: `for (auto& s : servos) s.update(sim); sim.step();` — the wall velocities of a
+/// cycle come from the wall loads of the previous cycle (physics.md §2.1, step 1). `run_servo_stage` does
+/// exactly this until the stop criterion holds or a step limit is reached.
+///
+/// Sign conventions: stresses are compressive positive; a plane's normal points into the sample, so the
+/// compressive stress on wall w is σ_w = −(F_w · n_w)/A with F_w = `Simulation::wall_load(w).force`; the
+/// servo's outward speed v_out > 0 moves the wall away from the sample, i.e. its velocity is −v_out n_w.
+///
+/// TODO(radial servo, physics.md §4.3): a `RadialServo` that changes the radius of a cylinder (or of all
+/// rings of a stacked-ring cell together) with σ_r = Σ F_c·e_r/(2π Rc H), G_r = α 2π Rc H/(Σkn Δt),
+/// |Ṙc| ≤ v_max. Not written yet because the engine has no cylinders; when it exists, `run_servo_stage`
+/// should take it as a second list (or both should share a small servo interface).
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "runtime/simulation.hpp"
+
+namespace grainlab {
+
+/// Fixed settings of a servo (they are also copied into its `ServoState`, since a protocol may change
+/// them between stages).
+struct ServoSettings {
+  double relaxation = 0.5;          ///< α of the gain G = α A/(Σkn Δt), 0 < α ≤ 1 (Itasca default 0.5)
+  double max_speed = 0.0;           ///< v_max, m/s (> 0; Q29 suggests 0.1 × sample size per second)
+  std::uint32_t gain_interval = 1;  ///< cycles between gain updates (1 = every cycle, §4.1 allows ≤ 10)
+};
+
+/// Everything of a servo that changes its future behaviour, as a plain struct: a checkpoint stores it and
+/// `PlanarServo::restore` puts it back (the walls it acts on and its area rule are structure, fixed at
+/// construction). Stresses Pa, speeds m/s, gain m/(s·Pa).
+struct ServoState {
+  double target_stress = 0.0;        ///< σ_target, Pa (> 0, compression positive)
+  double relaxation = 0.5;           ///< α
+  double max_speed = 0.0;            ///< v_max, m/s
+  std::uint32_t gain_interval = 1;   ///< cycles between gain updates
+  double gain = 0.0;                 ///< G of the last gain update (0: none yet, or no contacts then)
+  std::uint32_t cycles_since_gain = 0;  ///< updates since the gain was last computed
+  std::uint64_t updates = 0;         ///< update() calls so far
+  bool measured = false;             ///< the fields below hold a measurement (false before the first update)
+  double stress = 0.0;               ///< last σ_meas: mean over the servo's walls, Pa
+  double wall_stress[2] = {0.0, 0.0};  ///< last σ of each wall (second unused for a single wall), Pa
+  double area = 0.0;                 ///< last area A of one wall, m²
+  double normal_stiffness = 0.0;     ///< last Σ kn over all walls of the servo, N/m
+  std::uint32_t contacts = 0;        ///< last number of active contacts over all walls of the servo
+  double outward_speed = 0.0;        ///< last commanded v_out, m/s (> 0 outward)
+};
+
+/// Servo of one plane wall, or of a symmetric pair of opposite planes that move with the same speed
+/// (recommended for the cubical cell, §4.2: keeps the sample centred). For a pair, the two walls act as one
+/// servo wall of area 2A: σ_meas is the mean of the two wall stresses, Σkn the sum over both walls'
+/// contacts, and G = α (2A)/(Σkn Δt) (= α A/(Σkn Δt) of a single wall when both walls carry the same Σkn).
+/// Each update: error = σ_meas − σ_target, v_out = clip(G · error, ±v_max); with no active contact on any
+/// of its walls the servo moves inward at v_max.
+class PlanarServo {
+ public:
+  /// Area of one servo wall (m²) from the current simulation, evaluated at every update.
+  using AreaFunction = std::function<double(const Simulation&)>;
+
+  /// Servo of plane `wall`. Throws std::invalid_argument for an unknown wall, a non-positive target,
+  /// v_max ≤ 0, α outside (0, 1], gain_interval 0 or an empty area function.
+  PlanarServo(const Simulation& sim, std::uint32_t wall, double target_stress, AreaFunction area,
+              const ServoSettings& settings);
+  /// Symmetric servo of two opposite planes (normals antiparallel within 1e-6); same checks as above.
+  PlanarServo(const Simulation& sim, std::uint32_t wall_a, std::uint32_t wall_b, double target_stress,
+              AreaFunction area, const ServoSettings& settings);
+
+  /// Measure σ from the wall loads of the last step, update the gain, set the wall velocity(ies).
+  /// Call once per cycle, before `sim.step()`. Throws std::domain_error if the area is not > 0.
+  void update(Simulation& sim);
+
+  /// Mean compressive stress on the servo's walls from the current wall loads, Pa (no state change).
+  double stress(const Simulation& sim) const;
+  /// Compressive stress on wall k (0, or 1 for a pair) from the current wall loads, Pa.
+  double wall_stress(const Simulation& sim, std::uint32_t k) const;
+  /// Largest |σ_w − σ_target|/σ_target over the servo's walls, from the current wall loads.
+  double relative_error(const Simulation& sim) const;
+  /// Every wall of the servo within tolerance at the last update: |σ_w − σ_t|/σ_t ≤ tolerance.
+  bool converged(double tolerance = 0.01) const;
+  /// Same, from the current wall loads (what `run_servo_stage` checks after a step).
+  bool converged(const Simulation& sim, double tolerance = 0.01) const { return relative_error(sim) <= tolerance; }
+
+  /// Gain G = α A_servo/(Σkn Δt) for the current wall loads and timestep, m/(s·Pa); 0 with no contacts.
+  double gain_now(const Simulation& sim) const;
+  /// Area of one of its walls now, m².
+  double area(const Simulation& sim) const { return area_(sim); }
+
+  void set_target_stress(double target_stress);
+  void set_max_speed(double max_speed);
+  double target_stress() const { return state_.target_stress; }
+  /// Set the velocity of its walls to zero (the servo's last velocity stays in force otherwise).
+  void stop(Simulation& sim) const;
+
+  const ServoState& state() const { return state_; }
+  /// Put back a state read from `state()` (e.g. from a checkpoint); validated like the constructor.
+  void restore(const ServoState& state);
+
+  std::uint32_t wall_count() const { return pair_ ? 2u : 1u; }
+  std::uint32_t wall(std::uint32_t k) const { return walls_[k]; }
+
+ private:
+  void check_walls(const Simulation& sim) const;
+
+  std::uint32_t walls_[2] = {0, 0};
+  bool pair_ = false;
+  AreaFunction area_;
+  ServoState state_;
+};
+
+/// An area rule that returns a fixed value (m²).
+PlanarServo::AreaFunction constant_area(double area);
+
+/// The six planes of a box (cubical cell): `wall[a][0]` the lower face of axis a (normal +e_a into the
+/// sample), `wall[a][1]` the upper face (normal −e_a). The default is the order of protocols/box_job.cpp.
+struct BoxWalls {
+  std::uint32_t wall[3][2] = {{0, 1}, {2, 3}, {4, 5}};
+};
+
+/// Distance between the two planes of axis a: (p_upper − p_lower) · n_lower, m.
+double box_dimension(const Simulation& sim, const BoxWalls& box, int axis);
+/// Area of the faces normal to axis a: product of the two other current dimensions (§4.2), m².
+double box_face_area(const Simulation& sim, const BoxWalls& box, int axis);
+/// Area rule for a servo on the faces of axis a of `box`.
+PlanarServo::AreaFunction box_face_area_rule(const BoxWalls& box, int axis);
+/// Three symmetric pair servos (x, y, z in that order) driving the box to the principal stresses
+/// `targets` (Pa).
+std::vector<PlanarServo> make_box_servos(const Simulation& sim, const BoxWalls& box, const double (&targets)[3],
+                                         const ServoSettings& settings);
+
+/// Stop criterion of a servo stage (§4.1, §5.3): every servo wall within `stress_tolerance` of its target
+/// AND R_avg (compute_diagnostics().ratio_average) ≤ `ratio_limit`, checked every `check_interval` steps.
+struct ServoStageCriteria {
+  double stress_tolerance = 0.01;      ///< relative, per wall (paper: 0.01)
+  double ratio_limit = 1.0e-5;         ///< R_avg limit (Q30: 1e-5 for packings where affordable, else 1e-4)
+  std::uint64_t check_interval = 100;  ///< K, steps between checks (≥ 1)
+  std::uint64_t max_steps = 1000000;   ///< give up after this many steps of the stage (≥ 1)
+};
+
+enum class ServoStageStatus {
+  converged,   ///< the stop criterion held at a check
+  step_limit,  ///< max_steps taken without the criterion holding: the stage failed
+};
+const char* to_string(ServoStageStatus status);
+
+/// What a check saw (passed to the progress callback, and the last one returned in the report).
+struct ServoStageProgress {
+  std::uint64_t steps = 0;           ///< steps taken in this stage so far
+  double max_stress_error = 0.0;     ///< largest relative stress error over all servo walls
+  double ratio_average = 0.0;        ///< R_avg
+  bool stresses_converged = false;   ///< every servo wall within the tolerance
+  bool ratio_converged = false;      ///< R_avg ≤ limit
+};
+using ServoProgressFunction = std::function<void(const ServoStageProgress&)>;
+
+struct ServoStageReport {
+  ServoStageStatus status = ServoStageStatus::step_limit;
+  ServoStageProgress last;  ///< the final check
+  std::string message;      ///< one line for logs and manifests, e.g. why the stage failed
+  bool converged() const { return status == ServoStageStatus::converged; }
+};
+
+/// Run a servo stage: each step updates every servo, then steps the simulation; every `check_interval`
+/// steps (and after the last allowed step) evaluates the stop criterion and calls `progress` if given.
+/// Returns at the first check where it holds, or with status step_limit after `max_steps` steps — it never
+/// runs longer. The walls keep their last servo velocities on return (call `stop` to freeze them).
+/// Throws std::invalid_argument for a non-positive tolerance or limit, or a zero interval or step count.
+ServoStageReport run_servo_stage(Simulation& sim, std::vector<PlanarServo>& servos, const ServoStageCriteria& criteria,
+                                 const ServoProgressFunction& progress = {});
+
+}  // namespace grainlab
