@@ -9,11 +9,6 @@ void BallBallContacts::resize_results() {
   overlap.assign(size(), -1.0);
 }
 
-void BallWallContacts::resize_results() {
-  for (auto& r : result) r.assign(size(), 0.0);
-  result[9].assign(size(), -1.0);
-}
-
 void carry_history(std::uint32_t rows, const std::uint32_t* new_row_begin, const std::uint32_t* new_key,
                    const std::uint32_t* old_row_of, const KeyedRows& old_rows, const HistoryView& new_history) {
   parallel_for_blocks(rows, [&](std::size_t rb, std::size_t re) {

@@ -54,32 +54,45 @@ struct BallBallContacts {
   void resize_results();
 };
 
+/// Per-step result columns of a wall contact list: force on the wall (3), moment on the ball (3),
+/// contact point (3), overlap (−1 when open), kn.
+struct WallResultColumns {
+  std::array<std::vector<double>, 11> column;
+
+  WallResultView view() const {
+    WallResultView v;
+    for (int k = 0; k < 3; ++k) {
+      v.force_on_wall[k] = const_cast<double*>(column[k].data());
+      v.moment_on_ball[k] = const_cast<double*>(column[3 + k].data());
+      v.contact_point[k] = const_cast<double*>(column[6 + k].data());
+    }
+    v.overlap = const_cast<double*>(column[9].data());
+    v.kn = const_cast<double*>(column[10].data());
+    return v;
+  }
+  /// Size for n contacts: zero results, every contact open.
+  void resize(std::size_t n) {
+    for (auto& c : column) c.assign(n, 0.0);
+    column[9].assign(n, -1.0);
+  }
+  void release() { for (auto& c : column) std::vector<double>().swap(c); }
+  bool active(std::uint32_t c) const { return column[9][c] >= 0.0; }
+  Vec3 force_on_wall(std::uint32_t c) const { return {column[0][c], column[1][c], column[2][c]}; }
+};
+
 /// Ball–wall candidates in CSR by ball, with history and per-step results.
 struct BallWallContacts {
   std::vector<std::uint32_t> row_begin;  ///< N + 1
   std::vector<std::uint32_t> ball;
   std::vector<std::uint32_t> wall;
   HistoryColumns history;
-  /// force on the wall (3), moment on the ball (3), contact point (3), overlap (−1 when open), kn
-  std::array<std::vector<double>, 11> result;
+  WallResultColumns result;
 
   std::uint32_t size() const { return static_cast<std::uint32_t>(ball.size()); }
   WallListView view() const { return {row_begin.data(), ball.data(), wall.data()}; }
-  WallResultView results() const {
-    WallResultView v;
-    for (int k = 0; k < 3; ++k) {
-      v.force_on_wall[k] = const_cast<double*>(result[k].data());
-      v.moment_on_ball[k] = const_cast<double*>(result[3 + k].data());
-      v.contact_point[k] = const_cast<double*>(result[6 + k].data());
-    }
-    v.overlap = const_cast<double*>(result[9].data());
-    v.kn = const_cast<double*>(result[10].data());
-    return v;
-  }
-  bool active(std::uint32_t c) const { return result[9][c] >= 0.0; }
-  Vec3 force_on_wall(std::uint32_t c) const { return {result[0][c], result[1][c], result[2][c]}; }
-  /// Size the per-step result arrays after the rows changed (results zero, all contacts open).
-  void resize_results();
+  WallResultView results() const { return result.view(); }
+  bool active(std::uint32_t c) const { return result.active(c); }
+  Vec3 force_on_wall(std::uint32_t c) const { return result.force_on_wall(c); }
 };
 
 /// Rows of an old contact list, sorted within each row by a stable key, as the history merge reads them.

@@ -109,7 +109,7 @@ Diagnostics compute_diagnostics(const Simulation& sim) {
     if (wc.active(c)) wall_force_sum += norm(wc.force_on_wall(c));
   const BallMeshContacts& mc = sim.mesh_contacts();
   for (std::uint32_t c = 0; c < mc.size(); ++c)
-    if (mc.active(c)) wall_force_sum += norm(Vec3{mc.result[0][c], mc.result[1][c], mc.result[2][c]});
+    if (mc.active(c)) wall_force_sum += norm(mc.result.force_on_wall(c));
   const double mean_contact_force = active_contacts > 0 ? (ov.force_sum + wall_force_sum) / active_contacts : 0.0;
   d.ratio_pfc4 = mean_contact_force > 0.0 ? (b.unbalanced / n) / mean_contact_force : 0.0;
   d.coordination = 2.0 * d.ball_contacts / n;

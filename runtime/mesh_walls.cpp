@@ -143,21 +143,8 @@ std::uint32_t MeshWalls::candidates(const Vec3& x, double r_plus_skin, std::uint
   return found;
 }
 
-WallResultView BallMeshContacts::results() const {
-  WallResultView v;
-  for (int k = 0; k < 3; ++k) {
-    v.force_on_wall[k] = const_cast<double*>(result[k].data());
-    v.moment_on_ball[k] = const_cast<double*>(result[3 + k].data());
-    v.contact_point[k] = const_cast<double*>(result[6 + k].data());
-  }
-  v.overlap = const_cast<double*>(result[9].data());
-  v.kn = const_cast<double*>(result[10].data());
-  return v;
-}
-
 void BallMeshContacts::resize_results() {
-  for (auto& r : result) r.assign(size(), 0.0);
-  result[9].assign(size(), -1.0);
+  result.resize(size());
   scratch_hit.resize(facet.size());
   scratch_dist.resize(facet.size());
 }

@@ -57,14 +57,14 @@ struct BallMeshContacts {
   std::vector<std::uint32_t> facet;       ///< candidate facets of each contact
   HistoryColumns history;
   HistoryColumns previous_normal;         ///< columns 0–2 hold the normal of the last step (0 if none)
-  std::array<std::vector<double>, 11> result;  ///< as BallWallContacts::result
+  WallResultColumns result;
   std::vector<FacetHit> scratch_hit;      ///< per candidate facet (kernel scratch)
   std::vector<double> scratch_dist;
 
   std::uint32_t size() const { return static_cast<std::uint32_t>(ball.size()); }
   WallListView view() const { return {row_begin.data(), ball.data(), wall.data()}; }
-  WallResultView results() const;
-  bool active(std::uint32_t c) const { return result[9][c] >= 0.0; }
+  WallResultView results() const { return result.view(); }
+  bool active(std::uint32_t c) const { return result.active(c); }
   void resize_results();
 };
 

@@ -99,10 +99,10 @@ void Simulation::rebuild_neighbors() {
   // Per-step results are recomputed after the rebuild: release them first to keep the peak memory low.
   for (auto& r : pairs_.result) std::vector<double>().swap(r);
   std::vector<double>().swap(pairs_.overlap);
-  for (auto& r : wall_pairs_.result) std::vector<double>().swap(r);
+  wall_pairs_.result.release();
   std::vector<std::uint32_t> old_pair_rows = std::move(pairs_.row_begin);
   HistoryColumns old_pair_history = std::move(pairs_.history);
-  for (auto& r : mesh_pairs_.result) std::vector<double>().swap(r);
+  mesh_pairs_.result.release();
   std::vector<std::uint32_t> old_mesh_rows = std::move(mesh_pairs_.row_begin);
   std::vector<std::uint32_t> old_mesh_key = std::move(mesh_pairs_.wall);
   HistoryColumns old_mesh_history = std::move(mesh_pairs_.history);
@@ -164,7 +164,7 @@ void Simulation::rebuild_neighbors() {
   std::vector<std::uint32_t>().swap(old_pair_key);
   std::vector<std::uint32_t>().swap(new_pair_key);
   pairs_.resize_results();
-  wall_pairs_.resize_results();
+  wall_pairs_.result.resize(wall_pairs_.size());
   for (std::size_t w = 0; w < planes_.size(); ++w) wall_ref_points_[w] = planes_[w].point;
   ++rebuilds_;
   need_rebuild_ = false;
@@ -183,8 +183,8 @@ BodyStiffness Simulation::body_stiffness(std::uint32_t i) const {
   const ParticleView pv = particles_.view();
   const MaterialTableView mat = materials_.view();
   BodyStiffness s = gather_body_stiffness(pv, i, pairs_.pairs(), pairs_.partners(), pairs_.overlap.data(), mat);
-  add_wall_stiffness(s, pv, i, wall_pairs_.view(), wall_pairs_.result[9].data(), plane_material_.data(), mat);
-  add_wall_stiffness(s, pv, i, mesh_pairs_.view(), mesh_pairs_.result[9].data(), meshes_.wall_material.data(), mat);
+  add_wall_stiffness(s, pv, i, wall_pairs_.view(), wall_pairs_.results().overlap, plane_material_.data(), mat);
+  add_wall_stiffness(s, pv, i, mesh_pairs_.view(), mesh_pairs_.results().overlap, meshes_.wall_material.data(), mat);
   return s;
 }
 
@@ -223,32 +223,31 @@ void Simulation::update_timestep_and_scaling() {
   }
 }
 
-void Simulation::sum_wall_loads() {
-  for (WallLoad& l : wall_loads_) l = WallLoad{};
-  // Serial and in list order: a few thousand contacts, and the sums feed servos, so the order is fixed.
-  const WallResultView r = wall_pairs_.results();
-  for (std::uint32_t c = 0; c < wall_pairs_.size(); ++c) {
+namespace {
+/// Per-wall force, moment about the wall's reference point, active contacts and Σ kn, summed serially in
+/// list order (a few thousand contacts; the sums feed servos, so their order is fixed).
+template <class ReferencePoint>
+void sum_loads(const WallListView& list, std::uint32_t contacts, const WallResultView& r, ReferencePoint&& point_of,
+               std::vector<WallLoad>& loads) {
+  for (WallLoad& l : loads) l = WallLoad{};
+  for (std::uint32_t c = 0; c < contacts; ++c) {
     if (r.overlap[c] < 0.0) continue;
-    const std::uint32_t w = wall_pairs_.wall[c];
-    WallLoad& l = wall_loads_[w];
+    const std::uint32_t w = list.wall[c];
+    WallLoad& l = loads[w];
     const Vec3 f = column3(r.force_on_wall, c);
     l.force += f;
-    l.moment += cross(column3(r.contact_point, c) - planes_[w].point, f);
+    l.moment += cross(column3(r.contact_point, c) - point_of(w), f);
     ++l.contacts;
     l.normal_stiffness += r.kn[c];
   }
-  for (WallLoad& l : mesh_loads_) l = WallLoad{};
-  const WallResultView m = mesh_pairs_.results();
-  for (std::uint32_t c = 0; c < mesh_pairs_.size(); ++c) {
-    if (m.overlap[c] < 0.0) continue;
-    const std::uint32_t w = mesh_pairs_.wall[c];
-    WallLoad& l = mesh_loads_[w];
-    const Vec3 f = column3(m.force_on_wall, c);
-    l.force += f;
-    l.moment += cross(column3(m.contact_point, c) - meshes_.walls[w].reference_point, f);
-    ++l.contacts;
-    l.normal_stiffness += m.kn[c];
-  }
+}
+}  // namespace
+
+void Simulation::sum_wall_loads() {
+  sum_loads(wall_pairs_.view(), wall_pairs_.size(), wall_pairs_.results(),
+            [&](std::uint32_t w) { return planes_[w].point; }, wall_loads_);
+  sum_loads(mesh_pairs_.view(), mesh_pairs_.size(), mesh_pairs_.results(),
+            [&](std::uint32_t w) { return meshes_.walls[w].reference_point; }, mesh_loads_);
 }
 
 void Simulation::step() {
