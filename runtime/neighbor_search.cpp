@@ -82,44 +82,47 @@ void bin_particles(const ParticleView& p, double skin, CellGrid& g) {
   for (std::uint64_t c = last; c <= cells; ++c) g.cell_begin[c] = p.count;
 }
 
-void build_pair_rows(const ParticleView& p, const CellGrid& grid, double skin, BallBallContacts& out) {
-  const CellGridView g = grid.view();
-  std::vector<std::uint32_t> counts(p.count);
-  parallel_for_blocks(p.count, [&](std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i) counts[i] = search_partners(p, g, skin, static_cast<std::uint32_t>(i), nullptr);
+namespace {
+/// Two-pass CSR build shared by every candidate list (GPU style: count, exclusive scan, fill):
+/// `search(i, out)` returns the entries of row i and writes them when `out` is non-null; `rows` is the
+/// owner array (row index of each entry), `entries` the entry array.
+template <class Search>
+void build_rows(std::uint32_t n, Search&& search, std::vector<std::uint32_t>& row_begin,
+                std::vector<std::uint32_t>& rows, std::vector<std::uint32_t>& entries) {
+  std::vector<std::uint32_t> counts(n);
+  parallel_for_blocks(n, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) counts[i] = search(static_cast<std::uint32_t>(i), nullptr);
   });
-  exclusive_scan_counts(counts, out.row_begin);
-  const std::uint32_t total = out.row_begin[p.count];
-  out.partner.resize(total);
-  out.owner.resize(total);
-  parallel_for_blocks(p.count, [&](std::size_t b, std::size_t e) {
+  exclusive_scan_counts(counts, row_begin);
+  entries.resize(row_begin[n]);
+  rows.resize(row_begin[n]);
+  parallel_for_blocks(n, [&](std::size_t b, std::size_t e) {
     for (std::size_t i = b; i < e; ++i) {
-      std::uint32_t* row = out.partner.data() + out.row_begin[i];
-      const std::uint32_t n = search_partners(p, g, skin, static_cast<std::uint32_t>(i), row);
-      sort_row_by_id(row, n, p.id);
-      for (std::uint32_t k = 0; k < n; ++k) out.owner[out.row_begin[i] + k] = static_cast<std::uint32_t>(i);
+      const std::uint32_t begin = row_begin[i];
+      const std::uint32_t count = search(static_cast<std::uint32_t>(i), entries.data() + begin);
+      for (std::uint32_t k = 0; k < count; ++k) rows[begin + k] = static_cast<std::uint32_t>(i);
     }
   });
+}
+}  // namespace
+
+void build_pair_rows(const ParticleView& p, const CellGrid& grid, double skin, BallBallContacts& out) {
+  const CellGridView g = grid.view();
+  build_rows(
+      p.count,
+      [&](std::uint32_t i, std::uint32_t* row) {
+        const std::uint32_t n = search_partners(p, g, skin, i, row);
+        if (row) sort_row_by_id(row, n, p.id);
+        return n;
+      },
+      out.row_begin, out.owner, out.partner);
 }
 
 void build_plane_rows(const ParticleView& p, const std::vector<PlaneWall>& planes, double skin, BallWallContacts& out) {
   const auto n_planes = static_cast<std::uint32_t>(planes.size());
-  std::vector<std::uint32_t> counts(p.count);
-  parallel_for_blocks(p.count, [&](std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i)
-      counts[i] = search_planes(p, planes.data(), n_planes, skin, static_cast<std::uint32_t>(i), nullptr);
-  });
-  exclusive_scan_counts(counts, out.row_begin);
-  const std::uint32_t total = out.row_begin[p.count];
-  out.ball.resize(total);
-  out.wall.resize(total);
-  parallel_for_blocks(p.count, [&](std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i) {
-      const std::uint32_t begin = out.row_begin[i];
-      const std::uint32_t n = search_planes(p, planes.data(), n_planes, skin, static_cast<std::uint32_t>(i), out.wall.data() + begin);
-      for (std::uint32_t k = 0; k < n; ++k) out.ball[begin + k] = static_cast<std::uint32_t>(i);
-    }
-  });
+  build_rows(
+      p.count, [&](std::uint32_t i, std::uint32_t* row) { return search_planes(p, planes.data(), n_planes, skin, i, row); },
+      out.row_begin, out.ball, out.wall);
 }
 
 std::vector<std::pair<std::uint32_t, std::uint32_t>> brute_force_pairs(const ParticleView& p, double skin) {
