@@ -60,11 +60,16 @@ add_library(grainlab_kernels INTERFACE)
 target_include_directories(grainlab_kernels INTERFACE ${CMAKE_SOURCE_DIR})
 target_link_libraries(grainlab_kernels INTERFACE grainlab_flags)
 
+# runtime/geometry/: wall meshes, the only code compiled with CGAL (and its -frounding-math), kept PRIVATE here.
+file(GLOB GRAINLAB_GEOMETRY_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/runtime/geometry/*.cpp)
+add_library(grainlab_geometry STATIC ${GRAINLAB_GEOMETRY_SOURCES})
+target_link_libraries(grainlab_geometry PUBLIC grainlab_kernels PRIVATE CGAL::CGAL)
+
 # runtime/: storage, neighbour search, stepping, walls, I/O, config.
 file(GLOB GRAINLAB_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/runtime/*.cpp)
 add_library(grainlab_runtime STATIC ${GRAINLAB_RUNTIME_SOURCES})
 target_include_directories(grainlab_runtime PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(grainlab_runtime PUBLIC grainlab_kernels TBB::tbb Eigen3::Eigen tomlplusplus::tomlplusplus HDF5::HDF5)
+target_link_libraries(grainlab_runtime PUBLIC grainlab_kernels grainlab_geometry TBB::tbb Eigen3::Eigen tomlplusplus::tomlplusplus HDF5::HDF5)
 
 # protocols/: lab tests and jobs that drive the runtime through its public API.
 file(GLOB GRAINLAB_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/protocols/*.cpp)

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "runtime/diagnostics.hpp"
+#include "runtime/geometry/wall_mesh.hpp"
 #include "runtime/simulation.hpp"
 #include "tests/test_support.hpp"
 
@@ -16,21 +17,12 @@ namespace {
 
 using Triangles = std::vector<std::array<std::uint32_t, 3>>;
 
-/// Test fixture geometry: the inner face of a faceted cylinder about the z axis (n around, m high).
+/// The inner face of a faceted cylinder about the z axis from the CGAL geometry module (n around, m high).
 void faceted_cylinder(double radius, double z0, double z1, int n, int m, std::vector<Vec3>& v, Triangles& t) {
-  v.clear();
-  t.clear();
-  for (int j = 0; j <= m; ++j)
-    for (int i = 0; i < n; ++i) {
-      const double a = 2.0 * kPi * i / n;
-      v.push_back({radius * std::cos(a), radius * std::sin(a), z0 + (z1 - z0) * j / m});
-    }
-  for (int j = 0; j < m; ++j)
-    for (int i = 0; i < n; ++i) {
-      const auto p = static_cast<std::uint32_t>(j * n + i), q = static_cast<std::uint32_t>(j * n + (i + 1) % n);
-      t.push_back({p, q, q + static_cast<std::uint32_t>(n)});
-      t.push_back({p, q + static_cast<std::uint32_t>(n), p + static_cast<std::uint32_t>(n)});
-    }
+  const TriangleMesh mesh = make_cylinder_mesh({0.0, 0.0, z0}, radius, z1 - z0, GrainSide::inside,
+                                               static_cast<std::uint32_t>(n), static_cast<std::uint32_t>(m));
+  v = mesh.vertices;
+  t = mesh.triangles;
 }
 
 /// A flat square [−L, L]² at height z split into a k × k grid of squares, two triangles each.

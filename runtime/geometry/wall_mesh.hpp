@@ -100,8 +100,9 @@ TriangleMesh make_shear_ring_mesh(const ShearRingSpec& spec);
 /// Predicate for check_mesh: true when a facet with this centroid and unit normal faces the sample.
 using FacetFacesSample = std::function<bool(const Vec3& centroid, const Vec3& normal)>;
 
-/// What check_mesh found. Fields computed on CGAL's Surface_mesh (closed … self_intersecting) are filled only
-/// when `polygon_mesh` holds, else they keep their defaults.
+/// What check_mesh found. The per-facet fields (degenerate_facets, area, normals, sample side) are computed on the
+/// triangle soup; the fields computed on CGAL's Surface_mesh (closed … volume) only when `polygon_mesh` holds,
+/// else they keep their defaults.
 struct MeshCheck {
   std::size_t vertex_count = 0;
   std::size_t facet_count = 0;
@@ -113,9 +114,9 @@ struct MeshCheck {
   bool closed = false;                 ///< CGAL::is_closed: no border edge
   std::size_t border_edges = 0;        ///< border halfedges (2·around for an open cylinder)
   long euler_characteristic = 0;       ///< V − E + F of the Surface_mesh (0 for a cylinder or ring, 1 for a disk)
-  bool outward_oriented = false;       ///< closed meshes: CGAL PMP::is_outward_oriented
-  bool self_intersecting = false;      ///< CGAL PMP::does_self_intersect
-  double volume = 0.0;                 ///< closed meshes: CGAL PMP::volume (positive when outward oriented), m³
+  bool self_intersecting = false;      ///< CGAL PMP::does_self_intersect (degenerate facets count as self-intersections)
+  bool outward_oriented = false;       ///< closed, not self-intersecting meshes: CGAL PMP::is_outward_oriented
+  double volume = 0.0;                 ///< closed, not self-intersecting meshes: CGAL PMP::volume (> 0 when outward oriented), m³
   double area = 0.0;                   ///< Σ facet areas (CGAL squared_area per facet), m²
   double min_facet_area = 0.0;         ///< m²
   double max_edge_length = 0.0;        ///< m (for the neighbour-search cell size)
