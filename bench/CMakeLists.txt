@@ -3,8 +3,9 @@
 #   build/release/bench/bench_neighbor   neighbour build (binning, half list, partner transpose)
 #   build/release/bench/bench_contact    ball–ball and ball–plane force passes
 #   build/release/bench/bench_step       gather + integrate, and the full Simulation::step()
+#   build/release/bench/bench_rings      ball–facet detection and the step with 10 shear rings (30k balls)
 # Packings: assets/bench/dense_10000.txt; dense_100000.txt from $GRAINLAB_BENCH_DATA or ../shared/bench.
-foreach(name IN ITEMS neighbor contact step)
+foreach(name IN ITEMS neighbor contact step rings)
   add_executable(bench_${name} bench_${name}.cpp)
   target_link_libraries(bench_${name} PRIVATE grainlab_protocols benchmark::benchmark)
   target_compile_definitions(bench_${name} PRIVATE GRAINLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
