@@ -127,6 +127,7 @@ struct MeshWall {
   Vec3 axis_point;       ///< axis of radial motion (point, unit direction)
   Vec3 axis{0.0, 0.0, 1.0};
   double radial_rate = 0.0;  ///< Ṙ: every vertex moves along its radial direction at this speed, m/s
+  double radius_change = 0.0;  ///< ∫ Ṙ dt since the wall was added, m (a cylinder's radius is R0 + this)
   std::uint32_t first_facet = 0, facet_count = 0;
   std::uint32_t first_vertex = 0, vertex_count = 0;
 };

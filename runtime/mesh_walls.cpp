@@ -62,6 +62,7 @@ double MeshWalls::advance(double dt) {
     }
     m.reference_point += dt * m.velocity;
     m.axis_point += dt * m.velocity;
+    m.radius_change += dt * m.radial_rate;
   }
   return max_step;
 }

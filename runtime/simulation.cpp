@@ -226,9 +226,9 @@ void Simulation::update_timestep_and_scaling() {
 namespace {
 /// Per-wall force, moment about the wall's reference point, active contacts and Σ kn, summed serially in
 /// list order (a few thousand contacts; the sums feed servos, so their order is fixed).
-template <class ReferencePoint>
+template <class ReferencePoint, class RadialDirection>
 void sum_loads(const WallListView& list, std::uint32_t contacts, const WallResultView& r, ReferencePoint&& point_of,
-               std::vector<WallLoad>& loads) {
+               RadialDirection&& radial_of, std::vector<WallLoad>& loads) {
   for (WallLoad& l : loads) l = WallLoad{};
   for (std::uint32_t c = 0; c < contacts; ++c) {
     if (r.overlap[c] < 0.0) continue;
@@ -239,15 +239,25 @@ void sum_loads(const WallListView& list, std::uint32_t contacts, const WallResul
     l.moment += cross(column3(r.contact_point, c) - point_of(w), f);
     ++l.contacts;
     l.normal_stiffness += r.kn[c];
+    l.radial_force += dot(f, radial_of(w, column3(r.contact_point, c)));
   }
 }
 }  // namespace
 
 void Simulation::sum_wall_loads() {
   sum_loads(wall_pairs_.view(), wall_pairs_.size(), wall_pairs_.results(),
-            [&](std::uint32_t w) { return planes_[w].point; }, wall_loads_);
+            [&](std::uint32_t w) { return planes_[w].point; }, [](std::uint32_t, const Vec3&) { return Vec3{}; },
+            wall_loads_);
   sum_loads(mesh_pairs_.view(), mesh_pairs_.size(), mesh_pairs_.results(),
-            [&](std::uint32_t w) { return meshes_.walls[w].reference_point; }, mesh_loads_);
+            [&](std::uint32_t w) { return meshes_.walls[w].reference_point; },
+            [&](std::uint32_t w, const Vec3& q) {
+              const MeshWall& m = meshes_.walls[w];
+              const Vec3 rel = q - m.axis_point;
+              const Vec3 radial = rel - dot(rel, m.axis) * m.axis;
+              const double rho = norm(radial);
+              return rho > 0.0 ? (1.0 / rho) * radial : Vec3{};
+            },
+            mesh_loads_);
 }
 
 void Simulation::step() {

@@ -45,6 +45,7 @@ struct WallLoad {
   Vec3 moment;             ///< Σ (x_c − wall point) × F_c, N·m
   std::uint32_t contacts = 0;   ///< active contacts
   double normal_stiffness = 0.0;  ///< Σ kn of active contacts, N/m
+  double radial_force = 0.0;      ///< mesh walls: Σ F_c · e_r(x_c) about the group's axis (outward +), N
 };
 
 class Simulation {

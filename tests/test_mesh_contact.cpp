@@ -156,6 +156,7 @@ TEST_CASE("a ball pressed against a 64-facet cylinder feels the applied force ev
       REQUIRE(load.contacts == 1);
       REQUIRE(norm(load.force) == Approx(ball.mass() * g).epsilon(0.01));
       REQUIRE(dot(load.force, er) > 0.99 * ball.mass() * g);
+      REQUIRE(load.radial_force == Approx(dot(load.force, er)).epsilon(1e-3));
     }
   }
 }
@@ -200,4 +201,23 @@ TEST_CASE("a ball dragged across many facets keeps a continuous shear force at t
   REQUIRE(max_jump < 0.01 * limit);
   // the force on the wall opposes... the ball drags the wall back: force on the wall along −x
   REQUIRE(sim.mesh_wall_load(0).force.x < 0.0);
+}
+
+TEST_CASE("a mesh wall with a radial rate changes its radius and moves its surface at that rate", "[mesh_contact]") {
+  std::vector<Vec3> v;
+  Triangles t;
+  const double Rc = 0.01, rate = -0.02;
+  faceted_cylinder(Rc, 0.0, 0.004, 32, 2, v, t);
+  OneBall ball;
+  Simulation sim = ball.make({0.0, 0.0, 0.002}, {});
+  sim.add_mesh_wall(v, t, {});
+  sim.set_mesh_wall_radial_rate(0, rate, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0});
+  sim.run(200);
+  const double change = rate * sim.time();
+  REQUIRE(sim.mesh_wall(0).radius_change == Approx(change).epsilon(1e-9));
+  for (const Vec3& p : sim.mesh_walls().vertices) REQUIRE(std::hypot(p.x, p.y) == Approx(Rc + change).epsilon(1e-9));
+  const Vec3 q{0.5 * Rc, 0.0, 0.001};
+  const Vec3 u = mesh_surface_velocity(sim.mesh_wall(0), q);
+  REQUIRE(u.x == Approx(rate));
+  REQUIRE(u.y == Approx(0.0).margin(1e-15));
 }
