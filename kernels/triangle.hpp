@@ -128,6 +128,7 @@ struct MeshWall {
   Vec3 axis{0.0, 0.0, 1.0};
   double radial_rate = 0.0;  ///< Ṙ: every vertex moves along its radial direction at this speed, m/s
   double radius_change = 0.0;  ///< ∫ Ṙ dt since the wall was added, m (a cylinder's radius is R0 + this)
+  bool fixed[3] = {false, false, false};  ///< translation blocked along x, y, z (e.g. rings: fixed in z)
   std::uint32_t first_facet = 0, facet_count = 0;
   std::uint32_t first_vertex = 0, vertex_count = 0;
 };

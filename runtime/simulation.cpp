@@ -69,13 +69,24 @@ std::uint32_t Simulation::add_mesh_wall(const std::vector<Vec3>& vertices,
                                         const Vec3& reference_point, const Vec3& velocity, std::uint32_t material) {
   if (material >= materials_.wall_materials) throw std::invalid_argument("add_mesh_wall: unknown wall material");
   const std::uint32_t id = meshes_.add(vertices, triangles, material, reference_point);
-  meshes_.walls[id].velocity = velocity;
+  set_mesh_wall_velocity(id, velocity);
   mesh_loads_.emplace_back();
   need_rebuild_ = true;
   return id;
 }
 
-void Simulation::set_mesh_wall_velocity(std::uint32_t wall, const Vec3& velocity) { meshes_.walls.at(wall).velocity = velocity; }
+void Simulation::set_mesh_wall_velocity(std::uint32_t wall, const Vec3& velocity) {
+  MeshWall& m = meshes_.walls.at(wall);
+  m.velocity = {m.fixed[0] ? 0.0 : velocity.x, m.fixed[1] ? 0.0 : velocity.y, m.fixed[2] ? 0.0 : velocity.z};
+}
+
+void Simulation::set_mesh_wall_fixed_axes(std::uint32_t wall, bool x, bool y, bool z) {
+  MeshWall& m = meshes_.walls.at(wall);
+  m.fixed[0] = x;
+  m.fixed[1] = y;
+  m.fixed[2] = z;
+  set_mesh_wall_velocity(wall, m.velocity);
+}
 
 void Simulation::set_mesh_wall_radial_rate(std::uint32_t wall, double rate, const Vec3& axis_point, const Vec3& axis) {
   MeshWall& m = meshes_.walls.at(wall);

@@ -64,8 +64,11 @@ class Simulation {
   std::uint32_t add_mesh_wall(const std::vector<Vec3>& vertices,
                               const std::vector<std::array<std::uint32_t, 3>>& triangles, const Vec3& reference_point,
                               const Vec3& velocity = {}, std::uint32_t material = 0);
-  /// Prescribe the translational velocity of a mesh wall group (may change at any step), m/s.
+  /// Prescribe the translational velocity of a mesh wall group (may change at any step), m/s. Components
+  /// along fixed axes are held at zero.
   void set_mesh_wall_velocity(std::uint32_t wall, const Vec3& velocity);
+  /// Block translation of a mesh wall group along the chosen axes (shear rings: fixed in z).
+  void set_mesh_wall_fixed_axes(std::uint32_t wall, bool x, bool y, bool z);
   /// Prescribe a radial expansion rate Ṙ (m/s) about an axis: every vertex moves along its radial direction.
   void set_mesh_wall_radial_rate(std::uint32_t wall, double rate, const Vec3& axis_point, const Vec3& axis);
   const MeshWall& mesh_wall(std::uint32_t wall) const { return meshes_.walls.at(wall); }

@@ -221,3 +221,20 @@ TEST_CASE("a mesh wall with a radial rate changes its radius and moves its surfa
   REQUIRE(u.x == Approx(rate));
   REQUIRE(u.y == Approx(0.0).margin(1e-15));
 }
+
+TEST_CASE("a mesh wall group moves with its prescribed velocity, except along fixed axes", "[mesh_contact]") {
+  std::vector<Vec3> v;
+  Triangles t;
+  faceted_cylinder(0.01, 0.0, 0.004, 16, 1, v, t);
+  OneBall ball;
+  Simulation sim = ball.make({0.0, 0.0, 0.002}, {});
+  sim.add_mesh_wall(v, t, {0.0, 0.0, 0.0});
+  sim.set_mesh_wall_fixed_axes(0, false, false, true);
+  sim.set_mesh_wall_velocity(0, {0.01, -0.02, 0.5});
+  sim.run(100);
+  const Vec3 moved = sim.mesh_wall(0).reference_point;
+  REQUIRE(moved.x == Approx(0.01 * sim.time()));
+  REQUIRE(moved.y == Approx(-0.02 * sim.time()));
+  REQUIRE(moved.z == 0.0);
+  REQUIRE(sim.mesh_walls().vertices[0].x == Approx(v[0].x + 0.01 * sim.time()));
+}
