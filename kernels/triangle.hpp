@@ -59,18 +59,42 @@ inline bool facet_has_vertex(const FacetRef& f, std::uint32_t v) {
   return f.vertex[0] == v || f.vertex[1] == v || f.vertex[2] == v;
 }
 
-/// Combined contact of one ball with one mesh wall. For linear normal springs the force of several
-/// accepted hits, Σ kn δ_k n_k, equals that of one contact with δ n = Σ δ_k n_k, so the hits of a
-/// concave junction combine exactly and the pair keeps one history (physics.md §3.5 rule 4).
+/// Combined contact of one ball with one mesh wall (physics.md §3.5 rule 4: a wall that approximates one
+/// smooth surface keeps one contact, keyed by (ball, wall)). Its overlap is the deepest accepted hit and its
+/// normal the overlap-weighted mean of the accepted hit directions: both are continuous as the ball moves
+/// over faces, edges and vertices, hits entering with zero weight, and a ball in a shallow concave junction
+/// (inside a faceted cylinder) is not pushed twice. A sharp concave corner of two separate surfaces (the
+/// inside corner of a box) should be built as two walls, each its own contact.
 struct MeshContactGeometry {
   Vec3 normal;       ///< unit, from the ball towards the wall
-  double overlap;    ///< combined δ ≥ 0 (−1 if no accepted hit)
+  double overlap;    ///< δ ≥ 0 (−1 if no accepted hit)
   int hits;          ///< accepted hits
 };
 
+/// True when facet f bends towards the ball from the plane of facet g (g's normal oriented towards the ball
+/// at x): some vertex of f lies in front of g's plane. Coplanar and convex junctions give false.
+inline bool bends_towards(const FacetRef& f, const FacetRef& g, const Vec3* vertices, const Vec3& x, double tolerance) {
+  const Vec3 g0 = vertices[g.vertex[0]];
+  Vec3 n = cross(vertices[g.vertex[1]] - g0, vertices[g.vertex[2]] - g0);
+  const double len = norm(n);
+  if (!(len > 0.0)) return false;
+  n = (dot(x - g0, n) >= 0.0 ? 1.0 / len : -1.0 / len) * n;
+  for (int k = 0; k < 3; ++k)
+    if (dot(vertices[f.vertex[k]] - g0, n) > tolerance) return true;
+  return false;
+}
+
+inline bool facets_adjacent(const FacetRef& f, const FacetRef& g) {
+  return facet_has_vertex(g, f.vertex[0]) || facet_has_vertex(g, f.vertex[1]) || facet_has_vertex(g, f.vertex[2]);
+}
+
 /// Evaluate the n candidate facets `ids[0..n)` (into `all_facets`, vertex positions in `vertices`) of one
-/// wall for a ball at x with radius r, apply ownership and precedence (rules 2–3 of §3.5) and combine the
-/// accepted hits. `scratch_*` are caller-provided arrays of at least n entries (no allocation here).
+/// wall for a ball at x with radius r and combine the accepted hits. Face hits are always kept (at a convex
+/// edge two face hits blend into a rounded normal). An edge or vertex hit is accepted by the owning facet only
+/// (rule 2), and dropped when a closer (or equally close, earlier) hit on an adjacent facet lies in a plane
+/// its facet does not bend towards — the same surface seen again across a coplanar or convex junction
+/// (rule 3); across a concave junction it is a second touching surface and is kept. `scratch_*` are
+/// caller-provided arrays of at least n entries (no allocation here).
 inline MeshContactGeometry combine_facet_hits(const Vec3& x, double r, const std::uint32_t* ids, std::uint32_t n,
                                               const FacetRef* all_facets, const Vec3* vertices,
                                               FacetHit* scratch_hit, double* scratch_dist) {
@@ -79,42 +103,37 @@ inline MeshContactGeometry combine_facet_hits(const Vec3& x, double r, const std
     scratch_hit[k] = closest_point_on_triangle(x, vertices[f.vertex[0]], vertices[f.vertex[1]], vertices[f.vertex[2]]);
     scratch_dist[k] = norm(scratch_hit[k].point - x);
   }
-  Vec3 sum{};
+  const double flat = 1e-9 * r;  // below this a junction counts as coplanar
+  Vec3 weighted{};
+  double deepest = -1.0;
   int hits = 0;
   for (std::uint32_t k = 0; k < n; ++k) {
     if (!(scratch_dist[k] < r)) continue;
     const int feature = scratch_hit[k].feature;
     const FacetRef& f = all_facets[ids[k]];
     bool accept = true;
-    if (feature >= kFeatureEdge0 && feature <= kFeatureEdge2) {
-      int u, v;
-      edge_vertices(feature, u, v);
-      accept = (f.owner_mask >> (feature - kFeatureEdge0)) & 1u;
-      // drop if a face hit on a facet sharing this edge exists
-      for (std::uint32_t m = 0; accept && m < n; ++m)
-        if (m != k && scratch_dist[m] < r && scratch_hit[m].feature == kFeatureFace &&
-            facet_has_vertex(all_facets[ids[m]], f.vertex[u]) && facet_has_vertex(all_facets[ids[m]], f.vertex[v]))
-          accept = false;
-    } else if (feature >= kFeatureVertex0) {
-      const int local = feature - kFeatureVertex0;
-      accept = (f.owner_mask >> (3 + local)) & 1u;
-      // drop if any face or edge hit on a facet touching this vertex exists
-      for (std::uint32_t m = 0; accept && m < n; ++m)
-        if (m != k && scratch_dist[m] < r && scratch_hit[m].feature < kFeatureVertex0 &&
-            facet_has_vertex(all_facets[ids[m]], f.vertex[local]))
-          accept = false;
+    if (feature != kFeatureFace) {
+      accept = feature <= kFeatureEdge2 ? ((f.owner_mask >> (feature - kFeatureEdge0)) & 1u)
+                                        : ((f.owner_mask >> (3 + feature - kFeatureVertex0)) & 1u);
+      for (std::uint32_t m = 0; accept && m < n; ++m) {
+        if (m == k || !(scratch_dist[m] < r)) continue;
+        const bool closer = scratch_dist[m] < scratch_dist[k] || (scratch_dist[m] == scratch_dist[k] && m < k);
+        const FacetRef& g = all_facets[ids[m]];
+        if (closer && facets_adjacent(f, g) && !bends_towards(f, g, vertices, x, flat)) accept = false;
+      }
     }
     if (!accept) continue;
     const double d = scratch_dist[k];
     const Vec3 nk = d > 0.0 ? (1.0 / d) * (scratch_hit[k].point - x) : Vec3{0.0, 0.0, -1.0};
-    sum += (r - d) * nk;
+    weighted += (r - d) * nk;
+    deepest = r - d > deepest ? r - d : deepest;
     ++hits;
   }
   MeshContactGeometry g{{0.0, 0.0, 1.0}, -1.0, hits};
-  const double len = norm(sum);
+  const double len = norm(weighted);
   if (hits > 0) {
-    g.overlap = len;
-    if (len > 0.0) g.normal = (1.0 / len) * sum;
+    g.overlap = deepest;
+    if (len > 0.0) g.normal = (1.0 / len) * weighted;
   }
   return g;
 }

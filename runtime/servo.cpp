@@ -160,6 +160,138 @@ void PlanarServo::restore(const ServoState& state) {
   state_ = state;
 }
 
+double mesh_wall_inner_radius(const Simulation& sim, std::uint32_t mesh_wall) {
+  const MeshWall& m = sim.mesh_wall(mesh_wall);
+  const std::vector<Vec3>& v = sim.mesh_walls().vertices;
+  double r2 = INFINITY;
+  for (std::uint32_t k = m.first_vertex; k < m.first_vertex + m.vertex_count; ++k) {
+    const Vec3 rel = v[k] - m.axis_point;
+    r2 = std::min(r2, norm2(rel - dot(rel, m.axis) * m.axis));
+  }
+  return std::sqrt(r2);
+}
+
+RadialServo::RadialServo(const Simulation& sim, std::vector<std::uint32_t> mesh_walls, double target_stress,
+                         LengthFunction height, const ServoSettings& settings)
+    : walls_(std::move(mesh_walls)), height_(std::move(height)) {
+  state_.target_stress = target_stress;
+  state_.relaxation = settings.relaxation;
+  state_.max_speed = settings.max_speed;
+  state_.gain_interval = settings.gain_interval;
+  check_settings(target_stress, settings.relaxation, settings.max_speed, settings.gain_interval);
+  if (walls_.empty()) throw std::invalid_argument("RadialServo: needs at least one mesh wall");
+  if (!height_) throw std::invalid_argument("RadialServo: a height rule is required");
+  for (std::size_t k = 0; k < walls_.size(); ++k) {
+    if (walls_[k] >= sim.mesh_wall_count())
+      throw std::invalid_argument("RadialServo: mesh wall " + std::to_string(walls_[k]) + " does not exist");
+    if (std::find(walls_.begin(), walls_.begin() + static_cast<std::ptrdiff_t>(k), walls_[k]) !=
+        walls_.begin() + static_cast<std::ptrdiff_t>(k))
+      throw std::invalid_argument("RadialServo: mesh wall " + std::to_string(walls_[k]) + " given twice");
+  }
+}
+
+double RadialServo::radius(const Simulation& sim) const {
+  double r = 0.0;
+  for (std::uint32_t w : walls_) r += mesh_wall_inner_radius(sim, w);
+  return r / static_cast<double>(walls_.size());
+}
+
+RadialServo::Sums RadialServo::sum_contacts(const Simulation& sim) const {
+  // Serial, in list order (fixed): the contact list of a cylinder or a ring stack is a few thousand entries.
+  Sums s;
+  const BallMeshContacts& mc = sim.mesh_contacts();
+  const WallResultView r = mc.results();
+  for (std::uint32_t c = 0; c < mc.size(); ++c) {
+    if (r.overlap[c] < 0.0) continue;
+    const std::uint32_t w = mc.wall[c];
+    if (std::find(walls_.begin(), walls_.end(), w) == walls_.end()) continue;
+    const MeshWall& m = sim.mesh_wall(w);
+    const Vec3 rel = column3(r.contact_point, c) - m.axis_point;
+    const Vec3 radial = rel - dot(rel, m.axis) * m.axis;
+    const double rho = norm(radial);
+    if (rho > 0.0) s.radial_force += dot(column3(r.force_on_wall, c), radial) / rho;
+    s.normal_stiffness += r.kn[c];
+    ++s.contacts;
+  }
+  return s;
+}
+
+double RadialServo::stress(const Simulation& sim) const {
+  return sum_contacts(sim).radial_force / (2.0 * kPi * radius(sim) * height_(sim));
+}
+
+double RadialServo::relative_error(const Simulation& sim) const {
+  return std::abs(stress(sim) - state_.target_stress) / state_.target_stress;
+}
+
+bool RadialServo::converged(double tolerance) const {
+  return state_.measured && std::abs(state_.stress - state_.target_stress) <= tolerance * state_.target_stress;
+}
+
+double RadialServo::gain_now(const Simulation& sim) const {
+  const Sums s = sum_contacts(sim);
+  if (s.contacts == 0 || !(s.normal_stiffness > 0.0)) return 0.0;
+  return state_.relaxation * 2.0 * kPi * radius(sim) * height_(sim) / (s.normal_stiffness * sim.timestep());
+}
+
+void RadialServo::update(Simulation& sim) {
+  const double rc = radius(sim), h = height_(sim);
+  if (!(rc > 0.0) || !std::isfinite(rc)) throw std::domain_error("RadialServo: radius must be > 0 m");
+  if (!(h > 0.0) || !std::isfinite(h)) throw std::domain_error("RadialServo: height must be > 0 m");
+  const double area = 2.0 * kPi * rc * h;
+  const Sums sums = sum_contacts(sim);
+  ServoState& s = state_;
+  s.stress = sums.radial_force / area;
+  s.wall_stress[0] = s.stress;
+  s.wall_stress[1] = 0.0;
+  s.area = area;
+  s.normal_stiffness = sums.normal_stiffness;
+  s.contacts = sums.contacts;
+  s.measured = true;
+  ++s.updates;
+  double rate;
+  if (sums.contacts == 0 || !(sums.normal_stiffness > 0.0)) {
+    rate = -s.max_speed;
+    s.gain = 0.0;
+    s.cycles_since_gain = 0;
+  } else {
+    if (s.gain <= 0.0 || s.cycles_since_gain + 1 >= s.gain_interval) {
+      s.gain = s.relaxation * area / (sums.normal_stiffness * sim.timestep());  // G_r = α 2π Rc H/(Σkn Δt)
+      s.cycles_since_gain = 0;
+    } else {
+      ++s.cycles_since_gain;
+    }
+    rate = std::clamp(s.gain * (s.stress - s.target_stress), -s.max_speed, s.max_speed);
+  }
+  s.outward_speed = rate;
+  for (std::uint32_t w : walls_) {
+    const MeshWall& m = sim.mesh_wall(w);
+    sim.set_mesh_wall_radial_rate(w, rate, m.axis_point, m.axis);
+  }
+}
+
+void RadialServo::set_target_stress(double target_stress) {
+  check_settings(target_stress, state_.relaxation, state_.max_speed, state_.gain_interval);
+  state_.target_stress = target_stress;
+}
+
+void RadialServo::set_max_speed(double max_speed) {
+  check_settings(state_.target_stress, state_.relaxation, max_speed, state_.gain_interval);
+  state_.max_speed = max_speed;
+}
+
+void RadialServo::stop(Simulation& sim) const {
+  for (std::uint32_t w : walls_) {
+    const MeshWall& m = sim.mesh_wall(w);
+    sim.set_mesh_wall_radial_rate(w, 0.0, m.axis_point, m.axis);
+  }
+}
+
+void RadialServo::restore(const ServoState& state) {
+  check_settings(state.target_stress, state.relaxation, state.max_speed, state.gain_interval);
+  state_ = state;
+}
+
 PlanarServo::AreaFunction constant_area(double area) {
   if (!(area > 0.0) || !std::isfinite(area)) throw std::invalid_argument("constant_area: area must be > 0 m^2");
   return [area](const Simulation&) { return area; };
@@ -201,6 +333,12 @@ const char* to_string(ServoStageStatus status) {
 
 ServoStageReport run_servo_stage(Simulation& sim, std::vector<PlanarServo>& servos, const ServoStageCriteria& criteria,
                                  const ServoProgressFunction& progress) {
+  std::vector<RadialServo> none;
+  return run_servo_stage(sim, servos, none, criteria, progress);
+}
+
+ServoStageReport run_servo_stage(Simulation& sim, std::vector<PlanarServo>& servos, std::vector<RadialServo>& radial,
+                                 const ServoStageCriteria& criteria, const ServoProgressFunction& progress) {
   if (!(criteria.stress_tolerance > 0.0)) throw std::invalid_argument("run_servo_stage: stress tolerance must be > 0");
   if (!(criteria.ratio_limit > 0.0)) throw std::invalid_argument("run_servo_stage: ratio limit must be > 0");
   if (criteria.check_interval == 0) throw std::invalid_argument("run_servo_stage: check interval must be >= 1 step");
@@ -209,11 +347,13 @@ ServoStageReport run_servo_stage(Simulation& sim, std::vector<PlanarServo>& serv
   ServoStageReport report;
   for (std::uint64_t s = 1; s <= criteria.max_steps; ++s) {
     for (PlanarServo& servo : servos) servo.update(sim);
+    for (RadialServo& servo : radial) servo.update(sim);
     sim.step();
     if (s % criteria.check_interval != 0 && s != criteria.max_steps) continue;
     ServoStageProgress p;
     p.steps = s;
     for (const PlanarServo& servo : servos) p.max_stress_error = std::max(p.max_stress_error, servo.relative_error(sim));
+    for (const RadialServo& servo : radial) p.max_stress_error = std::max(p.max_stress_error, servo.relative_error(sim));
     p.stresses_converged = p.max_stress_error <= criteria.stress_tolerance;
     p.ratio_average = compute_diagnostics(sim).ratio_average;
     p.ratio_converged = p.ratio_average <= criteria.ratio_limit;

@@ -1,7 +1,7 @@
 #pragma once
 /// @file servo.hpp
-/// @brief Servo control of planar walls to a target normal stress (physics.md §4.1–4.2, §10 Q29) and a
-/// runner for servo stages with the stop criteria of §4.1/§5.3/§5.5 (stress tolerance on every servo wall
+/// @brief Servo control of planar walls to a target normal stress (physics.md §4.1–4.2, §10 Q29), of the
+/// radius of mesh walls to a target radial stress (§4.3), and a runner for servo stages with the stop criteria of §4.1/§5.3/§5.5 (stress tolerance on every servo wall
 /// and the equilibrium ratio R_avg).
 ///
 /// Use, once per cycle: `for (auto& s : servos) s.update(sim); sim.step();` — the wall velocities of a
@@ -12,10 +12,10 @@
 /// compressive stress on wall w is σ_w = −(F_w · n_w)/A with F_w = `Simulation::wall_load(w).force`; the
 /// servo's outward speed v_out > 0 moves the wall away from the sample, i.e. its velocity is −v_out n_w.
 ///
-/// TODO(radial servo, physics.md §4.3): a `RadialServo` that changes the radius of a cylinder (or of all
-/// rings of a stacked-ring cell together) with σ_r = Σ F_c·e_r/(2π Rc H), G_r = α 2π Rc H/(Σkn Δt),
-/// |Ṙc| ≤ v_max. Not written yet because the engine has no cylinders; when it exists, `run_servo_stage`
-/// should take it as a second list (or both should share a small servo interface).
+/// Radial servo (§4.3): `RadialServo` changes the radius of triangle-mesh walls (a cylinder, or all rings of
+/// a stacked-ring cell with one common rate) through `Simulation::set_mesh_wall_radial_rate`; stress and
+/// stiffness come from the per-contact results of `Simulation::mesh_contacts()` (the vector sum in
+/// `mesh_wall_load` cancels around a cylinder).
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -114,6 +114,62 @@ class PlanarServo {
   ServoState state_;
 };
 
+/// Servo of the radius of one or more mesh walls (physics.md §4.3) with the grains on the axis side (inner
+/// face of an oedometer cylinder or of the shear rings): all walls expand or contract at one common rate Ṙc.
+///   σ_r = Σ_c F_c · e_r(x_c) / (2π Rc H)      over the active contacts of all its walls (F_c on the wall)
+///   Ṙc  = G_r (σ_r − σ_target),   G_r = α 2π Rc H / (Σ_c kn,c Δt),   |Ṙc| ≤ v_max
+/// with no contact Ṙc = −v_max (contract). e_r and the radius are taken about each wall's own axis
+/// (`MeshWall::axis_point`/`axis`: its reference point and +z from `add_mesh_wall` unless set with
+/// `set_mesh_wall_radial_rate`; the servo keeps it). Rc is the mean over its walls of
+/// `mesh_wall_inner_radius`; H (the height of the face in contact with grains, e.g. the distance between
+/// the oedometer plates, or the stack height of the rings) comes from a rule evaluated every update.
+/// Contacts on a ring's top and bottom annuli count in Σkn but carry no radial force (see `ServoState`:
+/// `area` holds 2π Rc H, `outward_speed` holds Ṙc, `wall_stress[0]` holds σ_r).
+class RadialServo {
+ public:
+  using LengthFunction = std::function<double(const Simulation&)>;
+
+  /// Throws std::invalid_argument for no or unknown or repeated mesh walls and for the settings checks of
+  /// PlanarServo.
+  RadialServo(const Simulation& sim, std::vector<std::uint32_t> mesh_walls, double target_stress,
+              LengthFunction height, const ServoSettings& settings);
+
+  /// Measure σ_r from the last step, update the gain, set the radial rate of its walls. Call before
+  /// `sim.step()`. Throws std::domain_error if the height or radius is not > 0.
+  void update(Simulation& sim);
+
+  double radius(const Simulation& sim) const;  ///< Rc now, m
+  double stress(const Simulation& sim) const;  ///< σ_r now, Pa
+  double relative_error(const Simulation& sim) const;  ///< |σ_r − σ_t|/σ_t now
+  bool converged(double tolerance = 0.01) const;       ///< at the last update
+  bool converged(const Simulation& sim, double tolerance = 0.01) const { return relative_error(sim) <= tolerance; }
+  double gain_now(const Simulation& sim) const;        ///< G_r now, m/(s·Pa); 0 with no contacts
+
+  void set_target_stress(double target_stress);
+  void set_max_speed(double max_speed);
+  double target_stress() const { return state_.target_stress; }
+  void stop(Simulation& sim) const;  ///< radial rate 0 on its walls
+
+  const ServoState& state() const { return state_; }
+  void restore(const ServoState& state);
+  const std::vector<std::uint32_t>& walls() const { return walls_; }
+
+ private:
+  struct Sums {
+    double radial_force = 0.0, normal_stiffness = 0.0;
+    std::uint32_t contacts = 0;
+  };
+  Sums sum_contacts(const Simulation& sim) const;
+
+  std::vector<std::uint32_t> walls_;
+  LengthFunction height_;
+  ServoState state_;
+};
+
+/// Smallest distance of a mesh wall's vertices from its axis (its inner radius; for an inscribed polygon
+/// the circle radius), m.
+double mesh_wall_inner_radius(const Simulation& sim, std::uint32_t mesh_wall);
+
 /// An area rule that returns a fixed value (m²).
 PlanarServo::AreaFunction constant_area(double area);
 
@@ -134,7 +190,7 @@ PlanarServo::AreaFunction box_face_area_rule(const BoxWalls& box, int axis);
 std::vector<PlanarServo> make_box_servos(const Simulation& sim, const BoxWalls& box, const double (&targets)[3],
                                          const ServoSettings& settings);
 
-/// Stop criterion of a servo stage (§4.1, §5.3): every servo wall within `stress_tolerance` of its target
+/// Stop criterion of a servo stage (§4.1, §5.3): every servo wall (planar or radial) within `stress_tolerance` of its target
 /// AND R_avg (compute_diagnostics().ratio_average) ≤ `ratio_limit`, checked every `check_interval` steps.
 struct ServoStageCriteria {
   double stress_tolerance = 0.01;      ///< relative, per wall (paper: 0.01)
@@ -173,5 +229,8 @@ struct ServoStageReport {
 /// Throws std::invalid_argument for a non-positive tolerance or limit, or a zero interval or step count.
 ServoStageReport run_servo_stage(Simulation& sim, std::vector<PlanarServo>& servos, const ServoStageCriteria& criteria,
                                  const ServoProgressFunction& progress = {});
+/// The same with radial servos as well (each cycle: planar servos, then radial servos, then the step).
+ServoStageReport run_servo_stage(Simulation& sim, std::vector<PlanarServo>& planar, std::vector<RadialServo>& radial,
+                                 const ServoStageCriteria& criteria, const ServoProgressFunction& progress = {});
 
 }  // namespace grainlab
