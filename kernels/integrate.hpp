@@ -79,6 +79,7 @@ struct IntegrationParams {
   double dt = 0.0;             ///< s
   double local_damping = 0.0;  ///< α, 0 ≤ α < 1
   Vec3 gravity;                ///< m/s² (acts on the gravitational mass)
+  double max_step = 0.0;       ///< cap on |v| Δt, m (0: off)
 };
 
 /// Gather + damping + velocity and position update for balls [begin, end).
@@ -107,6 +108,10 @@ inline double gather_and_integrate(const ParticleView& p, const PairListView& pa
     Vec3 v = velocity(p, i), w = spin(p, i);
     v += (ip.dt * p.inv_mass[i]) * locally_damped(force, v, ip.local_damping);
     w += (ip.dt * p.inv_inertia[i]) * locally_damped(load.moment, w, ip.local_damping);
+    if (ip.max_step > 0.0) {  // explosion guard while overlapping clouds relax (physics.md §5.2)
+      const double step = ip.dt * norm(v);
+      if (step > ip.max_step) v = (ip.max_step / step) * v;
+    }
     p.vx[i] = v.x; p.vy[i] = v.y; p.vz[i] = v.z;
     p.wx[i] = w.x; p.wy[i] = w.y; p.wz[i] = w.z;
     p.x[i] += ip.dt * v.x;

@@ -35,9 +35,7 @@ Simulation::Simulation(ParticleStore particles, MaterialTable materials, Simulat
   if (materials_.ball_ball.size() != std::size_t(materials_.ball_materials) * materials_.ball_materials ||
       materials_.ball_wall.size() != std::size_t(materials_.ball_materials) * materials_.wall_materials)
     throw std::invalid_argument("Simulation: material table sizes do not match the material counts");
-  for (const auto* table : {&materials_.ball_ball, &materials_.ball_wall})
-    for (const MaterialPair& m : *table)
-      has_dashpots_ = has_dashpots_ || m.normal_damping_ratio > 0.0 || m.shear_damping_ratio > 0.0;
+  set_materials(materials_);
   dt_ = settings_.timestep;
   if (settings_.auto_timestep) {
     const ParticleView pv = particles_.view();
@@ -48,6 +46,29 @@ Simulation::Simulation(ParticleStore particles, MaterialTable materials, Simulat
     dt_ = settings_.safety_factor * dt;
   }
   if (!(dt_ > 0.0) || !std::isfinite(dt_)) throw std::invalid_argument("Simulation: timestep must be > 0 s");
+}
+
+void Simulation::set_materials(const MaterialTable& materials) {
+  if (materials.ball_ball.size() != std::size_t(materials.ball_materials) * materials.ball_materials ||
+      materials.ball_wall.size() != std::size_t(materials.ball_materials) * materials.wall_materials ||
+      (particles_.size() > 0 && materials.ball_materials != materials_.ball_materials) ||
+      materials.wall_materials != materials_.wall_materials)
+    throw std::invalid_argument("Simulation: material table sizes do not match the material counts");
+  materials_ = materials;
+  has_dashpots_ = false;
+  for (const auto* table : {&materials_.ball_ball, &materials_.ball_wall})
+    for (const MaterialPair& m : *table)
+      has_dashpots_ = has_dashpots_ || m.normal_damping_ratio > 0.0 || m.shear_damping_ratio > 0.0;
+}
+
+void Simulation::set_local_damping(double alpha) {
+  if (!(alpha >= 0.0 && alpha < 1.0)) throw std::invalid_argument("set_local_damping: α must be in [0, 1)");
+  settings_.local_damping = alpha;
+}
+
+void Simulation::set_max_step_displacement(double cap_m) {
+  if (!(cap_m >= 0.0)) throw std::invalid_argument("set_max_step_displacement: cap must be ≥ 0 m");
+  settings_.max_step_displacement = cap_m;
 }
 
 std::uint32_t Simulation::add_plane(const Vec3& point, const Vec3& normal, const Vec3& velocity, std::uint32_t material) {
@@ -278,7 +299,7 @@ void Simulation::step() {
     update_timestep_and_scaling();
   sum_wall_loads();
 
-  const IntegrationParams ip{dt_, settings_.local_damping, settings_.gravity};
+  const IntegrationParams ip{dt_, settings_.local_damping, settings_.gravity, settings_.max_step_displacement};
   const double max_disp2 = integrate_balls(particles_.view(), pairs_, wall_pairs_, mesh_pairs_, ip);
 
   double max_wall_disp = 0.0;

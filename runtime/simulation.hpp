@@ -27,6 +27,7 @@ struct SimulationSettings {
   Vec3 gravity;                     ///< m/s² (off by default, Q19)
   double skin = 0.0;                ///< neighbour skin, m (> 0)
   std::uint32_t reorder_interval = 8;  ///< permute particles into cell order every this many rebuilds (0: never)
+  double max_step_displacement = 0.0;  ///< cap on |v| Δt per step, m (0: off; genesis stage B, physics.md §5.2)
 };
 
 /// Contact properties by material pair, resolved at setup.
@@ -90,6 +91,12 @@ class Simulation {
   const BallBallContacts& ball_contacts() const { return pairs_; }
   const BallWallContacts& wall_contacts() const { return wall_pairs_; }
   const MaterialTable& materials() const { return materials_; }
+  /// Install new contact properties (same material counts), e.g. the packing friction, then the test's set.
+  /// Stored shear forces and rolling moments are kept; the next step caps them at the new limits.
+  void set_materials(const MaterialTable& materials);
+  /// Change the local damping α or the displacement cap between stages.
+  void set_local_damping(double alpha);
+  void set_max_step_displacement(double cap_m);
   const SimulationSettings& settings() const { return settings_; }
 
   double time() const { return time_; }
