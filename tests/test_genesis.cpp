@@ -1,0 +1,68 @@
+// Specimen genesis by boundary contraction (physics.md §5) at small size: criteria met on every stage,
+// final wall stresses within tolerance, e grows with the packing friction, same result for 1 and 2 threads.
+#include <cmath>
+
+#include "protocols/genesis.hpp"
+#include "runtime/diagnostics.hpp"
+#include "runtime/parallel.hpp"
+#include "runtime/random.hpp"
+#include "tests/test_support.hpp"
+
+using namespace grainlab;
+
+namespace {
+
+CubeGenesisSpec small_spec(double packing_friction) {
+  CubeGenesisSpec s;
+  for (int k = 0; k < 400; ++k) s.diameters.push_back(0.25e-3 + 0.1e-3 * counter_uniform(7, 1, k));
+  s.packing_friction = packing_friction;
+  s.confining_stress = 100e3;
+  s.ball_ball.emod = 700e6;
+  s.ball_ball.kratio = 5.0;
+  s.ball_ball.friction = 0.42;
+  s.ball_ball.rolling_friction = 0.36;
+  s.ball_wall.emod = 700e6;
+  s.ball_wall.kratio = 5.0;
+  s.seed = 3;
+  s.max_steps_per_stage = 300000;
+  return s;
+}
+
+}  // namespace
+
+TEST_CASE("cube genesis meets every stage criterion and ends at the target stress", "[genesis]") {
+  const CubeGenesisSpec spec = small_spec(0.1);
+  const GenesisResult r = build_cube_specimen(spec);
+  for (const GenesisStage& s : r.stages) INFO(s.name << ": " << s.steps << " steps, " << s.message);
+  REQUIRE(r.stages.size() == 3);
+  REQUIRE(r.ok);
+  CHECK(r.max_overlap_ratio <= spec.overlap_ratio_limit);
+  for (double s : r.wall_stress) REQUIRE(std::fabs(s - spec.confining_stress) <= spec.stress_tolerance * spec.confining_stress);
+  const Diagnostics d = compute_diagnostics(*r.simulation);
+  CHECK(d.ratio_average <= spec.ratio_limit);
+  CHECK(d.coordination > 3.0);
+  // the test's properties are installed at the end
+  CHECK(r.simulation->materials().ball_ball[0].friction == 0.42);
+  CHECK(r.void_ratio > 0.4);
+  CHECK(r.void_ratio < 1.0);
+}
+
+TEST_CASE("a higher packing friction gives a looser specimen", "[genesis]") {
+  const GenesisResult dense = build_cube_specimen(small_spec(0.0));
+  const GenesisResult loose = build_cube_specimen(small_spec(0.5));
+  REQUIRE(dense.ok);
+  REQUIRE(loose.ok);
+  INFO("e(mu_pack = 0) = " << dense.void_ratio << ", e(mu_pack = 0.5) = " << loose.void_ratio);
+  REQUIRE(loose.void_ratio > dense.void_ratio + 0.05);
+}
+
+TEST_CASE("genesis gives the same specimen for 1 and 2 threads", "[genesis]") {
+  std::uint64_t hash[2];
+  for (int t = 0; t < 2; ++t) {
+    ThreadLimit limit(static_cast<std::size_t>(t + 1));
+    CubeGenesisSpec spec = small_spec(0.2);
+    spec.max_steps_per_stage = 20000;  // the hash compares the state, convergence is not needed here
+    hash[t] = build_cube_specimen(spec).simulation->state_hash();
+  }
+  REQUIRE(hash[0] == hash[1]);
+}
