@@ -5,14 +5,12 @@
 
 #include "runtime/diagnostics.hpp"
 #include "runtime/errors.hpp"
-#include "runtime/random.hpp"
+#include "runtime/grain_size.hpp"
 #include "runtime/servo.hpp"
 
 namespace grainlab {
 
 namespace {
-
-constexpr std::uint64_t kPlacementStream = 0x706c6163ull;  // "plac"
 
 /// Stage B: frictionless relaxation with fixed walls until the overlap criterion holds.
 GenesisStage relax_overlaps(Simulation& sim, const CubeGenesisSpec& spec, const GenesisProgress& progress,
@@ -79,7 +77,7 @@ GenesisResult build_cube_specimen(const CubeGenesisSpec& spec, const GenesisProg
     const double r = 0.5 * spec.diameters[k];
     Vec3 x;
     double* c[3] = {&x.x, &x.y, &x.z};
-    for (int a = 0; a < 3; ++a) *c[a] = r + (edge - 2.0 * r) * counter_uniform(spec.seed, kPlacementStream, 3 * k + a);
+    for (int a = 0; a < 3; ++a) *c[a] = r + (edge - 2.0 * r) * counter_uniform(spec.seed, kPurposePosition, k, a);
     store.add(x, r, spec.density);
   }
   MaterialTable frictionless;

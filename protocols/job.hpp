@@ -18,4 +18,8 @@ struct JobOptions {
 /// (shared/bench/README.md). Returns the process exit code.
 int run_box_job(ConfigReader& cfg, const JobOptions& options);
 
+/// Specimen genesis in a cube (protocols/genesis.hpp) from a sand asset: writes the run directory's
+/// manifest with void ratio, relative densities, stresses and grain count. Returns the exit code.
+int run_genesis_job(ConfigReader& cfg, const JobOptions& options);
+
 }  // namespace grainlab

@@ -173,20 +173,33 @@ std::string ConfigReader::string(std::string_view key, std::string fallback, con
   return v;
 }
 
+std::vector<double> ConfigReader::read_array(std::string_view key, const toml::node& n, std::string_view unit) {
+  const toml::array* a = n.as_array();
+  if (!a) fail(key, "expected an array of numbers in " + std::string(unit));
+  std::vector<double> v;
+  for (std::size_t i = 0; i < a->size(); ++i) {
+    const auto d = (*a)[i].value<double>();
+    if (!d || !std::isfinite(*d))
+      fail(key, "element " + std::to_string(i + 1) + ": expected a finite number in " + std::string(unit));
+    v.push_back(*d);
+  }
+  return v;
+}
+
 std::vector<double> ConfigReader::vector3(std::string_view key, std::vector<double> fallback, std::string_view unit) {
   const toml::node* n = find(key);
-  std::vector<double> v = std::move(fallback);
-  if (n) {
-    const toml::array* a = n->as_array();
-    if (!a || a->size() != 3) fail(key, "expected an array of 3 numbers in " + std::string(unit));
-    v.clear();
-    for (const auto& e : *a) {
-      if (auto d = e.value<double>()) v.push_back(*d);
-      else fail(key, "expected an array of 3 numbers in " + std::string(unit));
-    }
-  }
-  for (double x : v)
-    if (!std::isfinite(x)) fail(key, "components must be finite");
+  std::vector<double> v = n ? read_array(key, *n, unit) : std::move(fallback);
+  if (v.size() != 3) fail(key, "expected an array of 3 numbers in " + std::string(unit));
+  toml::array out;
+  for (double x : v) out.push_back(x);
+  record(key, std::move(out));
+  return v;
+}
+
+std::vector<double> ConfigReader::numbers(std::string_view key, std::string_view unit) {
+  const toml::node* n = find(key);
+  if (!n) return {};
+  std::vector<double> v = read_array(key, *n, unit);
   toml::array out;
   for (double x : v) out.push_back(x);
   record(key, std::move(out));

@@ -50,6 +50,8 @@ class ConfigReader {
   bool boolean(std::string_view key, bool fallback);
   std::string string(std::string_view key, std::string fallback, const std::vector<std::string>& allowed = {});
   std::vector<double> vector3(std::string_view key, std::vector<double> fallback, std::string_view unit);
+  /// An array of numbers of any length (empty if the key is absent); every element must be finite.
+  std::vector<double> numbers(std::string_view key, std::string_view unit);
 
   /// Throws InputError listing every key that no getter asked for.
   void reject_unknown_keys() const;
@@ -64,6 +66,7 @@ class ConfigReader {
   [[noreturn]] void fail(std::string_view key, const std::string& what) const;
   const toml::node* find(std::string_view key);
   void record(std::string_view key, toml::node&& value);
+  std::vector<double> read_array(std::string_view key, const toml::node& n, std::string_view unit);
 
   toml::table table_;
   toml::table resolved_;

@@ -5,7 +5,7 @@
 #include "protocols/genesis.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/parallel.hpp"
-#include "runtime/random.hpp"
+#include "runtime/grain_size.hpp"
 #include "tests/test_support.hpp"
 
 using namespace grainlab;
@@ -14,7 +14,7 @@ namespace {
 
 CubeGenesisSpec small_spec(double packing_friction) {
   CubeGenesisSpec s;
-  for (int k = 0; k < 400; ++k) s.diameters.push_back(0.25e-3 + 0.1e-3 * counter_uniform(7, 1, k));
+  for (int k = 0; k < 400; ++k) s.diameters.push_back(0.25e-3 + 0.1e-3 * counter_uniform(7, kPurposeDiameter, 0, k));
   s.packing_friction = packing_friction;
   s.confining_stress = 100e3;
   s.ball_ball.emod = 700e6;
@@ -65,4 +65,31 @@ TEST_CASE("genesis gives the same specimen for 1 and 2 threads", "[genesis]") {
     hash[t] = build_cube_specimen(spec).simulation->state_hash();
   }
   REQUIRE(hash[0] == hash[1]);
+}
+
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+TEST_CASE("the genesis job writes the specimen's void ratio, densities, stress and grain count", "[genesis]") {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("grainlab_genesis_job_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const std::string preset = std::string(GRAINLAB_SOURCE_DIR) + "/assets/genesis/table2_mu0.23.toml";
+  const std::string cmd = std::string(GRAINLAB_BINARY) + " run " + preset + " --quiet --threads 1 --out " + dir.string() +
+                          " --set genesis.final_edge=1.5e-3 --set genesis.confining_stress=100e3 2> " +
+                          (dir.string() + ".err");
+  REQUIRE(std::system(cmd.c_str()) == 0);
+  std::ifstream in(dir / "manifest.json");
+  std::stringstream s;
+  s << in.rdbuf();
+  const std::string m = s.str();
+  for (const char* key : {"\"status\": \"finished\"", "\"void_ratio\"", "\"relative_density\"", "\"mean_stress\"",
+                          "\"grains\"", "\"packing_friction\": 0.23", "\"relative_density_simulated_limits\""})
+    CHECK(m.find(key) != std::string::npos);
+  fs::remove_all(dir);
+  fs::remove(dir.string() + ".err");
 }

@@ -1,5 +1,6 @@
 /// grainlab command line: `grainlab run [CONFIG.toml] [--set key=value]... [--out DIR] [--threads N]`.
-/// Exit codes: 0 success (or already finished), 1 internal error, 2 bad input, 3 simulation error.
+/// Exit codes: 0 success (or already finished), 1 internal error, 2 bad input, 3 simulation error
+/// (numerical fault), 4 interrupted by SIGTERM/SIGINT after a checkpoint was written (rerun to resume).
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -10,6 +11,7 @@
 
 #include "grainlab/build_info.hpp"
 #include "protocols/job.hpp"
+#include "runtime/checkpoint.hpp"
 #include "runtime/config.hpp"
 #include "runtime/errors.hpp"
 #include "runtime/parallel.hpp"
@@ -20,7 +22,10 @@ constexpr const char* kUsage =
     "usage: grainlab run [CONFIG.toml] [--set key=value]... [--out DIR] [--threads N] [--quiet]\n"
     "       grainlab --version\n"
     "Without CONFIG, runs the built-in default job (assets/bench/dense_box.toml).\n"
-    "Exit codes: 0 done, 1 internal error, 2 bad input, 3 simulation error.\n";
+    "A run directory with checkpoint.bin and an unfinished run resumes from the checkpoint.\n"
+    "SIGTERM/SIGINT: write DIR/checkpoint.bin, mark the manifest \"interrupted\" and exit with code 4.\n"
+    "Exit codes: 0 done, 1 internal error, 2 bad input, 3 simulation error (numerical fault),\n"
+    "            4 interrupted after a checkpoint (rerun the same command to resume).\n";
 
 std::string default_config() {
   const std::filesystem::path p = std::filesystem::path(GRAINLAB_SOURCE_DIR) / "assets" / "bench" / "dense_box.toml";
@@ -68,12 +73,13 @@ int main(int argc, char** argv) {
     if (config_path.empty()) config_path = default_config();
     ConfigReader cfg = ConfigReader::from_file(config_path);
     for (const auto& o : overrides) cfg.apply_override(o);
-    const std::string kind = cfg.string("job.kind", "box", {"box"});
+    const std::string kind = cfg.string("job.kind", "box", {"box", "genesis"});
     if (out_dir.empty()) out_dir = "runs/" + std::filesystem::path(config_path).stem().string();
     std::unique_ptr<ThreadLimit> limit;
     if (threads > 0) limit = std::make_unique<ThreadLimit>(static_cast<std::size_t>(threads));
     JobOptions opt{out_dir, available_threads(), !quiet};
-    return run_box_job(cfg, opt);
+    install_stop_signal_handlers();  // from here a stop signal ends the run with a checkpoint (exit code 4)
+    return kind == "genesis" ? run_genesis_job(cfg, opt) : run_box_job(cfg, opt);
   } catch (const InputError& e) {
     std::fprintf(stderr, "grainlab: input error: %s\n", e.what());
     return 2;
