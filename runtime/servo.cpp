@@ -141,21 +141,23 @@ void PlanarServo::update(Simulation& sim) {
   }
 }
 
-void PlanarServo::set_target_stress(double target_stress) {
-  check_settings(target_stress, state_.relaxation, state_.max_speed, state_.gain_interval);
-  state_.target_stress = target_stress;
-}
-
-void PlanarServo::set_max_speed(double max_speed) {
-  check_settings(state_.target_stress, state_.relaxation, max_speed, state_.gain_interval);
-  state_.max_speed = max_speed;
-}
 
 void PlanarServo::stop(Simulation& sim) const {
   for (std::uint32_t k = 0; k < wall_count(); ++k) sim.set_wall_velocity(walls_[k], Vec3{});
 }
 
-void PlanarServo::restore(const ServoState& state) {
+
+void ServoBase::set_target_stress(double target_stress) {
+  check_settings(target_stress, state_.relaxation, state_.max_speed, state_.gain_interval);
+  state_.target_stress = target_stress;
+}
+
+void ServoBase::set_max_speed(double max_speed) {
+  check_settings(state_.target_stress, state_.relaxation, max_speed, state_.gain_interval);
+  state_.max_speed = max_speed;
+}
+
+void ServoBase::restore(const ServoState& state) {
   check_settings(state.target_stress, state.relaxation, state.max_speed, state.gain_interval);
   state_ = state;
 }
@@ -270,15 +272,6 @@ void RadialServo::update(Simulation& sim) {
   }
 }
 
-void RadialServo::set_target_stress(double target_stress) {
-  check_settings(target_stress, state_.relaxation, state_.max_speed, state_.gain_interval);
-  state_.target_stress = target_stress;
-}
-
-void RadialServo::set_max_speed(double max_speed) {
-  check_settings(state_.target_stress, state_.relaxation, max_speed, state_.gain_interval);
-  state_.max_speed = max_speed;
-}
 
 void RadialServo::stop(Simulation& sim) const {
   for (std::uint32_t w : walls_) {
@@ -287,10 +280,6 @@ void RadialServo::stop(Simulation& sim) const {
   }
 }
 
-void RadialServo::restore(const ServoState& state) {
-  check_settings(state.target_stress, state.relaxation, state.max_speed, state.gain_interval);
-  state_ = state;
-}
 
 PlanarServo::AreaFunction constant_area(double area) {
   if (!(area > 0.0) || !std::isfinite(area)) throw std::invalid_argument("constant_area: area must be > 0 m^2");

@@ -53,13 +53,27 @@ struct ServoState {
   double outward_speed = 0.0;        ///< last commanded v_out, m/s (> 0 outward)
 };
 
+/// What every servo shares: its state (target, gain, last measurement) and the setters that keep it valid.
+class ServoBase {
+ public:
+  void set_target_stress(double target_stress);
+  void set_max_speed(double max_speed);
+  double target_stress() const { return state_.target_stress; }
+  const ServoState& state() const { return state_; }
+  /// Put back a state read from `state()` (e.g. from a checkpoint); validated like the constructor.
+  void restore(const ServoState& state);
+
+ protected:
+  ServoState state_;
+};
+
 /// Servo of one plane wall, or of a symmetric pair of opposite planes that move with the same speed
 /// (recommended for the cubical cell, §4.2: keeps the sample centred). For a pair, the two walls act as one
 /// servo wall of area 2A: σ_meas is the mean of the two wall stresses, Σkn the sum over both walls'
 /// contacts, and G = α (2A)/(Σkn Δt) (= α A/(Σkn Δt) of a single wall when both walls carry the same Σkn).
 /// Each update: error = σ_meas − σ_target, v_out = clip(G · error, ±v_max); with no active contact on any
 /// of its walls the servo moves inward at v_max.
-class PlanarServo {
+class PlanarServo : public ServoBase {
  public:
   /// Area of one servo wall (m²) from the current simulation, evaluated at every update.
   using AreaFunction = std::function<double(const Simulation&)>;
@@ -92,15 +106,8 @@ class PlanarServo {
   /// Area of one of its walls now, m².
   double area(const Simulation& sim) const { return area_(sim); }
 
-  void set_target_stress(double target_stress);
-  void set_max_speed(double max_speed);
-  double target_stress() const { return state_.target_stress; }
   /// Set the velocity of its walls to zero (the servo's last velocity stays in force otherwise).
   void stop(Simulation& sim) const;
-
-  const ServoState& state() const { return state_; }
-  /// Put back a state read from `state()` (e.g. from a checkpoint); validated like the constructor.
-  void restore(const ServoState& state);
 
   std::uint32_t wall_count() const { return pair_ ? 2u : 1u; }
   std::uint32_t wall(std::uint32_t k) const { return walls_[k]; }
@@ -111,7 +118,6 @@ class PlanarServo {
   std::uint32_t walls_[2] = {0, 0};
   bool pair_ = false;
   AreaFunction area_;
-  ServoState state_;
 };
 
 /// Servo of the radius of one or more mesh walls (physics.md §4.3) with the grains on the axis side (inner
@@ -125,7 +131,7 @@ class PlanarServo {
 /// the oedometer plates, or the stack height of the rings) comes from a rule evaluated every update.
 /// Contacts on a ring's top and bottom annuli count in Σkn but carry no radial force (see `ServoState`:
 /// `area` holds 2π Rc H, `outward_speed` holds Ṙc, `wall_stress[0]` holds σ_r).
-class RadialServo {
+class RadialServo : public ServoBase {
  public:
   using LengthFunction = std::function<double(const Simulation&)>;
 
@@ -145,13 +151,7 @@ class RadialServo {
   bool converged(const Simulation& sim, double tolerance = 0.01) const { return relative_error(sim) <= tolerance; }
   double gain_now(const Simulation& sim) const;        ///< G_r now, m/(s·Pa); 0 with no contacts
 
-  void set_target_stress(double target_stress);
-  void set_max_speed(double max_speed);
-  double target_stress() const { return state_.target_stress; }
   void stop(Simulation& sim) const;  ///< radial rate 0 on its walls
-
-  const ServoState& state() const { return state_; }
-  void restore(const ServoState& state);
   const std::vector<std::uint32_t>& walls() const { return walls_; }
 
  private:
@@ -163,7 +163,6 @@ class RadialServo {
 
   std::vector<std::uint32_t> walls_;
   LengthFunction height_;
-  ServoState state_;
 };
 
 /// Smallest distance of a mesh wall's vertices from its axis (its inner radius; for an inscribed polygon
