@@ -137,12 +137,15 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
   const std::string series_path = opt.out_dir + "/series.tsv";
   std::unique_ptr<Checkpoint> resumed;
   std::uint64_t series_cursor = 0;  // bytes of series.tsv that belong to the checkpointed state
+  double resumed_ke = -1.0;         // the health monitor's energy reference at the checkpoint
   if (fs::is_regular_file(checkpoint_path)) {
     resumed = std::make_unique<Checkpoint>(read_checkpoint(checkpoint_path));
     if (blob(resumed->blobs, "box.inputs", checkpoint_path) !=
         box_inputs_fingerprint(packing, density, wall_speed, mat, settings))
       throw InputError(checkpoint_path + ": written for a different packing or physics configuration than " +
                        cfg.source() + "; remove the checkpoint or choose another --out to start afresh");
+    resumed_ke = BlobReader(blob(resumed->blobs, "health.previous_kinetic_energy", checkpoint_path), checkpoint_path)
+                     .get<double>();
     const std::string cursor = blob(resumed->blobs, "box.series_bytes", checkpoint_path);
     series_cursor = BlobReader(cursor, checkpoint_path + " box.series_bytes").get<std::uint64_t>();
     std::error_code ec;
@@ -190,8 +193,7 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
     std::unique_ptr<Simulation> sim_owner;
     if (resumed) {
       sim_owner = std::make_unique<Simulation>(std::move(resumed->simulation));
-      const std::string ke = blob(resumed->blobs, "health.previous_kinetic_energy", checkpoint_path);
-      health.set_previous_kinetic_energy(BlobReader(ke, checkpoint_path).get<double>());
+      health.set_previous_kinetic_energy(resumed_ke);
       resumed.reset();
       packing = Packing{};
     } else {

@@ -113,6 +113,9 @@ class Simulation {
   std::uint64_t state_hash() const;
 
  private:
+  /// Checkpoint serialisation (runtime/checkpoint.cpp) reads and restores every member below.
+  friend struct SimulationCheckpointAccess;
+
   void rebuild_neighbors();
   void compute_contact_forces();
   void update_timestep_and_scaling();

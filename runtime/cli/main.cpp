@@ -78,7 +78,9 @@ int main(int argc, char** argv) {
     std::unique_ptr<ThreadLimit> limit;
     if (threads > 0) limit = std::make_unique<ThreadLimit>(static_cast<std::size_t>(threads));
     JobOptions opt{out_dir, available_threads(), !quiet};
-    install_stop_signal_handlers();  // from here a stop signal ends the run with a checkpoint (exit code 4)
+    // The box job polls a stop flag each step: SIGTERM/SIGINT then end it with a checkpoint (exit code 4).
+    // Jobs that do not poll it keep the default action (terminate).
+    if (kind == "box") install_stop_signal_handlers();
     return kind == "genesis" ? run_genesis_job(cfg, opt) : run_box_job(cfg, opt);
   } catch (const InputError& e) {
     std::fprintf(stderr, "grainlab: input error: %s\n", e.what());

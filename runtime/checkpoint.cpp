@@ -1,0 +1,710 @@
+#include "runtime/checkpoint.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <csignal>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "runtime/errors.hpp"
+
+namespace grainlab {
+
+// ---------------------------------------------------------------------------------------------------
+// Byte streams
+
+namespace {
+
+constexpr char kMagic[8] = {'G', 'R', 'L', 'B', 'C', 'K', 'P', 'T'};
+constexpr std::uint32_t kByteOrderMark = 0x01020304u;
+constexpr std::uint32_t kHeaderBytes = 56;
+
+class Out {
+ public:
+  template <class T>
+  void put(const T& v) {
+    static_assert(std::is_arithmetic<T>::value, "arithmetic only");
+    s_.append(reinterpret_cast<const char*>(&v), sizeof v);
+  }
+  void put(bool v) { put(static_cast<std::uint8_t>(v ? 1 : 0)); }
+  void put(const Vec3& v) { put(v.x); put(v.y); put(v.z); }
+  template <class T>
+  void put_vector(const std::vector<T>& v) {
+    static_assert(std::is_arithmetic<T>::value, "arithmetic only");
+    put(static_cast<std::uint64_t>(v.size()));
+    if (!v.empty()) s_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+  }
+  void put_vector(const std::vector<Vec3>& v) {
+    put(static_cast<std::uint64_t>(v.size()));
+    for (const Vec3& x : v) put(x);
+  }
+  void put_bytes(const std::string& b) {
+    put(static_cast<std::uint64_t>(b.size()));
+    s_ += b;
+  }
+  template <std::size_t N>
+  void put_columns(const std::array<std::vector<double>, N>& c) {
+    for (const auto& col : c) put_vector(col);
+  }
+  /// Start a section: tag, then a length patched by end_section().
+  void begin_section(const char (&tag)[5]) {
+    s_.append(tag, 4);
+    section_at_ = s_.size();
+    put(std::uint64_t{0});
+  }
+  void end_section() {
+    const std::uint64_t len = s_.size() - section_at_ - sizeof(std::uint64_t);
+    std::memcpy(&s_[section_at_], &len, sizeof len);
+  }
+  std::string& str() { return s_; }
+
+ private:
+  std::string s_;
+  std::size_t section_at_ = 0;
+};
+
+class In {
+ public:
+  In(const char* data, std::size_t size, const std::string& name) : p_(data), end_(data + size), name_(name) {}
+
+  template <class T>
+  T get() {
+    static_assert(std::is_arithmetic<T>::value, "arithmetic only");
+    T v{};
+    need(sizeof v);
+    std::memcpy(&v, p_, sizeof v);
+    p_ += sizeof v;
+    return v;
+  }
+  bool get_bool() {
+    const auto b = get<std::uint8_t>();
+    if (b > 1) fail("a flag holds " + std::to_string(b));
+    return b == 1;
+  }
+  Vec3 get_vec3() {
+    Vec3 v;
+    v.x = get<double>();
+    v.y = get<double>();
+    v.z = get<double>();
+    return v;
+  }
+  std::uint64_t get_count(std::size_t element_bytes) {
+    const auto n = get<std::uint64_t>();
+    if (element_bytes > 0 && n > static_cast<std::uint64_t>(end_ - p_) / element_bytes)
+      fail("an array claims " + std::to_string(n) + " elements, more than the file holds");
+    return n;
+  }
+  template <class T>
+  void get_vector(std::vector<T>& v) {
+    static_assert(std::is_arithmetic<T>::value, "arithmetic only");
+    const std::uint64_t n = get_count(sizeof(T));
+    v.resize(n);
+    if (n) std::memcpy(v.data(), p_, n * sizeof(T));
+    p_ += n * sizeof(T);
+  }
+  void get_vector(std::vector<Vec3>& v) {
+    const std::uint64_t n = get_count(3 * sizeof(double));
+    v.resize(n);
+    for (Vec3& x : v) x = get_vec3();
+  }
+  std::string get_bytes() {
+    const std::uint64_t n = get_count(1);
+    std::string s(p_, p_ + n);
+    p_ += n;
+    return s;
+  }
+  template <std::size_t N>
+  void get_columns(std::array<std::vector<double>, N>& c) {
+    for (auto& col : c) get_vector(col);
+  }
+  void begin_section(const char (&tag)[5]) {
+    need(4 + sizeof(std::uint64_t));
+    if (std::memcmp(p_, tag, 4) != 0)
+      fail("expected section '" + std::string(tag) + "', found '" + std::string(p_, p_ + 4) + "'");
+    p_ += 4;
+    section_ = tag;
+    const auto len = get<std::uint64_t>();
+    if (len > static_cast<std::uint64_t>(end_ - p_)) fail("section length runs past the end of the file");
+    section_end_ = p_ + len;
+  }
+  void end_section() {
+    if (p_ != section_end_) fail("section length does not match its content");
+    section_.clear();
+  }
+  bool at_end() const { return p_ == end_; }
+  [[noreturn]] void fail(const std::string& what) const {
+    throw InputError(name_ + ": corrupt checkpoint" + (section_.empty() ? "" : " (section " + section_ + ")") + ": " +
+                     what);
+  }
+
+ private:
+  void need(std::size_t n) const {
+    if (static_cast<std::size_t>(end_ - p_) < n) fail("truncated");
+  }
+  const char* p_;
+  const char* end_;
+  const char* section_end_ = nullptr;
+  std::string name_;
+  std::string section_;
+};
+
+void put_material(Out& o, const MaterialPair& m) {
+  for (double v : {m.kn, m.ks, m.emod, m.kratio, m.friction, m.rolling_friction, m.normal_damping_ratio,
+                   m.shear_damping_ratio})
+    o.put(v);
+  o.put(static_cast<std::int32_t>(m.dashpot_mode));
+}
+MaterialPair get_material(In& in) {
+  MaterialPair m;
+  for (double* v : {&m.kn, &m.ks, &m.emod, &m.kratio, &m.friction, &m.rolling_friction, &m.normal_damping_ratio,
+                    &m.shear_damping_ratio})
+    *v = in.get<double>();
+  m.dashpot_mode = in.get<std::int32_t>();
+  return m;
+}
+
+void put_load(Out& o, const WallLoad& l) {
+  o.put(l.force);
+  o.put(l.moment);
+  o.put(l.contacts);
+  o.put(l.normal_stiffness);
+  o.put(l.radial_force);
+}
+WallLoad get_load(In& in) {
+  WallLoad l;
+  l.force = in.get_vec3();
+  l.moment = in.get_vec3();
+  l.contacts = in.get<std::uint32_t>();
+  l.normal_stiffness = in.get<double>();
+  l.radial_force = in.get<double>();
+  return l;
+}
+void put_loads(Out& o, const std::vector<WallLoad>& v) {
+  o.put(static_cast<std::uint64_t>(v.size()));
+  for (const WallLoad& l : v) put_load(o, l);
+}
+void get_loads(In& in, std::vector<WallLoad>& v) {
+  v.resize(in.get_count(1));
+  for (WallLoad& l : v) l = get_load(in);
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------------
+// Simulation state
+
+/// The one place that knows the private members of Simulation (friend of the class).
+struct SimulationCheckpointAccess {
+  static void save(const Simulation& s, Out& o);
+  static Simulation load(In& in);
+};
+
+void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
+  const SimulationSettings& st = sim.settings_;
+  o.begin_section("SETT");
+  o.put(st.timestep);
+  o.put(st.auto_timestep);
+  o.put(st.safety_factor);
+  o.put(st.timestep_interval);
+  o.put(st.density_scaling);
+  o.put(st.local_damping);
+  o.put(st.gravity);
+  o.put(st.skin);
+  o.put(st.reorder_interval);
+  o.put(st.max_step_displacement);
+  o.end_section();
+
+  const MaterialTable& mt = sim.materials_;
+  o.begin_section("MATL");
+  o.put(mt.ball_materials);
+  o.put(mt.wall_materials);
+  o.put(static_cast<std::uint64_t>(mt.ball_ball.size()));
+  for (const MaterialPair& m : mt.ball_ball) put_material(o, m);
+  o.put(static_cast<std::uint64_t>(mt.ball_wall.size()));
+  for (const MaterialPair& m : mt.ball_wall) put_material(o, m);
+  o.end_section();
+
+  const ParticleStore& p = sim.particles_;
+  o.begin_section("PART");
+  for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.radius, &p.mass, &p.inv_mass,
+                        &p.inv_inertia, &p.ref_x, &p.ref_y, &p.ref_z})
+    o.put_vector(*a);
+  o.put_vector(p.id);
+  o.put_vector(p.material);
+  o.put_vector(p.index_of_id);
+  o.end_section();
+
+  o.begin_section("PLAN");
+  o.put(static_cast<std::uint64_t>(sim.planes_.size()));
+  for (const PlaneWall& w : sim.planes_) {
+    o.put(w.point);
+    o.put(w.normal);
+    o.put(w.velocity);
+    o.put(w.material);
+  }
+  o.put_vector(sim.plane_material_);
+  o.put_vector(sim.wall_ref_points_);
+  put_loads(o, sim.wall_loads_);
+  o.end_section();
+
+  const MeshWalls& mw = sim.meshes_;
+  o.begin_section("MESH");
+  o.put_vector(mw.vertices);
+  o.put(static_cast<std::uint64_t>(mw.facets.size()));
+  for (const FacetRef& f : mw.facets) {
+    for (std::uint32_t v : f.vertex) o.put(v);
+    o.put(f.owner_mask);
+  }
+  o.put_vector(mw.facet_wall);
+  o.put(static_cast<std::uint64_t>(mw.walls.size()));
+  for (const MeshWall& w : mw.walls) {
+    o.put(w.material);
+    o.put(w.velocity);
+    o.put(w.reference_point);
+    o.put(w.axis_point);
+    o.put(w.axis);
+    o.put(w.radial_rate);
+    o.put(w.radius_change);
+    for (bool f : w.fixed) o.put(f);
+    o.put(w.first_facet);
+    o.put(w.facet_count);
+    o.put(w.first_vertex);
+    o.put(w.vertex_count);
+  }
+  o.put_vector(mw.wall_material);
+  put_loads(o, sim.mesh_loads_);
+  o.end_section();
+
+  const BallBallContacts& bb = sim.pairs_;
+  o.begin_section("CBB ");
+  o.put_vector(bb.row_begin);
+  o.put_vector(bb.partner);
+  o.put_vector(bb.owner);
+  o.put_vector(bb.partner_row_begin);
+  o.put_vector(bb.partner_contact);
+  o.put_columns(bb.history.column);
+  o.put_columns(bb.result);
+  o.put_vector(bb.overlap);
+  o.end_section();
+
+  const BallWallContacts& bw = sim.wall_pairs_;
+  o.begin_section("CBW ");
+  o.put_vector(bw.row_begin);
+  o.put_vector(bw.ball);
+  o.put_vector(bw.wall);
+  o.put_columns(bw.history.column);
+  o.put_columns(bw.result.column);
+  o.end_section();
+
+  const BallMeshContacts& bm = sim.mesh_pairs_;
+  o.begin_section("CBM ");
+  o.put_vector(bm.row_begin);
+  o.put_vector(bm.ball);
+  o.put_vector(bm.wall);
+  o.put_vector(bm.facet_begin);
+  o.put_vector(bm.facet);
+  o.put_columns(bm.history.column);
+  o.put_columns(bm.previous_normal.column);
+  o.put_columns(bm.result.column);
+  o.end_section();
+
+  o.begin_section("SCAL");
+  o.put(sim.dt_);
+  o.put(sim.time_);
+  o.put(sim.steps_);
+  o.put(sim.rebuilds_);
+  o.put(sim.need_rebuild_);
+  o.put(sim.forces_current_);
+  o.put(sim.mesh_displacement_);
+  o.end_section();
+}
+
+Simulation SimulationCheckpointAccess::load(In& in) {
+  SimulationSettings st;
+  in.begin_section("SETT");
+  st.timestep = in.get<double>();
+  st.auto_timestep = in.get_bool();
+  st.safety_factor = in.get<double>();
+  st.timestep_interval = in.get<std::uint32_t>();
+  st.density_scaling = in.get_bool();
+  st.local_damping = in.get<double>();
+  st.gravity = in.get_vec3();
+  st.skin = in.get<double>();
+  st.reorder_interval = in.get<std::uint32_t>();
+  st.max_step_displacement = in.get<double>();
+  in.end_section();
+  if (st.timestep_interval == 0) in.fail("timestep_interval is 0");
+
+  MaterialTable mt;
+  in.begin_section("MATL");
+  mt.ball_materials = in.get<std::uint32_t>();
+  mt.wall_materials = in.get<std::uint32_t>();
+  mt.ball_ball.resize(in.get_count(8 * sizeof(double)));
+  for (MaterialPair& m : mt.ball_ball) m = get_material(in);
+  mt.ball_wall.resize(in.get_count(8 * sizeof(double)));
+  for (MaterialPair& m : mt.ball_wall) m = get_material(in);
+  in.end_section();
+
+  ParticleStore p;
+  in.begin_section("PART");
+  for (auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.radius, &p.mass, &p.inv_mass,
+                  &p.inv_inertia, &p.ref_x, &p.ref_y, &p.ref_z})
+    in.get_vector(*a);
+  in.get_vector(p.id);
+  in.get_vector(p.material);
+  in.get_vector(p.index_of_id);
+  in.end_section();
+  const std::size_t n = p.x.size();
+  for (const auto* a : {&p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.radius, &p.mass, &p.inv_mass,
+                        &p.inv_inertia, &p.ref_x, &p.ref_y, &p.ref_z})
+    if (a->size() != n) in.fail("particle arrays differ in length");
+  if (p.id.size() != n || p.material.size() != n || p.index_of_id.size() != n)
+    in.fail("particle id arrays differ in length");
+  for (std::size_t i = 0; i < n; ++i)
+    if (p.id[i] >= n || p.index_of_id[p.id[i]] != i) in.fail("index_of_id does not invert id at index " + std::to_string(i));
+
+  // The constructor validates settings, materials and the particle count; every member is then replaced.
+  Simulation sim = [&]() {
+    try {
+      return Simulation(std::move(p), mt, st);
+    } catch (const std::invalid_argument& e) {
+      in.fail(e.what());
+    }
+  }();
+
+  in.begin_section("PLAN");
+  sim.planes_.resize(in.get_count(1));
+  for (PlaneWall& w : sim.planes_) {
+    w.point = in.get_vec3();
+    w.normal = in.get_vec3();
+    w.velocity = in.get_vec3();
+    w.material = in.get<std::uint32_t>();
+  }
+  in.get_vector(sim.plane_material_);
+  in.get_vector(sim.wall_ref_points_);
+  get_loads(in, sim.wall_loads_);
+  in.end_section();
+  const std::size_t planes = sim.planes_.size();
+  if (sim.plane_material_.size() != planes || sim.wall_ref_points_.size() != planes || sim.wall_loads_.size() != planes)
+    in.fail("plane arrays differ in length");
+
+  MeshWalls& mw = sim.meshes_;
+  in.begin_section("MESH");
+  in.get_vector(mw.vertices);
+  mw.facets.resize(in.get_count(4 * sizeof(std::uint32_t)));
+  for (FacetRef& f : mw.facets) {
+    for (std::uint32_t& v : f.vertex) v = in.get<std::uint32_t>();
+    f.owner_mask = in.get<std::uint32_t>();
+  }
+  in.get_vector(mw.facet_wall);
+  mw.walls.resize(in.get_count(1));
+  for (MeshWall& w : mw.walls) {
+    w.material = in.get<std::uint32_t>();
+    w.velocity = in.get_vec3();
+    w.reference_point = in.get_vec3();
+    w.axis_point = in.get_vec3();
+    w.axis = in.get_vec3();
+    w.radial_rate = in.get<double>();
+    w.radius_change = in.get<double>();
+    for (bool& f : w.fixed) f = in.get_bool();
+    w.first_facet = in.get<std::uint32_t>();
+    w.facet_count = in.get<std::uint32_t>();
+    w.first_vertex = in.get<std::uint32_t>();
+    w.vertex_count = in.get<std::uint32_t>();
+  }
+  in.get_vector(mw.wall_material);
+  get_loads(in, sim.mesh_loads_);
+  in.end_section();
+  if (mw.facet_wall.size() != mw.facets.size() || mw.wall_material.size() != mw.walls.size() ||
+      sim.mesh_loads_.size() != mw.walls.size())
+    in.fail("mesh arrays differ in length");
+  for (const FacetRef& f : mw.facets)
+    for (std::uint32_t v : f.vertex)
+      if (v >= mw.vertices.size()) in.fail("a facet names vertex " + std::to_string(v) + " of " + std::to_string(mw.vertices.size()));
+
+  BallBallContacts& bb = sim.pairs_;
+  in.begin_section("CBB ");
+  in.get_vector(bb.row_begin);
+  in.get_vector(bb.partner);
+  in.get_vector(bb.owner);
+  in.get_vector(bb.partner_row_begin);
+  in.get_vector(bb.partner_contact);
+  in.get_columns(bb.history.column);
+  in.get_columns(bb.result);
+  in.get_vector(bb.overlap);
+  in.end_section();
+
+  BallWallContacts& bw = sim.wall_pairs_;
+  in.begin_section("CBW ");
+  in.get_vector(bw.row_begin);
+  in.get_vector(bw.ball);
+  in.get_vector(bw.wall);
+  in.get_columns(bw.history.column);
+  in.get_columns(bw.result.column);
+  in.end_section();
+
+  BallMeshContacts& bm = sim.mesh_pairs_;
+  in.begin_section("CBM ");
+  in.get_vector(bm.row_begin);
+  in.get_vector(bm.ball);
+  in.get_vector(bm.wall);
+  in.get_vector(bm.facet_begin);
+  in.get_vector(bm.facet);
+  in.get_columns(bm.history.column);
+  in.get_columns(bm.previous_normal.column);
+  in.get_columns(bm.result.column);
+  in.end_section();
+  bm.scratch_hit.resize(bm.facet.size());
+  bm.scratch_dist.resize(bm.facet.size());
+
+  // Consistency of the lists with the particle count (a list is either unbuilt or has N + 1 row starts).
+  auto rows_ok = [&](const std::vector<std::uint32_t>& rows, std::size_t contacts) {
+    return (rows.empty() && contacts == 0) || (rows.size() == n + 1 && rows.back() == contacts);
+  };
+  if (!rows_ok(bb.row_begin, bb.partner.size()) || bb.owner.size() != bb.partner.size() ||
+      !(bb.partner_row_begin.empty() || bb.partner_row_begin.size() == n + 1) ||
+      bb.partner_contact.size() != (bb.partner_row_begin.empty() ? 0 : bb.partner.size()))
+    in.fail("ball-ball contact rows do not match the particles");
+  for (const auto& c : bb.history.column)
+    if (c.size() != bb.partner.size()) in.fail("ball-ball history does not match the contacts");
+  for (std::size_t c = 0; c < bb.partner.size(); ++c)
+    if (bb.partner[c] >= n || bb.owner[c] >= n) in.fail("ball-ball contact names a particle out of range");
+  if (!rows_ok(bw.row_begin, bw.ball.size()) || bw.wall.size() != bw.ball.size())
+    in.fail("ball-plane contact rows do not match the particles");
+  for (std::size_t c = 0; c < bw.ball.size(); ++c)
+    if (bw.ball[c] >= n || bw.wall[c] >= planes) in.fail("ball-plane contact out of range");
+  if (!rows_ok(bm.row_begin, bm.ball.size()) || bm.wall.size() != bm.ball.size() ||
+      !(bm.facet_begin.empty() ? bm.ball.empty() && bm.facet.empty()
+                               : bm.facet_begin.size() == bm.ball.size() + 1 && bm.facet_begin.back() == bm.facet.size()))
+    in.fail("ball-mesh contact rows do not match the particles");
+  for (std::size_t c = 0; c < bm.ball.size(); ++c)
+    if (bm.ball[c] >= n || bm.wall[c] >= mw.walls.size()) in.fail("ball-mesh contact out of range");
+  for (std::uint32_t f : bm.facet)
+    if (f >= mw.facets.size()) in.fail("ball-mesh candidate facet out of range");
+
+  in.begin_section("SCAL");
+  sim.dt_ = in.get<double>();
+  sim.time_ = in.get<double>();
+  sim.steps_ = in.get<std::uint64_t>();
+  sim.rebuilds_ = in.get<std::uint64_t>();
+  sim.need_rebuild_ = in.get_bool();
+  sim.forces_current_ = in.get_bool();
+  sim.mesh_displacement_ = in.get<double>();
+  in.end_section();
+  // A list read from the file with no contacts yet built must be rebuilt before the first force pass.
+  if (bb.row_begin.empty()) sim.need_rebuild_ = true;
+  return sim;
+}
+
+// ---------------------------------------------------------------------------------------------------
+// File image
+
+std::uint64_t fnv1a64(const void* data, std::size_t size) {
+  const auto* b = static_cast<const unsigned char*>(data);
+  std::uint64_t h = 1469598103934665603ull;
+  for (std::size_t k = 0; k < size; ++k) {
+    h ^= b[k];
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+std::string serialize_checkpoint(const Simulation& sim, const CheckpointBlobs& blobs) {
+  Out o;
+  o.str().assign(kHeaderBytes, '\0');
+  SimulationCheckpointAccess::save(sim, o);
+  o.begin_section("BLOB");
+  o.put(static_cast<std::uint64_t>(blobs.size()));
+  for (const auto& [name, bytes] : blobs) {
+    o.put_bytes(name);
+    o.put_bytes(bytes);
+  }
+  o.end_section();
+
+  std::string& s = o.str();
+  const std::uint64_t payload = s.size() - kHeaderBytes;
+  const std::uint64_t sum = fnv1a64(s.data() + kHeaderBytes, payload);
+  const std::uint32_t version = kCheckpointVersion, bom = kByteOrderMark, header = kHeaderBytes,
+                      dbl = sizeof(double), particles = sim.particles().size(), reserved = 0;
+  const std::uint64_t steps = sim.step_count();
+  char* h = &s[0];
+  std::memcpy(h, kMagic, 8);
+  std::memcpy(h + 8, &version, 4);
+  std::memcpy(h + 12, &bom, 4);
+  std::memcpy(h + 16, &header, 4);
+  std::memcpy(h + 20, &dbl, 4);
+  std::memcpy(h + 24, &payload, 8);
+  std::memcpy(h + 32, &sum, 8);
+  std::memcpy(h + 40, &steps, 8);
+  std::memcpy(h + 48, &particles, 4);
+  std::memcpy(h + 52, &reserved, 4);
+  return std::move(s);
+}
+
+Checkpoint deserialize_checkpoint(const std::string& bytes, const std::string& name) {
+  auto bad = [&](const std::string& what) { return InputError(name + ": " + what); };
+  if (bytes.size() < 8 || std::memcmp(bytes.data(), kMagic, 8) != 0)
+    throw bad("not a grainlab checkpoint (bad magic; expected \"GRLBCKPT\")");
+  if (bytes.size() < kHeaderBytes) throw bad("checkpoint truncated inside its header (" + std::to_string(bytes.size()) + " bytes)");
+  std::uint32_t version, bom, header, dbl;
+  std::uint64_t payload, sum;
+  std::memcpy(&version, bytes.data() + 8, 4);
+  std::memcpy(&bom, bytes.data() + 12, 4);
+  std::memcpy(&header, bytes.data() + 16, 4);
+  std::memcpy(&dbl, bytes.data() + 20, 4);
+  std::memcpy(&payload, bytes.data() + 24, 8);
+  std::memcpy(&sum, bytes.data() + 32, 8);
+  if (bom != kByteOrderMark)
+    throw bad(bom == 0x04030201u ? "checkpoint written on a machine of the other byte order (not supported)"
+                                 : "bad byte-order mark in the checkpoint header");
+  if (version != kCheckpointVersion)
+    throw bad("checkpoint format version " + std::to_string(version) + ", this build reads version " +
+              std::to_string(kCheckpointVersion));
+  if (header != kHeaderBytes || dbl != sizeof(double)) throw bad("checkpoint header sizes do not match this build");
+  if (payload != bytes.size() - kHeaderBytes)
+    throw bad("checkpoint truncated or padded: header says " + std::to_string(payload) + " payload bytes, file has " +
+              std::to_string(bytes.size() - kHeaderBytes));
+  if (fnv1a64(bytes.data() + kHeaderBytes, payload) != sum) throw bad("checkpoint checksum mismatch (file corrupt)");
+
+  In in(bytes.data() + kHeaderBytes, payload, name);
+  Simulation sim = SimulationCheckpointAccess::load(in);
+  CheckpointBlobs blobs;
+  in.begin_section("BLOB");
+  const std::uint64_t count = in.get_count(2 * sizeof(std::uint64_t));
+  for (std::uint64_t k = 0; k < count; ++k) {
+    std::string key = in.get_bytes();
+    blobs[key] = in.get_bytes();
+  }
+  in.end_section();
+  if (!in.at_end()) in.fail("bytes after the last section");
+  return Checkpoint{std::move(sim), std::move(blobs)};
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Files
+
+void write_file_durably(const std::string& path, const std::string& bytes) {
+  const std::string tmp = path + ".tmp";
+  auto fail = [&](const std::string& what) {
+    const int err = errno;
+    return std::runtime_error(what + ": " + std::strerror(err));
+  };
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) throw fail(tmp + ": cannot create");
+  const char* p = bytes.data();
+  std::size_t left = bytes.size();
+  while (left > 0) {
+    const ssize_t w = ::write(fd, p, left);
+    if (w < 0) {
+      if (errno == EINTR) continue;
+      const auto e = fail(tmp + ": write failed");
+      ::close(fd);
+      throw e;
+    }
+    p += w;
+    left -= static_cast<std::size_t>(w);
+  }
+  if (::fsync(fd) != 0) {
+    const auto e = fail(tmp + ": fsync failed");
+    ::close(fd);
+    throw e;
+  }
+  if (::close(fd) != 0) throw fail(tmp + ": close failed");
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw fail(path + ": rename from " + tmp + " failed");
+  // Make the rename itself durable.
+  std::string dir = std::filesystem::path(path).parent_path().string();
+  if (dir.empty()) dir = ".";
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
+  }
+}
+
+void write_checkpoint(const std::string& path, const Simulation& sim, const CheckpointBlobs& blobs) {
+  write_file_durably(path, serialize_checkpoint(sim, blobs));
+}
+
+Checkpoint read_checkpoint(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path + ": cannot open checkpoint");
+  std::ostringstream s;
+  s << in.rdbuf();
+  if (in.bad()) throw InputError(path + ": read error");
+  return deserialize_checkpoint(s.str(), path);
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Blobs
+
+void BlobReader::need(std::size_t n) const {
+  if (bytes_.size() - at_ < n) throw InputError(what_ + ": blob truncated");
+}
+
+std::string BlobReader::get_string() {
+  const auto n = get<std::uint64_t>();
+  need(n);
+  std::string s = bytes_.substr(at_, n);
+  at_ += n;
+  return s;
+}
+
+std::string encode_servo_state(const ServoState& s) {
+  BlobWriter w;
+  w.put(std::uint32_t{1});  // blob layout version
+  w.put(s.target_stress).put(s.relaxation).put(s.max_speed).put(s.gain_interval).put(s.gain);
+  w.put(s.cycles_since_gain).put(s.updates).put(static_cast<std::uint8_t>(s.measured)).put(s.stress);
+  w.put(s.wall_stress[0]).put(s.wall_stress[1]).put(s.area).put(s.normal_stiffness).put(s.contacts);
+  w.put(s.outward_speed);
+  return w.bytes();
+}
+
+ServoState decode_servo_state(const std::string& bytes, const std::string& what) {
+  BlobReader r(bytes, what);
+  if (r.get<std::uint32_t>() != 1) throw InputError(what + ": unknown servo blob layout");
+  ServoState s;
+  s.target_stress = r.get<double>();
+  s.relaxation = r.get<double>();
+  s.max_speed = r.get<double>();
+  s.gain_interval = r.get<std::uint32_t>();
+  s.gain = r.get<double>();
+  s.cycles_since_gain = r.get<std::uint32_t>();
+  s.updates = r.get<std::uint64_t>();
+  s.measured = r.get<std::uint8_t>() != 0;
+  s.stress = r.get<double>();
+  s.wall_stress[0] = r.get<double>();
+  s.wall_stress[1] = r.get<double>();
+  s.area = r.get<double>();
+  s.normal_stiffness = r.get<double>();
+  s.contacts = r.get<std::uint32_t>();
+  s.outward_speed = r.get<double>();
+  if (!r.done()) throw InputError(what + ": trailing bytes in servo blob");
+  return s;
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Stop requests
+
+namespace {
+volatile std::sig_atomic_t g_stop = 0;
+void on_stop_signal(int) { g_stop = 1; }
+}  // namespace
+
+void install_stop_signal_handlers() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;
+  sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGINT, &sa, nullptr);
+}
+
+bool stop_requested() { return g_stop != 0; }
+void request_stop() { g_stop = 1; }
+void clear_stop_request() { g_stop = 0; }
+
+}  // namespace grainlab

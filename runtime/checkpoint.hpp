@@ -1,0 +1,139 @@
+#pragma once
+/// @file checkpoint.hpp
+/// @brief Checkpoint and restart (ecosystem.md §5): everything that changes the future of a Simulation,
+/// plus named protocol-level byte blobs (servo states, stage, output cursors), in one versioned, checksummed
+/// binary file written crash-safely (`path.tmp`, fsync, rename, fsync of the folder). Restoring into a fresh
+/// Simulation and stepping on gives bitwise the same states as never stopping (same binary, same thread
+/// count rules as the engine: any thread count, tests/test_checkpoint.cpp).
+///
+/// File layout (all integers and doubles in the writer's native byte order; the header says which):
+///
+///   offset size  field
+///   0      8     magic "GRLBCKPT"
+///   8      4     u32 format version (kCheckpointVersion)
+///   12     4     u32 byte-order mark 0x01020304 (reads 0x04030201 on a machine of the other order)
+///   16     4     u32 header size in bytes (56)
+///   20     4     u32 sizeof(double) (8)
+///   24     8     u64 payload size in bytes
+///   32     8     u64 FNV-1a 64 of the payload
+///   40     8     u64 step count of the simulation (for tools; the payload holds it too)
+///   48     4     u32 particle count (for tools)
+///   52     4     u32 reserved (0)
+///   56     …     payload: sections, each a 4-byte tag, a u64 length and that many bytes, in this order:
+///                SETT settings, MATL materials, PART particles (every SoA array in index order, ids,
+///                index_of_id), PLAN planes (+ materials, reference points, loads), MESH mesh walls
+///                (vertices, facets, facet walls, groups, materials, loads), CBB ball–ball contacts, CBW
+///                ball–plane contacts, CBM ball–mesh contacts (rows, keys, history, previous normals and the
+///                per-step results), SCAL scalars (Δt, time, steps, rebuilds, need_rebuild, mesh
+///                displacement), BLOB the caller's named blobs (count, then name and bytes of each).
+///
+/// Every vector is a u64 element count followed by its elements; structs are written field by field
+/// (no padding bytes enter the file, so equal states give equal files).
+#include <cstdint>
+#include <cstring>
+#include <map>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "runtime/servo.hpp"
+#include "runtime/simulation.hpp"
+
+namespace grainlab {
+
+constexpr std::uint32_t kCheckpointVersion = 1;
+
+/// Protocol-level state by name (e.g. "servo.x", "stage", "series.bytes"); values are raw bytes.
+using CheckpointBlobs = std::map<std::string, std::string>;
+
+/// A simulation restored from a checkpoint, with the blobs that were stored beside it.
+struct Checkpoint {
+  Simulation simulation;
+  CheckpointBlobs blobs;
+};
+
+/// The whole file image (header + payload) of a checkpoint of `sim`.
+std::string serialize_checkpoint(const Simulation& sim, const CheckpointBlobs& blobs = {});
+
+/// Rebuild a simulation from a file image. `name` (the file) is used in error messages. Throws InputError
+/// for a bad magic, version, byte order, size, checksum or a truncated or inconsistent payload.
+Checkpoint deserialize_checkpoint(const std::string& bytes, const std::string& name);
+
+/// Write a checkpoint crash-safely: to `path + ".tmp"`, fsync, rename over `path`, fsync the folder. A kill
+/// at any moment leaves either the previous file or the new one at `path`, never part of one. Throws
+/// std::runtime_error naming the file if the disk refuses.
+void write_checkpoint(const std::string& path, const Simulation& sim, const CheckpointBlobs& blobs = {});
+
+/// Read and validate a checkpoint file (InputError naming the file on any problem).
+Checkpoint read_checkpoint(const std::string& path);
+
+/// Write `bytes` to `path` crash-safely (the same tmp + fsync + rename protocol as write_checkpoint).
+void write_file_durably(const std::string& path, const std::string& bytes);
+
+/// FNV-1a 64 of a byte range (the checkpoint checksum).
+std::uint64_t fnv1a64(const void* data, std::size_t size);
+
+// ---- blobs: small helpers to pack protocol state
+
+/// Appends plain values to a byte string (native byte order, as the checkpoint file).
+class BlobWriter {
+ public:
+  template <class T>
+  BlobWriter& put(const T& v) {
+    static_assert(std::is_arithmetic<T>::value, "BlobWriter::put: arithmetic types only (write structs by field)");
+    bytes_.append(reinterpret_cast<const char*>(&v), sizeof v);
+    return *this;
+  }
+  BlobWriter& put_string(const std::string& s) {
+    put(static_cast<std::uint64_t>(s.size()));
+    bytes_ += s;
+    return *this;
+  }
+  const std::string& bytes() const { return bytes_; }
+
+ private:
+  std::string bytes_;
+};
+
+/// Reads what a BlobWriter wrote; throws InputError naming `what` when the blob is too short.
+class BlobReader {
+ public:
+  BlobReader(const std::string& bytes, std::string what) : bytes_(bytes), what_(std::move(what)) {}
+  template <class T>
+  T get() {
+    static_assert(std::is_arithmetic<T>::value, "BlobReader::get: arithmetic types only");
+    T v{};
+    need(sizeof v);
+    std::memcpy(&v, bytes_.data() + at_, sizeof v);
+    at_ += sizeof v;
+    return v;
+  }
+  std::string get_string();
+  bool done() const { return at_ == bytes_.size(); }
+
+ private:
+  void need(std::size_t n) const;
+  const std::string& bytes_;
+  std::string what_;
+  std::size_t at_ = 0;
+};
+
+/// ServoState as a blob (every field, integrator memory included) and back.
+std::string encode_servo_state(const ServoState& s);
+ServoState decode_servo_state(const std::string& bytes, const std::string& what = "servo state blob");
+
+// ---- stop requests (SIGTERM / SIGINT)
+
+/// Install SIGTERM and SIGINT handlers that only set a flag (async-signal-safe); jobs poll it each step,
+/// write a checkpoint and exit with kExitInterrupted.
+void install_stop_signal_handlers();
+/// True once SIGTERM or SIGINT arrived (or request_stop() was called).
+bool stop_requested();
+/// Set or clear the flag by hand (tests, test hooks).
+void request_stop();
+void clear_stop_request();
+
+/// Exit code of a run that stopped on request after its checkpoint was safely on disk.
+constexpr int kExitInterrupted = 4;
+
+}  // namespace grainlab
