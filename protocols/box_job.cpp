@@ -43,23 +43,6 @@ double axis_stress(const Simulation& sim, int axis, double area) {
   return 0.5 * s / area;
 }
 
-/// Appends rows to an existing series.tsv in SeriesWriter's format (used after a resume).
-class SeriesAppender {
- public:
-  explicit SeriesAppender(const std::string& path) : out_(path, std::ios::app) {
-    if (!out_) throw std::runtime_error(path + ": cannot append");
-    out_.precision(10);
-  }
-  void write_row(const std::vector<double>& values) {
-    for (std::size_t i = 0; i < values.size(); ++i) out_ << (i ? " " : "") << values[i];
-    out_ << "\n";
-    out_.flush();
-  }
-
- private:
-  std::ofstream out_;
-};
-
 std::string hex64(std::uint64_t v) {
   char buf[24];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
@@ -210,25 +193,13 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
     }
     Simulation& sim = *sim_owner;
     // A fresh run writes the header; a resumed one drops rows written after its checkpoint and appends.
-    std::unique_ptr<SeriesWriter> fresh_series;
-    std::unique_ptr<SeriesAppender> appended_series;
-    if (!resuming) {
-      fresh_series = std::make_unique<SeriesWriter>(
-          series_path, std::vector<SeriesColumn>{{"step", "-"}, {"time", "s"}, {"timestep", "s"}, {"kinetic_energy", "J"},
-                                                 {"Z", "-"}, {"Z_walls", "-"}, {"Z_mechanical", "-"},
-                                                 {"contacts_per_particle", "-"}, {"ratio_average", "-"},
-                                                 {"ratio_pfc4", "-"}, {"max_overlap_ratio", "-"},
-                                                 {"mean_overlap_ratio", "-"}, {"sigma_xx", "Pa"}, {"sigma_yy", "Pa"},
-                                                 {"sigma_zz", "Pa"}, {"void_ratio", "-"}});
-    } else {
-      fs::resize_file(series_path, series_cursor);
-      appended_series = std::make_unique<SeriesAppender>(series_path);
-    }
-    struct {
-      SeriesWriter* fresh;
-      SeriesAppender* appended;
-      void write_row(const std::vector<double>& v) { fresh ? fresh->write_row(v) : appended->write_row(v); }
-    } series{fresh_series.get(), appended_series.get()};
+    const std::vector<SeriesColumn> columns{
+        {"step", "-"},          {"time", "s"},          {"timestep", "s"},       {"kinetic_energy", "J"},
+        {"Z", "-"},             {"Z_walls", "-"},       {"Z_mechanical", "-"},   {"contacts_per_particle", "-"},
+        {"ratio_average", "-"}, {"ratio_pfc4", "-"},    {"max_overlap_ratio", "-"}, {"mean_overlap_ratio", "-"},
+        {"sigma_xx", "Pa"},     {"sigma_yy", "Pa"},     {"sigma_zz", "Pa"},      {"void_ratio", "-"}};
+    if (resuming) fs::resize_file(series_path, series_cursor);
+    SeriesWriter series = resuming ? SeriesWriter::append(series_path, columns.size()) : SeriesWriter(series_path, columns);
 
     auto save_checkpoint = [&]() {
       health.check(sim, false);  // never store a state that fails the checks

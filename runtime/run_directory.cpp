@@ -84,6 +84,12 @@ SeriesWriter::SeriesWriter(const std::string& path, std::vector<SeriesColumn> co
   out_.flush();
 }
 
+SeriesWriter::SeriesWriter(const std::string& path, std::size_t columns) : out_(path, std::ios::app), columns_(columns) {
+  if (!out_) throw std::runtime_error(path + ": cannot append");
+}
+
+SeriesWriter SeriesWriter::append(const std::string& path, std::size_t columns) { return SeriesWriter(path, columns); }
+
 void SeriesWriter::write_row(const std::vector<double>& values) {
   if (values.size() != columns_) throw std::logic_error("SeriesWriter: row has the wrong number of columns");
   out_.precision(10);

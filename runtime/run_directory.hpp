@@ -39,10 +39,14 @@ struct SeriesColumn {
 /// Time series file: `# name name ...` then `# units: ...`, then one row per record.
 class SeriesWriter {
  public:
+  /// A new file with its two header lines.
   SeriesWriter(const std::string& path, std::vector<SeriesColumn> columns);
+  /// Append rows to an existing file of `columns` columns (a resumed run; the header is already there).
+  static SeriesWriter append(const std::string& path, std::size_t columns);
   void write_row(const std::vector<double>& values);
 
  private:
+  SeriesWriter(const std::string& path, std::size_t columns);
   std::ofstream out_;
   std::size_t columns_;
 };
