@@ -149,4 +149,49 @@ GenesisResult build_cube_specimen(const CubeGenesisSpec& spec, const GenesisProg
   return result;
 }
 
+VoidRatioSearch build_cube_specimen_at_void_ratio(CubeGenesisSpec spec, const VoidRatioTarget& target,
+                                                  const GenesisProgress& progress) {
+  if (!(target.tolerance > 0.0) || !(target.friction_low < target.friction_high) || target.max_builds < 1)
+    throw InputError("genesis: target void ratio search needs tolerance > 0, friction_low < friction_high and ≥ 1 build");
+  VoidRatioSearch out;
+  double best_miss = INFINITY;
+  // bracket: lo has e < target, hi has e > target (once found)
+  bool have_lo = false, have_hi = false;
+  double mu_lo = target.friction_low, e_lo = 0.0, mu_hi = target.friction_high, e_hi = 0.0;
+  int stuck_side = 0;  // Illinois: halve the weight of an end that stays twice in a row
+  double mu = std::clamp(spec.packing_friction, target.friction_low, target.friction_high);
+  for (int b = 0; b < target.max_builds; ++b) {
+    spec.packing_friction = mu;
+    GenesisResult r = build_cube_specimen(spec, progress);
+    const double e = r.void_ratio, miss = e - target.target;
+    out.tried.emplace_back(mu, e);
+    const bool good = r.ok && std::fabs(miss) <= target.tolerance;
+    if (std::fabs(miss) < best_miss || good) {
+      best_miss = std::fabs(miss);
+      out.specimen = std::move(r);
+    }
+    if (good) {
+      out.hit = true;
+      break;
+    }
+    if (miss < 0.0) {
+      stuck_side = have_lo ? -1 : 0;
+      have_lo = true, mu_lo = mu, e_lo = e;
+    } else {
+      stuck_side = have_hi ? 1 : 0;
+      have_hi = true, mu_hi = mu, e_hi = e;
+    }
+    if (have_lo && have_hi) {  // false position inside the bracket, Illinois-weighted
+      double fl = e_lo - target.target, fh = e_hi - target.target;
+      if (stuck_side < 0) fh *= 0.5;
+      if (stuck_side > 0) fl *= 0.5;
+      mu = mu_lo - fl * (mu_hi - mu_lo) / (fh - fl);
+    } else {  // one side only: secant step with the Table 2 slope, kept inside the interval
+      mu = std::clamp(mu - miss / target.initial_slope, target.friction_low, target.friction_high);
+      if (mu == spec.packing_friction) break;  // the interval end cannot reach the target
+    }
+  }
+  return out;
+}
+
 }  // namespace grainlab

@@ -56,6 +56,28 @@ struct GenesisResult {
 using GenesisProgress = std::function<void(const std::string& stage, std::uint64_t steps, double stress_error,
                                            double ratio_average)>;
 
+/// Target-void-ratio mode: find the packing friction μ_pack that gives e within `tolerance` of `target`
+/// (the paper tuned μ_pack by hand). e(μ_pack) grows with μ_pack, so a secant search kept inside a bracket
+/// (Illinois false position once the target is bracketed) over repeated contractions converges in a few
+/// builds; every build uses the same grains and cloud (same seeds), so e(μ_pack) is a deterministic function.
+struct VoidRatioTarget {
+  double target = 0.55;
+  double tolerance = 0.01;
+  double friction_low = 0.0, friction_high = 0.5;  ///< search interval of μ_pack
+  int max_builds = 8;
+  double initial_slope = 0.62;  ///< de/dμ_pack for the first secant step (Table 2: (0.79 − 0.48)/0.5)
+};
+
+struct VoidRatioSearch {
+  GenesisResult specimen;  ///< the build closest to the target
+  std::vector<std::pair<double, double>> tried;  ///< (μ_pack, e) of every build, in order
+  bool hit = false;        ///< |e − target| ≤ tolerance with every stage converged
+};
+
+/// Repeat build_cube_specimen with varying packing friction (spec.packing_friction is the first guess).
+VoidRatioSearch build_cube_specimen_at_void_ratio(CubeGenesisSpec spec, const VoidRatioTarget& target,
+                                                  const GenesisProgress& progress = {});
+
 /// Build a specimen in a cube. Throws InputError for an inconsistent spec (no grains, porosity out of
 /// (0, 1), non-positive stress); a stage that does not converge leaves ok = false with the stage's message.
 GenesisResult build_cube_specimen(const CubeGenesisSpec& spec, const GenesisProgress& progress = {});

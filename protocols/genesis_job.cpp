@@ -44,6 +44,17 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
   spec.max_steps_per_stage =
       static_cast<std::uint64_t>(cfg.integer("genesis.max_steps_per_stage", 2000000, 1, INT64_MAX));
   spec.seed = seed;
+  const bool target_mode = cfg.has("genesis.target_void_ratio");
+  VoidRatioTarget target;
+  if (target_mode) {
+    target.target = cfg.number("genesis.target_void_ratio", 0.55, Range::positive(), "-");
+    target.tolerance = cfg.number("genesis.target_tolerance", 0.01, Range::positive(), "-");
+    target.friction_low = cfg.number("genesis.target_friction_low", 0.0, Range::non_negative(), "-");
+    target.friction_high = cfg.number("genesis.target_friction_high", 0.5, Range::positive(), "-");
+    target.max_builds = static_cast<int>(cfg.integer("genesis.target_max_builds", 8, 1, 100));
+    if (!(target.friction_low < target.friction_high))
+      throw InputError(cfg.source() + ": key 'genesis.target_friction_low': must be smaller than genesis.target_friction_high");
+  }
   // Test contact set: the sand's calibrated set unless given; walls frictionless, E*_w 700 MPa (Q11).
   spec.ball_ball = cfg.has("contact.ball_ball") ? read_material_pair(cfg, "contact.ball_ball", "rrlinear") : sand.ball_ball;
   MaterialPair wall_default;
@@ -71,19 +82,46 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
   write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
   const auto t0 = Clock::now();
   auto last = Clock::now();
-  const GenesisResult r = build_cube_specimen(spec, [&](const std::string& stage, std::uint64_t steps, double err,
-                                                        double ratio) {
+  const GenesisProgress progress = [&](const std::string& stage, std::uint64_t steps, double err, double ratio) {
     if (!opt.progress || std::chrono::duration<double>(Clock::now() - last).count() < 2.0) return;
     last = Clock::now();
     std::fprintf(stderr, "[genesis] %s: step %llu  criterion %.3g  R_avg %.2e  %.0f s\n", stage.c_str(),
                  static_cast<unsigned long long>(steps), err, ratio,
                  std::chrono::duration<double>(Clock::now() - t0).count());
-  });
+  };
+  GenesisResult r;
+  bool target_hit = true;
+  if (target_mode) {
+    VoidRatioSearch search = build_cube_specimen_at_void_ratio(spec, target, [&](const std::string& stage,
+                                                                                 std::uint64_t steps, double err,
+                                                                                 double ratio) {
+      progress(stage, steps, err, ratio);
+    });
+    std::string tried;
+    for (const auto& [mu, e] : search.tried) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%s%.4f:%.4f", tried.empty() ? "" : "; ", mu, e);
+      tried += buf;
+      std::fprintf(stderr, "[genesis] target e = %.3f: mu_pack %.4f gives e = %.4f\n", target.target, mu, e);
+    }
+    manifest.set("target_void_ratio", target.target).set("target_tolerance", target.tolerance)
+        .set("target_hit", search.hit).set("target_search_mu_pack_to_e", tried)
+        .set("target_builds", static_cast<std::int64_t>(search.tried.size()));
+    r = std::move(search.specimen);
+    target_hit = search.hit;
+    for (const auto& [mu, e] : search.tried)
+      if (std::fabs(e - r.void_ratio) == 0.0) manifest.set("packing_friction", mu);
+  } else {
+    r = build_cube_specimen(spec, progress);
+  }
   const Diagnostics d = compute_diagnostics(*r.simulation);
   const double dr_lab = (sand.e_max - r.void_ratio) / (sand.e_max - sand.e_min);
   const double dr_sim = (sand.sim_e_max - r.void_ratio) / (sand.sim_e_max - sand.sim_e_min);
-  manifest.set("status", r.ok ? "finished" : "failed")
-      .set("exit_reason", r.ok ? std::string("every stage met its criterion") : r.stages.back().message)
+  const bool ok = r.ok && target_hit;
+  manifest.set("status", ok ? "finished" : "failed")
+      .set("exit_reason", !r.ok ? r.stages.back().message
+                                : (target_hit ? std::string("every stage met its criterion")
+                                              : std::string("target void ratio not reached within the builds allowed")))
       .set("void_ratio", r.void_ratio).set("relative_density", dr_lab).set("relative_density_lab_limits", dr_lab)
       .set("relative_density_simulated_limits", dr_sim).set("mean_stress", r.mean_stress)
       .set("sigma_xx", r.wall_stress[0]).set("sigma_yy", r.wall_stress[1]).set("sigma_zz", r.wall_stress[2])
@@ -95,9 +133,9 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
       .set("finished_utc", utc_timestamp());
   for (const GenesisStage& s : r.stages) manifest.set("steps_" + s.name, s.steps);
   write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
-  std::fprintf(stderr, "[genesis] %s: e = %.4f, p = %.4g Pa, %zu grains, Z = %.2f, %s\n", r.ok ? "finished" : "FAILED",
+  std::fprintf(stderr, "[genesis] %s: e = %.4f, p = %.4g Pa, %zu grains, Z = %.2f, %s\n", ok ? "finished" : "FAILED",
                r.void_ratio, r.mean_stress, spec.diameters.size(), d.coordination, opt.out_dir.c_str());
-  return r.ok ? 0 : 3;
+  return ok ? 0 : 3;
 }
 
 }  // namespace grainlab

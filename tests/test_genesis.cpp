@@ -93,3 +93,20 @@ TEST_CASE("the genesis job writes the specimen's void ratio, densities, stress a
   fs::remove_all(dir);
   fs::remove(dir.string() + ".err");
 }
+
+TEST_CASE("target-void-ratio mode finds the packing friction that gives the requested e", "[genesis]") {
+  CubeGenesisSpec spec = small_spec(0.15);
+  VoidRatioTarget target;
+  target.target = 0.90;  // between e(μ_pack = 0) ≈ 0.75 and e(0.5) ≈ 1.04 for this small cube
+  target.tolerance = 0.01;
+  const VoidRatioSearch s = build_cube_specimen_at_void_ratio(spec, target);
+  for (const auto& [mu, e] : s.tried) INFO("mu_pack " << mu << " -> e " << e);
+  REQUIRE(s.hit);
+  REQUIRE(std::fabs(s.specimen.void_ratio - target.target) <= target.tolerance);
+  REQUIRE(s.specimen.ok);
+  REQUIRE(s.tried.size() <= 6);
+  // e grows with μ_pack over the builds tried
+  for (std::size_t a = 0; a < s.tried.size(); ++a)
+    for (std::size_t b = 0; b < s.tried.size(); ++b)
+      if (s.tried[a].first < s.tried[b].first - 0.02) CHECK(s.tried[a].second < s.tried[b].second);
+}
