@@ -26,47 +26,14 @@
 #include "runtime/geometry/wall_mesh.hpp"
 #include "runtime/health.hpp"
 #include "runtime/simulation.hpp"
+#include "tests/test_files.hpp"
 
 using namespace grainlab;
+using namespace grainlab::testing;
 namespace fs = std::filesystem;
 
 namespace {
 
-class CkptTempDir {
- public:
-  explicit CkptTempDir(const std::string& tag) {
-    static unsigned counter = 0;
-    std::random_device rd;
-    path_ = fs::temp_directory_path() / ("grainlab_ckpt_" + tag + "_" + std::to_string(::getpid()) + "_" +
-                                         std::to_string(counter++) + "_" + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~CkptTempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  CkptTempDir(const CkptTempDir&) = delete;
-  CkptTempDir& operator=(const CkptTempDir&) = delete;
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-void spit(const std::string& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << text;
-  REQUIRE(out.good());
-}
-
-bool has(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
 constexpr double kR = 1.0e-3;  // m
 
@@ -194,7 +161,7 @@ void require_same(const Simulation& a, const Simulation& b) {
 
 /// N steps straight vs N/2, checkpoint to a file, restore into a fresh Simulation, N/2.
 void check_resume(const std::function<Simulation()>& make, std::uint64_t n, const std::string& tag) {
-  CkptTempDir dir(tag);
+  TempDir dir(tag);
   Simulation straight = make();
   straight.run(n);
   std::uint64_t rebuilds_at_half = 0;
@@ -224,15 +191,6 @@ std::string simulation_error(const std::function<void()>& f) {
   return "";
 }
 
-std::string input_error(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  FAIL("no InputError");
-  return "";
-}
 
 }  // namespace
 
@@ -311,21 +269,21 @@ TEST_CASE("checkpoint: a restored simulation answers queries like the original",
 // File format
 
 TEST_CASE("checkpoint: damaged files are refused with an InputError naming the file", "[checkpoint]") {
-  CkptTempDir dir("bad");
+  TempDir dir("bad");
   Simulation s = make_box();
   s.run(20);
   const std::string path = dir.file("c.bin");
   write_checkpoint(path, s);
-  const std::string good = slurp(path);
+  const std::string good = read_text(path);
   REQUIRE(good.size() > 56);
   CHECK(good.compare(0, 8, "GRLBCKPT") == 0);
   auto refuse = [&](std::string bytes, const std::string& expect) {
     const std::string bad_path = dir.file("bad.bin");
-    spit(bad_path, bytes);
+    write_text(bad_path, bytes);
     const std::string msg = input_error([&] { read_checkpoint(bad_path); });
     INFO(msg);
-    CHECK(has(msg, bad_path));
-    CHECK(has(msg, expect));
+    CHECK(contains(msg, bad_path));
+    CHECK(contains(msg, expect));
   };
   SECTION("one flipped payload byte") {
     std::string b = good;
@@ -354,7 +312,7 @@ TEST_CASE("checkpoint: damaged files are refused with an InputError naming the f
   }
   SECTION("missing file") {
     const std::string msg = input_error([&] { read_checkpoint(dir.file("none.bin")); });
-    CHECK(has(msg, dir.file("none.bin")));
+    CHECK(contains(msg, dir.file("none.bin")));
   }
   SECTION("a rewrite replaces the file whole and leaves no temporary") {
     s.run(5);
@@ -383,7 +341,7 @@ TEST_CASE("checkpoint: blobs and servo states round-trip", "[checkpoint]") {
   CHECK(r.wall_stress[1] == st.wall_stress[1]);
   CHECK(r.contacts == 17);
   CHECK(r.outward_speed == st.outward_speed);
-  CHECK(has(input_error([] { decode_servo_state("abc", "servo.x"); }), "servo.x"));
+  CHECK(contains(input_error([] { decode_servo_state("abc", "servo.x"); }), "servo.x"));
 
   Simulation s = make_box();
   s.run(3);
@@ -433,11 +391,11 @@ TEST_CASE("health: an injected NaN velocity is caught with step, particle id and
   HealthMonitor m({}, "box");
   const std::string msg = simulation_error([&] { m.check(s); });
   INFO(msg);
-  CHECK(has(msg, "box, step 5:"));
-  CHECK(has(msg, "non-finite velocity vy = nan of particle id 5"));
+  CHECK(contains(msg, "box, step 5:"));
+  CHECK(contains(msg, "non-finite velocity vy = nan of particle id 5"));
   // One step later the NaN has spread to the position and into the contacts: still caught.
   s.step();
-  CHECK(has(simulation_error([&] { m.check(s); }), "non-finite"));
+  CHECK(contains(simulation_error([&] { m.check(s); }), "non-finite"));
 }
 
 TEST_CASE("health: an injected excessive overlap is caught with both particle ids", "[checkpoint]") {
@@ -455,11 +413,11 @@ TEST_CASE("health: an injected excessive overlap is caught with both particle id
     s.step();
     const std::string msg = simulation_error([&] { HealthMonitor().check(s); });
     INFO(msg);
-    CHECK(has(msg, "step 6:"));
-    CHECK(has(msg, "ball-ball overlap"));
-    CHECK(has(msg, "particle id 7"));
-    CHECK(has(msg, "particle id 8"));
-    CHECK(has(msg, "exceeds the limit 0.5 R"));
+    CHECK(contains(msg, "step 6:"));
+    CHECK(contains(msg, "ball-ball overlap"));
+    CHECK(contains(msg, "particle id 7"));
+    CHECK(contains(msg, "particle id 8"));
+    CHECK(contains(msg, "exceeds the limit 0.5 R"));
   }
   SECTION("ball-wall") {
     std::uint32_t low = 0;  // the ball nearest the x = 0 wall: moving it further out overlaps no other ball
@@ -471,8 +429,8 @@ TEST_CASE("health: an injected excessive overlap is caught with both particle id
     s.step();
     const std::string msg = simulation_error([&] { HealthMonitor().check(s); });
     INFO(msg);
-    CHECK(has(msg, "ball-wall overlap"));
-    CHECK(has(msg, "particle id " + std::to_string(id) + " and plane wall 0"));
+    CHECK(contains(msg, "ball-wall overlap"));
+    CHECK(contains(msg, "particle id " + std::to_string(id) + " and plane wall 0"));
   }
 }
 
@@ -483,8 +441,8 @@ TEST_CASE("health: a fixed timestep beyond the stability limit is caught", "[che
   s.step();
   const std::string msg = simulation_error([&] { HealthMonitor({}, "box").check(s); });
   INFO(msg);
-  CHECK(has(msg, "box, step 1: timestep 4e-05 s exceeds the stability limit"));
-  CHECK(has(msg, "particle id"));
+  CHECK(contains(msg, "box, step 1: timestep 4e-05 s exceeds the stability limit"));
+  CHECK(contains(msg, "particle id"));
   // The same engine with a small enough timestep passes.
   BoxOptions ok;
   Simulation t = make_box(ok);
@@ -508,42 +466,14 @@ TEST_CASE("health: a kinetic-energy blow-up is caught when the other checks are 
     }
   });
   INFO(msg);
-  CHECK(has(msg, "kinetic energy blow-up"));
-  CHECK(has(msg, "fastest particle id"));
+  CHECK(contains(msg, "kinetic energy blow-up"));
+  CHECK(contains(msg, "fastest particle id"));
 }
 
 // ---------------------------------------------------------------------------------------------------
 // Box job through the CLI: resume after a stop, SIGTERM
 
 namespace {
-
-int exit_status(int status) {
-  REQUIRE(status != -1);
-  REQUIRE(WIFEXITED(status));
-  return WEXITSTATUS(status);
-}
-
-std::string q(const std::string& s) { return "'" + s + "'"; }
-
-int run_cli(const std::string& args, const std::string& err) {
-  return exit_status(std::system((q(GRAINLAB_BINARY) + " " + args + " >/dev/null 2>" + q(err)).c_str()));
-}
-
-void write_packing(const std::string& path) {
-  const int m = 6;
-  const double r0 = 1.0e-3, a = 2.02 * r0, L = m * a;
-  std::mt19937_64 rng(99);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
-  std::ostringstream s;
-  s.precision(12);
-  s << "# " << m * m * m << " " << L << "\n";
-  for (int i = 0; i < m; ++i)
-    for (int j = 0; j < m; ++j)
-      for (int k = 0; k < m; ++k)
-        s << (i + 0.5) * a + 0.01 * r0 * u(rng) << " " << (j + 0.5) * a + 0.01 * r0 * u(rng) << " "
-          << (k + 0.5) * a + 0.01 * r0 * u(rng) << " " << r0 * (1.0 + 0.02 * u(rng)) << "\n";
-  spit(path, s.str());
-}
 
 std::string config(std::uint64_t steps) {
   return "[job]\nkind = \"box\"\nsteps = " + std::to_string(steps) + "\nwarmup_steps = 10\n"
@@ -557,14 +487,6 @@ std::string config(std::uint64_t steps) {
          "[output]\nseries_interval = 10\n";
 }
 
-std::string json(const std::string& text, const std::string& key) {
-  const std::string k = "\"" + key + "\": ";
-  const auto at = text.find(k);
-  if (at == std::string::npos) return "";
-  const auto b = at + k.size();
-  return text.substr(b, text.find_first_of(",\n}", b) - b);
-}
-
 std::size_t series_rows(const std::string& series) {
   std::size_t rows = 0;
   std::istringstream in(series);
@@ -575,63 +497,63 @@ std::size_t series_rows(const std::string& series) {
 
 /// The manifest keys that must agree between an uninterrupted run and a resumed one.
 void require_same_result(const std::string& ref_dir, const std::string& dir) {
-  const std::string a = slurp(ref_dir + "/manifest.json"), b = slurp(dir + "/manifest.json");
+  const std::string a = read_text(ref_dir + "/manifest.json"), b = read_text(dir + "/manifest.json");
   INFO("reference manifest " << a << "\nresumed manifest " << b);
-  CHECK(json(b, "status") == "\"finished\"");
+  CHECK(json_value(b, "status") == "\"finished\"");
   for (const char* key : {"status", "steps", "simulated_time", "timestep", "neighbor_rebuilds", "final_Z",
                           "final_contacts_per_particle", "final_kinetic_energy", "state_hash"})
-    CHECK(json(a, key) == json(b, key));
-  CHECK(!json(a, "state_hash").empty());
-  CHECK(slurp(ref_dir + "/series.tsv") == slurp(dir + "/series.tsv"));
+    CHECK(json_value(a, key) == json_value(b, key));
+  CHECK(!json_value(a, "state_hash").empty());
+  CHECK(read_text(ref_dir + "/series.tsv") == read_text(dir + "/series.tsv"));
 }
 
 }  // namespace
 
 TEST_CASE("checkpoint: box job stopped by output.stop_after_steps resumes to the same result", "[checkpoint]") {
-  CkptTempDir dir("cli");
-  write_packing(dir.file("packing.txt"));
-  spit(dir.file("cfg.toml"), config(400));
-  const std::string cfg = q(dir.file("cfg.toml")), err = dir.file("err.txt");
+  TempDir dir("cli");
+  write_small_packing(dir.file("packing.txt"));
+  write_text(dir.file("cfg.toml"), config(400));
+  const std::string cfg = quoted(dir.file("cfg.toml")), err = dir.file("err.txt");
   const std::string ref = dir.file("ref"), run = dir.file("run");
-  REQUIRE(run_cli("run " + cfg + " --threads 2 --out " + q(ref), err) == 0);
+  REQUIRE(run_grainlab("run " + cfg + " --threads 2 --out " + quoted(ref), err) == 0);
 
   // Stop at step 250 (periodic checkpoints every 100 steps as well), exit code 4.
-  REQUIRE(run_cli("run " + cfg + " --threads 2 --out " + q(run) +
+  REQUIRE(run_grainlab("run " + cfg + " --threads 2 --out " + quoted(run) +
                        " --set output.stop_after_steps=250 --set output.checkpoint_interval=100",
                    err) == 4);
-  INFO("stderr: " << slurp(err));
-  const std::string m = slurp(run + "/manifest.json");
-  CHECK(json(m, "status") == "\"interrupted\"");
-  CHECK(json(m, "checkpoint_step") == "250");
+  INFO("stderr: " << read_text(err));
+  const std::string m = read_text(run + "/manifest.json");
+  CHECK(json_value(m, "status") == "\"interrupted\"");
+  CHECK(json_value(m, "checkpoint_step") == "250");
   REQUIRE(fs::is_regular_file(run + "/checkpoint.bin"));
-  CHECK(series_rows(slurp(run + "/series.tsv")) == 25);
+  CHECK(series_rows(read_text(run + "/series.tsv")) == 25);
   // Rows written after the checkpoint by a process killed later must not survive a resume.
   {
     std::ofstream extra(run + "/series.tsv", std::ios::app);
     extra << "260 1 2 3\n270 half a ro";
   }
-  REQUIRE(run_cli("run " + cfg + " --threads 1 --out " + q(run), err) == 0);
-  const std::string resume_err = slurp(err);
+  REQUIRE(run_grainlab("run " + cfg + " --threads 1 --out " + quoted(run), err) == 0);
+  const std::string resume_err = read_text(err);
   INFO("resume stderr: " << resume_err);
-  CHECK(has(resume_err, "resuming"));
-  CHECK(has(resume_err, "step 250"));
-  CHECK(json(slurp(run + "/manifest.json"), "resumed_from_step") == "250");
+  CHECK(contains(resume_err, "resuming"));
+  CHECK(contains(resume_err, "step 250"));
+  CHECK(json_value(read_text(run + "/manifest.json"), "resumed_from_step") == "250");
   require_same_result(ref, run);
 
   // A checkpoint from another configuration is refused (exit 2) before anything is written.
   const std::string other = dir.file("other");
-  REQUIRE(run_cli("run " + cfg + " --out " + q(other) + " --set output.stop_after_steps=50", err) == 4);
-  const std::string before = slurp(other + "/manifest.json");
-  CHECK(run_cli("run " + cfg + " --out " + q(other) + " --set box.wall_speed=0.4", err) == 2);
-  CHECK(has(slurp(err), "checkpoint.bin"));
-  CHECK(slurp(other + "/manifest.json") == before);
+  REQUIRE(run_grainlab("run " + cfg + " --out " + quoted(other) + " --set output.stop_after_steps=50", err) == 4);
+  const std::string before = read_text(other + "/manifest.json");
+  CHECK(run_grainlab("run " + cfg + " --out " + quoted(other) + " --set box.wall_speed=0.4", err) == 2);
+  CHECK(contains(read_text(err), "checkpoint.bin"));
+  CHECK(read_text(other + "/manifest.json") == before);
 }
 
 TEST_CASE("checkpoint: SIGTERM writes a checkpoint, exits with code 4, and the run resumes bitwise", "[checkpoint]") {
-  CkptTempDir dir("sig");
-  write_packing(dir.file("packing.txt"));
+  TempDir dir("sig");
+  write_small_packing(dir.file("packing.txt"));
   const std::uint64_t steps = 30000;
-  spit(dir.file("cfg.toml"), config(steps));
+  write_text(dir.file("cfg.toml"), config(steps));
   const std::string cfg = dir.file("cfg.toml"), err = dir.file("err.txt");
   const std::string ref = dir.file("ref"), run = dir.file("run");
 
@@ -646,49 +568,49 @@ TEST_CASE("checkpoint: SIGTERM writes a checkpoint, exits with code 4, and the r
   }
   // Wait until the run is stepping (its first series rows are on disk), then ask it to stop.
   const auto t0 = std::chrono::steady_clock::now();
-  while (series_rows(slurp(run + "/series.tsv")) < 3 &&
+  while (series_rows(read_text(run + "/series.tsv")) < 3 &&
          std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20))
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   REQUIRE(::kill(pid, SIGTERM) == 0);
   int status = 0;
   REQUIRE(::waitpid(pid, &status, 0) == pid);
-  INFO("stderr: " << slurp(err));
-  REQUIRE(exit_status(status) == 4);
-  const std::string m = slurp(run + "/manifest.json");
-  CHECK(json(m, "status") == "\"interrupted\"");
-  const std::string at = json(m, "checkpoint_step");
+  INFO("stderr: " << read_text(err));
+  REQUIRE(exit_code(status) == 4);
+  const std::string m = read_text(run + "/manifest.json");
+  CHECK(json_value(m, "status") == "\"interrupted\"");
+  const std::string at = json_value(m, "checkpoint_step");
   REQUIRE(!at.empty());
   CHECK(std::stoull(at) < steps);
-  CHECK(has(json(m, "exit_reason"), "SIGTERM"));
+  CHECK(contains(json_value(m, "exit_reason"), "SIGTERM"));
 
-  const int rc = run_cli("run " + q(cfg) + " --threads 2 --out " + q(run), err);
-  const std::string resume_err = slurp(err);
+  const int rc = run_grainlab("run " + quoted(cfg) + " --threads 2 --out " + quoted(run), err);
+  const std::string resume_err = read_text(err);
   INFO("resume stderr: " << resume_err);
   REQUIRE(rc == 0);
-  CHECK(has(resume_err, "resuming"));
-  REQUIRE(run_cli("run " + q(cfg) + " --threads 2 --out " + q(ref), err) == 0);
+  CHECK(contains(resume_err, "resuming"));
+  REQUIRE(run_grainlab("run " + quoted(cfg) + " --threads 2 --out " + quoted(ref), err) == 0);
   require_same_result(ref, run);
 }
 
 TEST_CASE("checkpoint: a numerical fault stops the box job with exit code 3 and keeps the last good checkpoint",
           "[checkpoint]") {
-  CkptTempDir dir("fault");
-  write_packing(dir.file("packing.txt"));
-  spit(dir.file("cfg.toml"), config(400));
-  const std::string cfg = q(dir.file("cfg.toml")), err = dir.file("err.txt"), run = dir.file("run");
-  REQUIRE(run_cli("run " + cfg + " --threads 1 --out " + q(run) +
+  TempDir dir("fault");
+  write_small_packing(dir.file("packing.txt"));
+  write_text(dir.file("cfg.toml"), config(400));
+  const std::string cfg = quoted(dir.file("cfg.toml")), err = dir.file("err.txt"), run = dir.file("run");
+  REQUIRE(run_grainlab("run " + cfg + " --threads 1 --out " + quoted(run) +
                        " --set output.checkpoint_interval=20 --set output.stop_after_steps=100",
                    err) == 4);
   // Resumed with a timestep margin so strict that the check before the next checkpoint (step 120) fails.
-  REQUIRE(run_cli("run " + cfg + " --threads 1 --out " + q(run) +
+  REQUIRE(run_grainlab("run " + cfg + " --threads 1 --out " + quoted(run) +
                        " --set output.checkpoint_interval=20 --set health.timestep_margin=0.001",
                    err) == 3);
-  const std::string msg = slurp(err);
+  const std::string msg = read_text(err);
   INFO("stderr: " << msg);
-  CHECK(has(msg, "simulation error: box, step 120: timestep 1e-07 s exceeds the stability limit"));
-  CHECK(has(msg, "last good checkpoint (step 100)"));
-  const std::string m = slurp(run + "/manifest.json");
-  CHECK(json(m, "status") == "\"failed\"");
-  CHECK(json(m, "checkpoint_step") == "100");
+  CHECK(contains(msg, "simulation error: box, step 120: timestep 1e-07 s exceeds the stability limit"));
+  CHECK(contains(msg, "last good checkpoint (step 100)"));
+  const std::string m = read_text(run + "/manifest.json");
+  CHECK(json_value(m, "status") == "\"failed\"");
+  CHECK(json_value(m, "checkpoint_step") == "100");
   CHECK(read_checkpoint(run + "/checkpoint.bin").simulation.step_count() == 100);
 }

@@ -17,9 +17,12 @@
 
 #include "runtime/errors.hpp"
 #include "runtime/geometry/wall_mesh.hpp"
+#include "tests/test_files.hpp"
 #include "tests/test_support.hpp"
 
 using namespace grainlab;
+using grainlab::testing::read_text;
+using grainlab::testing::TempDir;
 
 namespace {
 
@@ -47,34 +50,6 @@ double frustum_area(std::uint32_t n, double r0, double h0, double r1, double h1)
   const double c = std::cos(kPiMesh / n), s = std::sin(kPiMesh / n);
   const double slant = std::hypot((r1 - r0) * c, h1 - h0);
   return n * (r0 + r1) * s * slant;
-}
-
-class TempDir {
- public:
-  TempDir() {
-    static unsigned counter = 0;
-    std::random_device rd;
-    path_ = fs::temp_directory_path() / ("grainlab_test_mesh_" + std::to_string(::getpid()) + "_" +
-                                         std::to_string(counter++) + "_" + std::to_string(rd()));
-    fs::create_directories(path_);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  std::string file(const std::string& name) const { return (path_ / name).string(); }
-
- private:
-  fs::path path_;
-};
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 /// The whitespace-separated numbers inside the DataArray named `name`.
@@ -421,7 +396,7 @@ TEST_CASE("builders reject bad dimensions and resolutions", "[mesh]") {
 }
 
 TEST_CASE("VTP and STL files are written and read back", "[mesh]") {
-  TempDir dir;
+  TempDir dir("mesh");
   ShearRingSpec spec;
   spec.facets_around = 32;
   spec.facets_high = 2;
@@ -431,7 +406,7 @@ TEST_CASE("VTP and STL files are written and read back", "[mesh]") {
   SECTION("VTP") {
     const std::string path = dir.file("ring.vtp");
     write_vtp(path, mesh);
-    const std::string text = slurp(path);
+    const std::string text = read_text(path);
     REQUIRE(text.rfind("<?xml", 0) == 0);
     REQUIRE(text.find("<VTKFile type=\"PolyData\"") != std::string::npos);
     REQUIRE(text.find("</VTKFile>") != std::string::npos);

@@ -1,0 +1,113 @@
+#pragma once
+// Helpers shared by the tests that write files and run the grainlab command line.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+
+#include "runtime/errors.hpp"
+#include "tests/test_support.hpp"
+
+namespace grainlab::testing {
+
+/// A fresh directory under the system temp dir, removed with everything in it at scope exit.
+class TempDir {
+ public:
+  explicit TempDir(const std::string& tag) {
+    static unsigned counter = 0;
+    std::random_device rd;
+    path_ = std::filesystem::temp_directory_path() /
+            ("grainlab_test_" + tag + "_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + "_" +
+             std::to_string(rd()));
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+inline void write_text(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << text;
+  REQUIRE(out.good());
+}
+
+inline std::string read_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+inline bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
+
+/// Message of the InputError that `f` throws ("" and a failed check if it throws nothing or something else).
+template <class F>
+std::string input_error(F&& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  } catch (const std::exception& e) {
+    FAIL_CHECK("expected InputError, got std::exception: " << e.what());
+    return "";
+  }
+  FAIL_CHECK("expected an InputError, nothing was thrown");
+  return "";
+}
+
+inline int exit_code(int system_status) {
+  REQUIRE(system_status != -1);
+  REQUIRE(WIFEXITED(system_status));
+  return WEXITSTATUS(system_status);
+}
+
+inline std::string quoted(const std::string& s) { return "'" + s + "'"; }
+
+/// Run `grainlab ARGS` with stdout discarded and stderr captured to a file; returns the exit code.
+inline int run_grainlab(const std::string& args, const std::string& stderr_file) {
+  const std::string cmd = quoted(GRAINLAB_BINARY) + " " + args + " >/dev/null 2>" + quoted(stderr_file);
+  return exit_code(std::system(cmd.c_str()));
+}
+
+/// A small packing: 6³ = 216 balls on a jittered lattice, slightly overlapping, in a cube of edge L.
+inline void write_small_packing(const std::string& path) {
+  const int m = 6;
+  const double r0 = 1.0e-3, a = 2.02 * r0, L = m * a;
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::ostringstream s;
+  s.precision(12);
+  s << "# " << m * m * m << " " << L << "\n";
+  for (int i = 0; i < m; ++i)
+    for (int j = 0; j < m; ++j)
+      for (int k = 0; k < m; ++k)
+        s << (i + 0.5) * a + 0.01 * r0 * u(rng) << " " << (j + 0.5) * a + 0.01 * r0 * u(rng) << " "
+          << (k + 0.5) * a + 0.01 * r0 * u(rng) << " " << r0 * (1.0 + 0.02 * u(rng)) << "\n";
+  write_text(path, s.str());
+}
+
+/// Value text of `"key": value` in a flat JSON object ("" when absent).
+inline std::string json_value(const std::string& json, const std::string& key) {
+  const std::string k = "\"" + key + "\": ";
+  const auto at = json.find(k);
+  if (at == std::string::npos) return "";
+  const auto begin = at + k.size();
+  const auto end = json.find_first_of(",\n}", begin);
+  return json.substr(begin, end - begin);
+}
+
+}  // namespace grainlab::testing
