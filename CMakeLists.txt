@@ -66,7 +66,9 @@ add_library(grainlab_geometry STATIC ${GRAINLAB_GEOMETRY_SOURCES})
 target_link_libraries(grainlab_geometry PUBLIC grainlab_kernels PRIVATE CGAL::CGAL)
 
 # runtime/: storage, neighbour search, stepping, walls, I/O, config.
-file(GLOB GRAINLAB_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/runtime/*.cpp)
+# Subfolders (analysis/, output/, batch/) belong to the runtime library too; geometry/ and cli/ do not.
+file(GLOB GRAINLAB_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/runtime/*.cpp ${CMAKE_SOURCE_DIR}/runtime/analysis/*.cpp
+  ${CMAKE_SOURCE_DIR}/runtime/output/*.cpp ${CMAKE_SOURCE_DIR}/runtime/batch/*.cpp)
 add_library(grainlab_runtime STATIC ${GRAINLAB_RUNTIME_SOURCES})
 target_include_directories(grainlab_runtime PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(grainlab_runtime PUBLIC grainlab_kernels grainlab_geometry TBB::tbb Eigen3::Eigen tomlplusplus::tomlplusplus HDF5::HDF5)

@@ -134,6 +134,6 @@ void request_stop();
 void clear_stop_request();
 
 /// Exit code of a run that stopped on request after its checkpoint was safely on disk.
-constexpr int kExitInterrupted = 4;
+constexpr int kExitInterrupted = 75;  // EX_TEMPFAIL: requeue (ecosystem.md §6)
 
 }  // namespace grainlab

@@ -517,10 +517,10 @@ TEST_CASE("checkpoint: box job stopped by output.stop_after_steps resumes to the
   const std::string ref = dir.file("ref"), run = dir.file("run");
   REQUIRE(run_grainlab("run " + cfg + " --threads 2 --out " + quoted(ref), err) == 0);
 
-  // Stop at step 250 (periodic checkpoints every 100 steps as well), exit code 4.
+  // Stop at step 250 (periodic checkpoints every 100 steps as well), exit code 75.
   REQUIRE(run_grainlab("run " + cfg + " --threads 2 --out " + quoted(run) +
                        " --set output.stop_after_steps=250 --set output.checkpoint_interval=100",
-                   err) == 4);
+                   err) == 75);
   INFO("stderr: " << read_text(err));
   const std::string m = read_text(run + "/manifest.json");
   CHECK(json_value(m, "status") == "\"interrupted\"");
@@ -542,14 +542,14 @@ TEST_CASE("checkpoint: box job stopped by output.stop_after_steps resumes to the
 
   // A checkpoint from another configuration is refused (exit 2) before anything is written.
   const std::string other = dir.file("other");
-  REQUIRE(run_grainlab("run " + cfg + " --out " + quoted(other) + " --set output.stop_after_steps=50", err) == 4);
+  REQUIRE(run_grainlab("run " + cfg + " --out " + quoted(other) + " --set output.stop_after_steps=50", err) == 75);
   const std::string before = read_text(other + "/manifest.json");
   CHECK(run_grainlab("run " + cfg + " --out " + quoted(other) + " --set box.wall_speed=0.4", err) == 2);
   CHECK(contains(read_text(err), "checkpoint.bin"));
   CHECK(read_text(other + "/manifest.json") == before);
 }
 
-TEST_CASE("checkpoint: SIGTERM writes a checkpoint, exits with code 4, and the run resumes bitwise", "[checkpoint]") {
+TEST_CASE("checkpoint: SIGTERM writes a checkpoint, exits with code 75, and the run resumes bitwise", "[checkpoint]") {
   TempDir dir("sig");
   write_small_packing(dir.file("packing.txt"));
   const std::uint64_t steps = 30000;
@@ -575,7 +575,7 @@ TEST_CASE("checkpoint: SIGTERM writes a checkpoint, exits with code 4, and the r
   int status = 0;
   REQUIRE(::waitpid(pid, &status, 0) == pid);
   INFO("stderr: " << read_text(err));
-  REQUIRE(exit_code(status) == 4);
+  REQUIRE(exit_code(status) == 75);
   const std::string m = read_text(run + "/manifest.json");
   CHECK(json_value(m, "status") == "\"interrupted\"");
   const std::string at = json_value(m, "checkpoint_step");
@@ -600,7 +600,7 @@ TEST_CASE("checkpoint: a numerical fault stops the box job with exit code 3 and 
   const std::string cfg = quoted(dir.file("cfg.toml")), err = dir.file("err.txt"), run = dir.file("run");
   REQUIRE(run_grainlab("run " + cfg + " --threads 1 --out " + quoted(run) +
                        " --set output.checkpoint_interval=20 --set output.stop_after_steps=100",
-                   err) == 4);
+                   err) == 75);
   // Resumed with a timestep margin so strict that the check before the next checkpoint (step 120) fails.
   REQUIRE(run_grainlab("run " + cfg + " --threads 1 --out " + quoted(run) +
                        " --set output.checkpoint_interval=20 --set health.timestep_margin=0.001",

@@ -1,6 +1,7 @@
 /// grainlab command line: `grainlab run [CONFIG.toml] [--set key=value]... [--out DIR] [--threads N]`.
 /// Exit codes: 0 success (or already finished), 1 internal error, 2 bad input, 3 simulation error
-/// (numerical fault), 4 interrupted by SIGTERM/SIGINT after a checkpoint was written (rerun to resume).
+/// (numerical fault), 4 protocol criterion not reached, 75 interrupted by SIGTERM/SIGINT after a checkpoint
+/// was written (rerun to resume; EX_TEMPFAIL, the usual requeue code).
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -23,9 +24,10 @@ constexpr const char* kUsage =
     "       grainlab --version\n"
     "Without CONFIG, runs the built-in default job (assets/bench/dense_box.toml).\n"
     "A run directory with checkpoint.bin and an unfinished run resumes from the checkpoint.\n"
-    "SIGTERM/SIGINT: write DIR/checkpoint.bin, mark the manifest \"interrupted\" and exit with code 4.\n"
+    "SIGTERM/SIGINT: write DIR/checkpoint.bin, mark the manifest \"interrupted\" and exit with code 75.\n"
     "Exit codes: 0 done, 1 internal error, 2 bad input, 3 simulation error (numerical fault),\n"
-    "            4 interrupted after a checkpoint (rerun the same command to resume).\n";
+    "            4 protocol criterion not reached (stage did not converge),\n"
+    "            75 interrupted after a checkpoint (rerun the same command to resume).\n";
 
 std::string default_config() {
   const std::filesystem::path p = std::filesystem::path(GRAINLAB_SOURCE_DIR) / "assets" / "bench" / "dense_box.toml";
@@ -78,7 +80,7 @@ int main(int argc, char** argv) {
     std::unique_ptr<ThreadLimit> limit;
     if (threads > 0) limit = std::make_unique<ThreadLimit>(static_cast<std::size_t>(threads));
     JobOptions opt{out_dir, available_threads(), !quiet};
-    // The box job polls a stop flag each step: SIGTERM/SIGINT then end it with a checkpoint (exit code 4).
+    // The box job polls a stop flag each step: SIGTERM/SIGINT then end it with a checkpoint (exit code 75).
     // Jobs that do not poll it keep the default action (terminate).
     if (kind == "box") install_stop_signal_handlers();
     return kind == "genesis" ? run_genesis_job(cfg, opt) : run_box_job(cfg, opt);
