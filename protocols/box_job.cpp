@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "protocols/job.hpp"
-#include "grainlab/build_info.hpp"
+#include "protocols/job_common.hpp"
 #include "runtime/checkpoint.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/errors.hpp"
@@ -15,6 +15,7 @@
 #include "runtime/engine_config.hpp"
 #include "runtime/packing_io.hpp"
 #include "runtime/run_directory.hpp"
+#include "runtime/servo.hpp"
 #include "runtime/simulation.hpp"
 
 namespace grainlab {
@@ -22,32 +23,7 @@ namespace grainlab {
 namespace {
 
 namespace fs = std::filesystem;
-using Clock = std::chrono::steady_clock;
-
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
-bool already_finished(const std::string& dir) {
-  std::ifstream in(dir + "/manifest.json");
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str().find("\"status\": \"finished\"") != std::string::npos;
-}
-
-/// Mean compressive stress on the two walls of one axis (walls 2a and 2a+1), Pa: compression positive.
-double axis_stress(const Simulation& sim, int axis, double area) {
-  double s = 0.0;
-  for (int k = 0; k < 2; ++k) {
-    const std::uint32_t w = static_cast<std::uint32_t>(2 * axis + k);
-    s += -dot(sim.wall_load(w).force, sim.plane(w).normal);
-  }
-  return 0.5 * s / area;
-}
-
-std::string hex64(std::uint64_t v) {
-  char buf[24];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
-  return buf;
-}
+using Clock = JobClock;
 
 /// What fixes the trajectory of a box run (packing, density, wall speed, materials, engine settings): a
 /// checkpoint resumes only a run with the same. job.steps, output.* and health.* may differ.
@@ -84,8 +60,7 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
   if (warmup >= steps) throw InputError(cfg.source() + ": key 'job.warmup_steps': must be smaller than job.steps = " + std::to_string(steps));
   std::string packing_file = cfg.string("packing.file", "");
   if (packing_file.empty()) throw InputError(cfg.source() + ": key 'packing.file' is required (text packing '# N L' then 'x y z r' lines, m)");
-  if (fs::path(packing_file).is_relative() && !cfg.base_directory().empty())
-    packing_file = (fs::path(cfg.base_directory()) / packing_file).string();
+  packing_file = config_relative_path(cfg, packing_file);
   const double density = cfg.number("packing.density", 2650.0, Range::positive(), "kg/m^3");
   const double wall_speed = cfg.number("box.wall_speed", 0.0, Range{}, "m/s (inward positive)");
   MaterialTable mat;
@@ -97,12 +72,7 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
       static_cast<std::uint64_t>(cfg.integer("output.checkpoint_interval", 0, 0, 1000000000000));
   const double checkpoint_seconds = cfg.number("output.checkpoint_seconds", 0.0, Range::non_negative(), "s");
   const auto stop_after = static_cast<std::uint64_t>(cfg.integer("output.stop_after_steps", 0, 0, 1000000000000));
-  HealthSettings health_settings;
-  health_settings.interval = static_cast<std::uint64_t>(cfg.integer("health.check_interval", 100, 0, 1000000000000));
-  health_settings.max_overlap_fraction = cfg.number("health.max_overlap_fraction", 0.5, Range::positive(), "-");
-  health_settings.timestep_margin = cfg.number("health.timestep_margin", 1.0, Range::positive(), "-");
-  health_settings.energy_growth_factor =
-      cfg.number("health.energy_growth_factor", 100.0, Range{1.0, INFINITY, false, true}, "-");
+  const HealthSettings health_settings = read_health_settings(cfg);
   Packing packing = read_packing_text(packing_file);
   double mean_radius = 0.0;
   for (double r : packing.radii) mean_radius += r;
@@ -110,11 +80,7 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
   SimulationSettings settings = read_simulation_settings(cfg, mean_radius);
   cfg.reject_unknown_keys();
 
-  if (already_finished(opt.out_dir)) {
-    std::fprintf(stderr, "grainlab: %s holds a finished run; not recomputed (remove it or choose --out to run again)\n",
-                 opt.out_dir.c_str());
-    return 0;
-  }
+  if (report_if_finished(opt.out_dir)) return 0;
   // An unfinished run directory with a checkpoint resumes from it (validated before anything is written).
   const std::string checkpoint_path = opt.out_dir + "/checkpoint.bin";
   const std::string series_path = opt.out_dir + "/series.tsv";
@@ -142,25 +108,9 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
     std::fprintf(stderr, "grainlab: resuming %s from its checkpoint at step %llu (%s)\n", opt.out_dir.c_str(),
                  static_cast<unsigned long long>(resumed->simulation.step_count()), checkpoint_path.c_str());
   }
-  fs::create_directories(opt.out_dir);
-  {
-    std::ostringstream s;
-    s << "# resolved configuration of this run (defaults included), SI units\n" << cfg.resolved() << "\n";
-    write_file_atomically(opt.out_dir + "/config.resolved.toml", s.str());
-  }
-  JsonObject manifest;
-  manifest.set("status", "running")
-      .set("job", "box")
-      .set("version", build_info::version)
-      .set("build_type", build_info::build_type)
-      .set("compiler", build_info::compiler)
-      .set("config", cfg.source())
-      .set("packing_file", packing_file)
-      .set("started_utc", utc_timestamp())
-      .set("threads", static_cast<std::int64_t>(opt.threads))
-      .set("units", "SI")
-      .set("sign_convention", "compression positive for stresses and strains")
-      .set("particles", static_cast<std::int64_t>(packing.radii.size()));
+  write_resolved_config(cfg, opt.out_dir);
+  JsonObject manifest = start_manifest("box", cfg, opt);
+  manifest.set("packing_file", packing_file).set("particles", static_cast<std::int64_t>(packing.radii.size()));
   if (resumed) manifest.set("resumed_from_step", static_cast<std::int64_t>(resumed->simulation.step_count()));
   write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
 
@@ -214,14 +164,13 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
     };
     auto record = [&]() {
       const Diagnostics d = compute_diagnostics(sim);
-      const double lx = sim.plane(1).point.x - sim.plane(0).point.x;
-      const double ly = sim.plane(3).point.y - sim.plane(2).point.y;
-      const double lz = sim.plane(5).point.z - sim.plane(4).point.z;
+      const BoxWalls box;
+      const double lx = box_dimension(sim, box, 0), ly = box_dimension(sim, box, 1), lz = box_dimension(sim, box, 2);
       series.write_row({static_cast<double>(sim.step_count()), sim.time(), sim.timestep(), d.kinetic_energy,
                         d.coordination, d.coordination_with_walls, d.mechanical_coordination,
                         d.contacts_per_particle, d.ratio_average, d.ratio_pfc4, d.max_overlap_ratio,
-                        d.mean_overlap_ratio, axis_stress(sim, 0, ly * lz), axis_stress(sim, 1, lx * lz),
-                        axis_stress(sim, 2, lx * ly), void_ratio(lx * ly * lz, d.solid_volume)});
+                        d.mean_overlap_ratio, box_stress(sim, box, 0), box_stress(sim, box, 1),
+                        box_stress(sim, box, 2), void_ratio(lx * ly * lz, d.solid_volume)});
       return d;
     };
 

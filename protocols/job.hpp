@@ -22,4 +22,8 @@ int run_box_job(ConfigReader& cfg, const JobOptions& options);
 /// manifest with void ratio, relative densities, stresses and grain count. Returns the exit code.
 int run_genesis_job(ConfigReader& cfg, const JobOptions& options);
 
+/// Triaxial test in a cubical cell (protocols/triaxial.hpp): specimen genesis (or a specimen file), shearing
+/// to the target axial strain with lateral servos, summary and outputs. Returns the exit code.
+int run_triaxial_job(ConfigReader& cfg, const JobOptions& options);
+
 }  // namespace grainlab

@@ -206,6 +206,23 @@ std::vector<double> ConfigReader::numbers(std::string_view key, std::string_view
   return v;
 }
 
+std::vector<std::string> ConfigReader::strings(std::string_view key) {
+  const toml::node* n = find(key);
+  if (!n) return {};
+  const toml::array* a = n->as_array();
+  if (!a) fail(key, "expected an array of strings");
+  std::vector<std::string> v;
+  toml::array out;
+  for (std::size_t i = 0; i < a->size(); ++i) {
+    const auto s = (*a)[i].value_exact<std::string>();
+    if (!s) fail(key, "element " + std::to_string(i) + " is not a string");
+    v.push_back(*s);
+    out.push_back(*s);
+  }
+  record(key, std::move(out));
+  return v;
+}
+
 namespace {
 void collect_leaves(const toml::table& t, const std::string& prefix, std::vector<std::string>& out) {
   for (const auto& [k, node] : t) {

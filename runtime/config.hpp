@@ -53,6 +53,8 @@ class ConfigReader {
   /// An array of numbers of any length (empty if the key is absent); every element must be finite.
   std::vector<double> numbers(std::string_view key, std::string_view unit);
 
+  /// An array of strings (empty if the key is absent).
+  std::vector<std::string> strings(std::string_view key);
   /// Throws InputError listing every key that no getter asked for.
   void reject_unknown_keys() const;
 

@@ -298,6 +298,15 @@ double box_face_area(const Simulation& sim, const BoxWalls& box, int axis) {
   return box_dimension(sim, box, (axis + 1) % 3) * box_dimension(sim, box, (axis + 2) % 3);
 }
 
+double box_stress(const Simulation& sim, const BoxWalls& box, int axis) {
+  double force = 0.0;
+  for (int k = 0; k < 2; ++k) {
+    const std::uint32_t w = box.wall[axis][k];
+    force += -dot(sim.wall_load(w).force, sim.plane(w).normal);
+  }
+  return 0.5 * force / box_face_area(sim, box, axis);
+}
+
 PlanarServo::AreaFunction box_face_area_rule(const BoxWalls& box, int axis) {
   if (axis < 0 || axis > 2) throw std::invalid_argument("box_face_area_rule: axis must be 0, 1 or 2");
   return [box, axis](const Simulation& sim) { return box_face_area(sim, box, axis); };

@@ -182,6 +182,8 @@ struct BoxWalls {
 double box_dimension(const Simulation& sim, const BoxWalls& box, int axis);
 /// Area of the faces normal to axis a: product of the two other current dimensions (§4.2), m².
 double box_face_area(const Simulation& sim, const BoxWalls& box, int axis);
+/// Mean compressive normal stress on the two faces of axis a (compression positive), Pa: ½ Σ −F_w·n_w / A_a.
+double box_stress(const Simulation& sim, const BoxWalls& box, int axis);
 /// Area rule for a servo on the faces of axis a of `box`.
 PlanarServo::AreaFunction box_face_area_rule(const BoxWalls& box, int axis);
 /// Three symmetric pair servos (x, y, z in that order) driving the box to the principal stresses

@@ -75,15 +75,17 @@ int main(int argc, char** argv) {
     if (config_path.empty()) config_path = default_config();
     ConfigReader cfg = ConfigReader::from_file(config_path);
     for (const auto& o : overrides) cfg.apply_override(o);
-    const std::string kind = cfg.string("job.kind", "box", {"box", "genesis"});
+    const std::string kind = cfg.string("job.kind", "box", {"box", "genesis", "triaxial"});
     if (out_dir.empty()) out_dir = "runs/" + std::filesystem::path(config_path).stem().string();
     std::unique_ptr<ThreadLimit> limit;
     if (threads > 0) limit = std::make_unique<ThreadLimit>(static_cast<std::size_t>(threads));
     JobOptions opt{out_dir, available_threads(), !quiet};
     // The box job polls a stop flag each step: SIGTERM/SIGINT then end it with a checkpoint (exit code 75).
     // Jobs that do not poll it keep the default action (terminate).
-    if (kind == "box") install_stop_signal_handlers();
-    return kind == "genesis" ? run_genesis_job(cfg, opt) : run_box_job(cfg, opt);
+    if (kind == "box" || kind == "triaxial") install_stop_signal_handlers();
+    if (kind == "genesis") return run_genesis_job(cfg, opt);
+    if (kind == "triaxial") return run_triaxial_job(cfg, opt);
+    return run_box_job(cfg, opt);
   } catch (const InputError& e) {
     std::fprintf(stderr, "grainlab: input error: %s\n", e.what());
     return 2;

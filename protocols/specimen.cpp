@@ -1,0 +1,177 @@
+#include "protocols/specimen.hpp"
+
+#include <cmath>
+#include <cstdio>
+
+#include "protocols/job_common.hpp"
+#include "runtime/checkpoint.hpp"
+#include "runtime/diagnostics.hpp"
+#include "runtime/engine_config.hpp"
+#include "runtime/errors.hpp"
+
+namespace grainlab {
+
+CubeGenesisInputs read_cube_genesis_inputs(ConfigReader& cfg, double default_confining_stress) {
+  CubeGenesisInputs in;
+  in.sand_file = config_relative_path(cfg, cfg.string("sand.file", "cuxhaven_sand.toml"));
+  in.sand = load_sand_asset(in.sand_file);
+  const SandAsset& sand = in.sand;
+  CubeGenesisSpec& spec = in.spec;
+  spec.seed = static_cast<std::uint64_t>(cfg.integer("job.seed", 1, 0, INT64_MAX));
+  in.final_edge = cfg.number("genesis.final_edge", 5e-3, Range::positive(), "m");
+  in.expected_void_ratio = cfg.number("genesis.expected_void_ratio", 0.6, Range::positive(), "-");
+  in.scale = cfg.number("genesis.scale", 1.0, Range::positive(), "-");
+  in.truncate_low = cfg.number("genesis.truncate_low", sand.sampling.trunc_lo, Range::half_open(0.0, 1.0), "-");
+  in.truncate_high = cfg.number("genesis.truncate_high", sand.sampling.trunc_hi, Range{0.0, 1.0, false, true}, "-");
+  if (!(in.truncate_low < in.truncate_high))
+    throw InputError(cfg.source() + ": key 'genesis.truncate_low': must be smaller than genesis.truncate_high");
+  spec.density = sand.density;
+  spec.cloud_porosity = cfg.number("genesis.cloud_porosity", 0.6, Range{0.0, 1.0, false, false}, "-");
+  spec.overlap_ratio_limit = cfg.number("genesis.overlap_ratio_limit", 0.25, Range::positive(), "-");
+  spec.packing_friction = cfg.number("genesis.packing_friction", 0.10, Range::non_negative(), "-");
+  spec.packing_rolling_friction = cfg.number("genesis.packing_rolling_friction", 0.5, Range::non_negative(), "-");
+  spec.confining_stress = cfg.number("genesis.confining_stress", default_confining_stress, Range::positive(), "Pa");
+  spec.stress_tolerance = cfg.number("genesis.stress_tolerance", 0.01, Range{0.0, 1.0, false, true}, "-");
+  spec.ratio_limit = cfg.number("genesis.ratio_limit", 1e-4, Range::positive(), "-");
+  spec.max_wall_speed = cfg.number("genesis.max_wall_speed", 0.0, Range::non_negative(), "m/s (0: from I = 1e-3)");
+  spec.local_damping = cfg.number("damping.local", 0.7, Range::half_open(0.0, 1.0), "-");
+  spec.max_steps_per_stage =
+      static_cast<std::uint64_t>(cfg.integer("genesis.max_steps_per_stage", 2000000, 1, INT64_MAX));
+  in.target_mode = cfg.has("genesis.target_void_ratio");
+  if (in.target_mode) {
+    VoidRatioTarget& t = in.target;
+    t.target = cfg.number("genesis.target_void_ratio", 0.55, Range::positive(), "-");
+    t.tolerance = cfg.number("genesis.target_tolerance", 0.01, Range::positive(), "-");
+    t.friction_low = cfg.number("genesis.target_friction_low", 0.0, Range::non_negative(), "-");
+    t.friction_high = cfg.number("genesis.target_friction_high", 0.5, Range::positive(), "-");
+    t.max_builds = static_cast<int>(cfg.integer("genesis.target_max_builds", 8, 1, 100));
+    if (!(t.friction_low < t.friction_high))
+      throw InputError(cfg.source() +
+                       ": key 'genesis.target_friction_low': must be smaller than genesis.target_friction_high");
+  }
+  // Test contact set: the sand's calibrated set unless given; walls frictionless, E*_w 700 MPa (Q11).
+  spec.ball_ball = cfg.has("contact.ball_ball") ? read_material_pair(cfg, "contact.ball_ball", "rrlinear") : sand.ball_ball;
+  MaterialPair wall_default;
+  wall_default.emod = 700e6;
+  wall_default.kratio = 5.0;
+  spec.ball_wall = cfg.has("contact.ball_wall") ? read_material_pair(cfg, "contact.ball_wall", "linear") : wall_default;
+  const double edge = in.final_edge;
+  const double solid = solid_volume_at_void_ratio(edge * edge * edge, in.expected_void_ratio);
+  spec.diameters = sample_diameters(sand.gsd, solid, in.scale, in.truncate_low, in.truncate_high, spec.seed);
+  return in;
+}
+
+std::string SpecimenBuild::failure() const {
+  if (!specimen.ok) return specimen.stages.empty() ? "no stage ran" : specimen.stages.back().message;
+  if (!target_hit) return "target void ratio not reached within the builds allowed";
+  return "";
+}
+
+SpecimenBuild build_specimen(const CubeGenesisInputs& in, const GenesisProgress& progress) {
+  SpecimenBuild b;
+  b.target_mode = in.target_mode;
+  if (in.target_mode) {
+    VoidRatioSearch search = build_cube_specimen_at_void_ratio(in.spec, in.target, progress);
+    b.tried = search.tried;
+    b.target_hit = search.hit;
+    b.specimen = std::move(search.specimen);
+    for (const auto& [mu, e] : search.tried)
+      if (e == b.specimen.void_ratio) b.packing_friction = mu;
+  } else {
+    b.specimen = build_cube_specimen(in.spec, progress);
+    b.packing_friction = in.spec.packing_friction;
+  }
+  return b;
+}
+
+namespace {
+
+void put_pair(BlobWriter& w, const MaterialPair& m) {
+  w.put(m.kn).put(m.ks).put(m.emod).put(m.kratio).put(m.friction)
+      .put(m.rolling_friction).put(m.normal_damping_ratio).put(m.shear_damping_ratio).put(m.dashpot_mode);
+}
+
+constexpr const char* kSpecimenRecord = "specimen.record";
+constexpr const char* kSpecimenFingerprint = "specimen.fingerprint";
+
+}  // namespace
+
+std::string specimen_fingerprint(const CubeGenesisInputs& in) {
+  const CubeGenesisSpec& s = in.spec;
+  BlobWriter w;
+  w.put(std::uint32_t{1});  // bump when the genesis procedure changes what a given input builds
+  w.put(static_cast<std::uint64_t>(s.diameters.size()));
+  w.put(fnv1a64(s.diameters.data(), s.diameters.size() * sizeof(double)));
+  w.put(s.density).put(s.cloud_porosity).put(s.overlap_ratio_limit).put(s.packing_friction)
+      .put(s.packing_rolling_friction).put(s.confining_stress).put(s.stress_tolerance).put(s.ratio_limit)
+      .put(s.max_wall_speed).put(s.local_damping).put(s.skin_ratio).put(s.seed).put(s.max_steps_per_stage);
+  put_pair(w, s.ball_ball);
+  put_pair(w, s.ball_wall);
+  w.put(static_cast<int>(in.target_mode));
+  if (in.target_mode)
+    w.put(in.target.target).put(in.target.tolerance).put(in.target.friction_low).put(in.target.friction_high)
+        .put(in.target.max_builds).put(in.target.initial_slope);
+  return hex64(fnv1a64(w.bytes().data(), w.bytes().size()));
+}
+
+void write_specimen(const std::string& path, const SpecimenBuild& b, const std::string& fingerprint,
+                    const std::string& sand_name) {
+  const GenesisResult& g = b.specimen;
+  BlobWriter w;
+  w.put(std::uint32_t{1});
+  w.put_string(sand_name);
+  w.put(static_cast<int>(g.ok)).put(g.void_ratio).put(g.mean_stress).put(g.max_overlap_ratio);
+  for (int a = 0; a < 3; ++a) w.put(g.wall_stress[a]).put(g.edge[a]);
+  w.put(b.packing_friction).put(static_cast<int>(b.target_mode)).put(static_cast<int>(b.target_hit));
+  w.put(static_cast<std::uint64_t>(b.tried.size()));
+  for (const auto& [mu, e] : b.tried) w.put(mu).put(e);
+  w.put(static_cast<std::uint64_t>(g.stages.size()));
+  for (const GenesisStage& s : g.stages)
+    w.put_string(s.name).put(s.steps).put(static_cast<int>(s.converged)).put_string(s.message);
+  write_checkpoint(path, *g.simulation, {{kSpecimenRecord, w.bytes()}, {kSpecimenFingerprint, fingerprint}});
+}
+
+SpecimenBuild read_specimen(const std::string& path, const std::string& expected_fingerprint) {
+  Checkpoint ck = read_checkpoint(path);
+  const auto rec = ck.blobs.find(kSpecimenRecord);
+  const auto fp = ck.blobs.find(kSpecimenFingerprint);
+  if (rec == ck.blobs.end() || fp == ck.blobs.end())
+    throw InputError(path + ": a checkpoint but not a specimen file (no specimen record)");
+  if (!expected_fingerprint.empty() && fp->second != expected_fingerprint)
+    throw InputError(path + ": specimen built from other genesis inputs (fingerprint " + fp->second + ", expected " +
+                     expected_fingerprint + ")");
+  BlobReader r(rec->second, path + " specimen record");
+  if (r.get<std::uint32_t>() != 1) throw InputError(path + ": unknown specimen record version");
+  SpecimenBuild b;
+  GenesisResult& g = b.specimen;
+  r.get_string();  // sand name (for tools)
+  g.ok = r.get<int>() != 0;
+  g.void_ratio = r.get<double>();
+  g.mean_stress = r.get<double>();
+  g.max_overlap_ratio = r.get<double>();
+  for (int a = 0; a < 3; ++a) {
+    g.wall_stress[a] = r.get<double>();
+    g.edge[a] = r.get<double>();
+  }
+  b.packing_friction = r.get<double>();
+  b.target_mode = r.get<int>() != 0;
+  b.target_hit = r.get<int>() != 0;
+  const auto tried = r.get<std::uint64_t>();
+  for (std::uint64_t k = 0; k < tried; ++k) {
+    const double mu = r.get<double>();
+    b.tried.emplace_back(mu, r.get<double>());
+  }
+  const auto stages = r.get<std::uint64_t>();
+  for (std::uint64_t k = 0; k < stages; ++k) {
+    GenesisStage s;
+    s.name = r.get_string();
+    s.steps = r.get<std::uint64_t>();
+    s.converged = r.get<int>() != 0;
+    s.message = r.get_string();
+    g.stages.push_back(std::move(s));
+  }
+  g.simulation = std::make_unique<Simulation>(std::move(ck.simulation));
+  return b;
+}
+
+}  // namespace grainlab

@@ -1,0 +1,31 @@
+#pragma once
+/// @file triaxial_outputs.hpp
+/// @brief What a finished triaxial run leaves besides manifest.json and series.tsv: the HDF5 file (series,
+/// specimen, final particles and contacts, with units and sign-convention attributes), PNG plots of q–ε_a,
+/// ε_v–ε_a and φ_mob–ε_a with measured curves overlaid, CSV copies of the plotted curves, and the misfits.
+#include <string>
+#include <vector>
+
+#include "protocols/triaxial.hpp"
+#include "runtime/simulation.hpp"
+
+namespace grainlab {
+
+struct TriaxialOutputOptions {
+  bool hdf5 = true;       ///< results.h5
+  bool plots = true;      ///< PNG plots + CSV copies
+  bool particles = true;  ///< final particles and contacts in results.h5
+};
+
+struct TriaxialOutputReport {
+  std::vector<CurveMisfit> misfits;  ///< one per measured curve, in order
+  std::vector<std::string> files;    ///< written, relative to the run directory
+};
+
+/// `manifest_json` is stored as an attribute of the HDF5 root (provenance).
+TriaxialOutputReport write_triaxial_outputs(const std::string& dir, const Simulation& sim,
+                                            const std::vector<TriaxialRecord>& records, const TriaxialSummary& summary,
+                                            const std::vector<MeasuredCurve>& measured,
+                                            const TriaxialOutputOptions& options, const std::string& manifest_json);
+
+}  // namespace grainlab

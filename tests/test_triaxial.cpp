@@ -1,0 +1,243 @@
+// Triaxial protocol: curve analysis against analytic curves, misfit, measured-curve input, and small tests
+// of the whole protocol (servo holds σ3, dense dilates / loose contracts, run directory, resume).
+#include <catch2/catch.hpp>
+
+#include <cmath>
+
+#include "protocols/genesis.hpp"
+#include "protocols/triaxial.hpp"
+#include "runtime/diagnostics.hpp"
+#include "runtime/grain_size.hpp"
+#include "tests/test_files.hpp"
+
+using namespace grainlab;
+using namespace grainlab::testing;
+
+namespace {
+
+constexpr double kDeg = 180.0 / 3.14159265358979323846;
+
+/// A synthetic test: q rises linearly (slope E) to q_peak at ε_p, then falls linearly to q_cs at 10 % and
+/// stays; ε_v contracts with slope c up to ε_t, then dilates with slope −k (dε_v/dε_a = −k) until 12 %, then 0.
+std::vector<TriaxialRecord> synthetic_test(double s3, double E, double eps_p, double q_cs, double c, double eps_t,
+                                           double k) {
+  std::vector<TriaxialRecord> out;
+  const double q_peak = E * eps_p;
+  for (int i = 0; i <= 200; ++i) {
+    TriaxialRecord r;
+    r.eps_a = 1e-3 * i;
+    r.q = r.eps_a <= eps_p ? E * r.eps_a
+                           : (r.eps_a <= 0.10 ? q_peak + (q_cs - q_peak) * (r.eps_a - eps_p) / (0.10 - eps_p) : q_cs);
+    r.sigma_xx = r.sigma_yy = s3;
+    r.sigma_zz = s3 + r.q;
+    r.phi_mob_deg = std::asin(r.q / (r.sigma_zz + s3)) * kDeg;
+    const double ea = std::min(r.eps_a, 0.12);
+    r.eps_v = ea <= eps_t ? c * ea : c * eps_t - k * (ea - eps_t);
+    r.eps_x = r.eps_y = -0.5 * (r.eps_a - r.eps_v);  // ε_v = ε_a + ε_x + ε_y (small strains)
+    r.void_ratio = 0.6 - 1.6 * r.eps_v;
+    r.inertial_number = 1e-4;
+    out.push_back(r);
+  }
+  return out;
+}
+
+/// Write a small triaxial config (fast: ~600 grains, I = 1e-3, 3 % strain) into `dir`.
+std::string small_triaxial_config(const TempDir& dir, const std::string& extra = "") {
+  const std::string cfg = dir.file("tx.toml");
+  write_text(cfg, std::string("[job]\nkind = \"triaxial\"\nseed = 3\n[sand]\nfile = \"") + GRAINLAB_SOURCE_DIR +
+                      "/assets/cuxhaven_sand.toml\"\n[genesis]\nfinal_edge = 1.95e-3\nexpected_void_ratio = 0.6\n"
+                      "packing_friction = 0.03\n[triaxial]\nconfining_stress = 200e3\nmax_axial_strain = 0.03\n"
+                      "inertial_number = 1e-3\ncritical_state_from = 0.02\nrecord_strain_increment = 0.002\n" + extra);
+  return cfg;
+}
+
+}  // namespace
+
+TEST_CASE("triaxial: curve analysis recovers the peak, E50, friction and dilatancy angles of an analytic curve",
+          "[triaxial]") {
+  const double s3 = 100e3, E = 50e6, eps_p = 0.04, q_cs = 1.5e6, c = 0.2, eps_t = 0.01, k = 0.5;
+  const auto rec = synthetic_test(s3, E, eps_p, q_cs, c, eps_t, k);
+  const TriaxialSummary s = summarize_triaxial(rec, 0.15, 0.01);
+  const double q_peak = E * eps_p;
+  CHECK(s.peak_q == Approx(q_peak).epsilon(1e-12));
+  CHECK(s.peak_axial_strain == Approx(eps_p).margin(1e-12));
+  CHECK(s.e50 == Approx(E).epsilon(1e-9));  // secant to q_peak/2 on the linear branch
+  CHECK(s.phi_peak_deg == Approx(std::asin(q_peak / (q_peak + 2 * s3)) * kDeg).epsilon(1e-9));
+  CHECK(s.phi_cs_deg == Approx(std::asin(q_cs / (q_cs + 2 * s3)) * kDeg).epsilon(1e-9));
+  // sin ψ = −dε_v/(2dε_a − dε_v) with dε_v = −k dε_a: ψ = asin(k/(2 + k)) = 11.54° (not its double, not negative).
+  CHECK(s.dilatancy_angle_deg == Approx(std::asin(k / (2.0 + k)) * kDeg).epsilon(1e-9));
+  CHECK(std::fabs(s.critical_state_dilatancy_deg) < 1e-9);
+  CHECK(s.max_contraction == Approx(c * eps_t).epsilon(1e-12));
+  CHECK(s.contraction_to_dilation_strain == Approx(eps_t).margin(1e-12));
+  CHECK(s.eps_v_at_10 == Approx(c * eps_t - k * (0.10 - eps_t)).epsilon(1e-9));
+  // ν = −ε_3/ε_1 with ε_3 = −(ε_a − ε_v)/2 and ε_v = c ε_a: ν = (1 − c)/2.
+  CHECK(s.initial_poisson_ratio == Approx((1.0 - c) / 2.0).epsilon(1e-9));
+  CHECK(s.e0 == Approx(0.6));
+  CHECK(s.mean_inertial_number == Approx(1e-4));
+}
+
+TEST_CASE("triaxial: misfit is zero for identical curves and scales with an offset", "[triaxial]") {
+  const auto rec = synthetic_test(100e3, 50e6, 0.04, 1.5e6, 0.2, 0.01, 0.5);
+  std::vector<double> ea, q, ev;
+  for (const auto& r : rec) ea.push_back(r.eps_a), q.push_back(r.q), ev.push_back(r.eps_v);
+  MeasuredCurve m;
+  for (std::size_t i = 5; i < rec.size(); i += 10) m.eps_a.push_back(ea[i]), m.q.push_back(q[i]), m.eps_v.push_back(ev[i]);
+  const CurveMisfit same = curve_misfit(ea, q, ev, m);
+  CHECK(same.points == m.eps_a.size());
+  CHECK(same.q_nrmse == Approx(0.0).margin(1e-12));
+  CHECK(same.eps_v_nrmse == Approx(0.0).margin(1e-12));
+  double q_max = 0.0;
+  for (double v : m.q) q_max = std::max(q_max, v);
+  MeasuredCurve shifted = m;
+  for (double& v : shifted.q) v += 0.1 * q_max;  // sim − measured = −0.1 q_max everywhere
+  CHECK(curve_misfit(ea, q, ev, shifted).q_nrmse == Approx(0.1 / 1.1).epsilon(1e-9));  // scaled by the new max
+  MeasuredCurve beyond = m;
+  beyond.eps_a.push_back(0.5), beyond.q.push_back(0.0), beyond.eps_v.push_back(0.0);  // outside the sim range
+  CHECK(curve_misfit(ea, q, ev, beyond).points == m.eps_a.size());
+}
+
+TEST_CASE("triaxial: measured curves are read strictly", "[triaxial][input]") {
+  TempDir dir("measured");
+  const std::string good = dir.file("dense.tsv");
+  write_text(good, "# eps_a q eps_v\n0 0 0\n0.01 4e5 0.001\n0.02 6e5 -0.002\n");
+  const MeasuredCurve c = read_measured_curve(good);
+  CHECK(c.name == "dense");
+  CHECK(c.q.size() == 3);
+  CHECK(c.eps_v[2] == Approx(-0.002));
+  const std::string percent = dir.file("percent.tsv");
+  write_text(percent, "0 0 0\n1.5 4e5 0.1\n");
+  CHECK(contains(input_error([&] { read_measured_curve(percent); }), "not percent"));
+  const std::string bad = dir.file("bad.tsv");
+  write_text(bad, "0 0 0\n0.01 4e5\n");
+  const std::string msg = input_error([&] { read_measured_curve(bad); });
+  CHECK(contains(msg, "bad.tsv:2"));
+  CHECK(contains(msg, "three numbers"));
+  const std::string back = dir.file("back.tsv");
+  write_text(back, "0 0 0\n0.02 4e5 0\n0.01 4e5 0\n");
+  CHECK(contains(input_error([&] { read_measured_curve(back); }), "increase"));
+}
+
+TEST_CASE("triaxial: loading rate from the inertial number", "[triaxial]") {
+  const double I = 1e-4, p = 300e3, rho = 2650.0, d = 0.3e-3;
+  const double rate = strain_rate_for_inertial_number(I, p, rho, d);
+  CHECK(1.5 * rate * d / std::sqrt(p / rho) == Approx(I).epsilon(1e-12));
+  CHECK(rate == Approx(2.366).epsilon(1e-3));  // physics.md §6.4: γ̇ ≈ 3.5 s⁻¹ ↔ ε̇_a ≈ 2.4 s⁻¹
+}
+
+TEST_CASE("triaxial: a dense specimen dilates, a loose one contracts first, and the lateral servo holds sigma3",
+          "[triaxial][protocol]") {
+  const SandAsset sand = load_sand_asset(std::string(GRAINLAB_SOURCE_DIR) + "/assets/cuxhaven_sand.toml");
+  const double edge = 1.95e-3, s3 = 200e3;
+  double eps_v_end[2], eps_v_early[2], peak[2];
+  for (int loose = 0; loose < 2; ++loose) {
+    CubeGenesisSpec spec;
+    spec.diameters = sample_diameters(sand.gsd, solid_volume_at_void_ratio(edge * edge * edge, 0.6), 1.0,
+                                      sand.sampling.trunc_lo, sand.sampling.trunc_hi, 5);
+    spec.density = sand.density;
+    spec.packing_friction = loose ? 0.5 : 0.03;
+    spec.confining_stress = s3;
+    spec.ball_ball = sand.ball_ball;
+    spec.ball_wall.emod = 700e6;
+    spec.ball_wall.kratio = 5.0;
+    GenesisResult g = build_cube_specimen(spec);
+    REQUIRE(g.ok);
+    const double d50 = sample_gradation(spec.diameters).d50;
+    TriaxialSpec ts;
+    ts.confining_stress = s3;
+    ts.axial_strain_rate = strain_rate_for_inertial_number(1e-3, s3, sand.density, d50);
+    ts.max_axial_strain = 0.04;
+    ts.record_strain_increment = 0.002;
+    ts.lateral_servo.max_speed = 10.0 * 0.5 * ts.axial_strain_rate * g.edge[2];
+    TriaxialTest test(*g.simulation, ts, d50, sand.density);
+    std::vector<TriaxialRecord> rec{test.record()};
+    while (!test.finished()) {
+      test.step();
+      if (test.record_due()) rec.push_back(test.record());
+    }
+    rec.push_back(test.record());
+    for (std::size_t i = 1; i < rec.size(); ++i) {
+      INFO("loose " << loose << " eps_a " << rec[i].eps_a);
+      CHECK(rec[i].sigma_xx == Approx(s3).epsilon(0.03));
+      CHECK(rec[i].sigma_yy == Approx(s3).epsilon(0.03));
+      CHECK(rec[i].q > 0.0);
+    }
+    const TriaxialSummary s = summarize_triaxial(rec, 0.03, 0.01);
+    eps_v_end[loose] = rec.back().eps_v;
+    eps_v_early[loose] = rec[1].eps_v;  // ε_a = 0.2 %
+    peak[loose] = s.phi_peak_deg;
+    INFO("loose " << loose << ": e0 " << s.e0 << " phi_peak " << s.phi_peak_deg << " eps_v(4 %) " << eps_v_end[loose]);
+    CHECK(eps_v_early[loose] > 0.0);  // both contract at first (elastic compression)
+    CHECK(s.phi_peak_deg > 15.0);
+    CHECK(s.phi_peak_deg < 60.0);
+  }
+  CHECK(eps_v_end[0] < 0.0);            // dense: dilated overall by 4 %
+  CHECK(eps_v_end[1] > eps_v_end[0]);   // loose: less dilative
+  CHECK(eps_v_end[1] > 0.0);            // loose: still contracted at 4 %
+  CHECK(peak[0] > peak[1]);             // dense is stronger
+}
+
+TEST_CASE("triaxial job: run directory outputs, no recompute, and a stopped run resumes to the same state",
+          "[triaxial][cli]") {
+  TempDir dir("triaxial_job");
+  const std::string cfg = small_triaxial_config(dir);
+  const std::string a = dir.file("a"), err = dir.file("err.txt");
+  REQUIRE(run_grainlab("run " + quoted(cfg) + " --threads 2 --out " + quoted(a), err) == 0);
+  const std::string manifest = read_text(a + "/manifest.json");
+  CHECK(json_value(manifest, "status") == "\"finished\"");
+  for (const char* key : {"peak_q", "peak_axial_strain", "phi_peak_deg", "phi_cs_deg", "dilatancy_angle_deg", "e0",
+                          "inertial_number", "e50_pa", "preparation_seconds", "shear_seconds"}) {
+    INFO(key);
+    const std::string v = json_value(manifest, key);
+    REQUIRE(!v.empty());
+    CHECK(std::isfinite(std::stod(v)));
+  }
+  CHECK(std::stod(json_value(manifest, "max_lateral_stress_error")) < 0.03);
+  // series.tsv: header of names, units line, rows of as many numbers, strain reaching the target.
+  std::istringstream series(read_text(a + "/series.tsv"));
+  std::string header, units, line, last;
+  std::getline(series, header);
+  std::getline(series, units);
+  CHECK(contains(header, "eps_a"));
+  CHECK(contains(units, "Pa"));
+  std::size_t rows = 0;
+  while (std::getline(series, line)) last = line, ++rows;
+  CHECK(rows >= 15);
+  CHECK(std::filesystem::is_regular_file(a + "/specimen.bin"));
+  CHECK(std::filesystem::is_regular_file(a + "/config.resolved.toml"));
+  // A finished run directory is not recomputed.
+  REQUIRE(run_grainlab("run " + quoted(cfg) + " --out " + quoted(a), err) == 0);
+  CHECK(contains(read_text(err), "not recomputed"));
+  // The same shear from the stored specimen, stopped part-way and resumed, ends in the same state.
+  const std::string b = dir.file("b");
+  const std::string from_specimen = " --set specimen.file=" + quoted(a + "/specimen.bin");
+  const auto steps = std::stoll(json_value(manifest, "steps"));
+  const auto stop = steps - std::stoll(json_value(manifest, "shear_steps")) / 2;
+  REQUIRE(run_grainlab("run " + quoted(cfg) + " --threads 1 --out " + quoted(b) + from_specimen +
+                           " --set output.stop_after_steps=" + std::to_string(stop), err) == 75);
+  CHECK(json_value(read_text(b + "/manifest.json"), "status") == "\"interrupted\"");
+  REQUIRE(run_grainlab("run " + quoted(cfg) + " --threads 2 --out " + quoted(b) + from_specimen, err) == 0);
+  const std::string mb = read_text(b + "/manifest.json");
+  CHECK(json_value(mb, "state_hash") == json_value(manifest, "state_hash"));
+  CHECK(json_value(mb, "peak_q") == json_value(manifest, "peak_q"));
+  CHECK(read_text(b + "/series.tsv") == read_text(a + "/series.tsv"));
+}
+
+TEST_CASE("triaxial job: bad input is refused before any work", "[triaxial][input]") {
+  TempDir dir("triaxial_input");
+  const std::string err = dir.file("err.txt");
+  const std::string cfg = small_triaxial_config(dir);
+  CHECK(run_grainlab("run " + quoted(cfg) + " --out " + quoted(dir.file("x")) + " --set triaxial.confining_stress=-5",
+                     err) == 2);
+  CHECK(contains(read_text(err), "triaxial.confining_stress"));
+  CHECK(run_grainlab("run " + quoted(cfg) + " --out " + quoted(dir.file("x")) + " --set triaxial.b_value=1.5", err) == 2);
+  CHECK(contains(read_text(err), "triaxial.b_value"));
+  CHECK(run_grainlab("run " + quoted(cfg) + " --out " + quoted(dir.file("x")) +
+                         " --set specimen.file=" + quoted(dir.file("missing.bin")), err) == 2);
+  CHECK(contains(read_text(err), "specimen.file"));
+  const std::string m = dir.file("m.tsv");
+  write_text(m, "0 0 0\n5 1e5 1\n");
+  CHECK(run_grainlab("run " + quoted(cfg) + " --out " + quoted(dir.file("x")) + " --set measured.files=[" +
+                         quoted("\"" + m + "\"") + "]", err) == 2);
+  CHECK(contains(read_text(err), "percent"));
+  CHECK(!std::filesystem::exists(dir.file("x")));
+}
