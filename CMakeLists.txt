@@ -18,6 +18,7 @@ find_package(TBB 2021 REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(CGAL REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(ZLIB REQUIRED)
 find_package(tomlplusplus 3 REQUIRED)
 if(GRAINLAB_BUILD_TESTS)
   find_package(Catch2 2 REQUIRED)
@@ -71,7 +72,8 @@ file(GLOB GRAINLAB_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/runtime
   ${CMAKE_SOURCE_DIR}/runtime/output/*.cpp ${CMAKE_SOURCE_DIR}/runtime/batch/*.cpp)
 add_library(grainlab_runtime STATIC ${GRAINLAB_RUNTIME_SOURCES})
 target_include_directories(grainlab_runtime PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(grainlab_runtime PUBLIC grainlab_kernels grainlab_geometry TBB::tbb Eigen3::Eigen tomlplusplus::tomlplusplus HDF5::HDF5)
+target_link_libraries(grainlab_runtime PUBLIC grainlab_kernels grainlab_geometry TBB::tbb Eigen3::Eigen tomlplusplus::tomlplusplus HDF5::HDF5
+  ZLIB::ZLIB)
 
 # protocols/: lab tests and jobs that drive the runtime through its public API.
 file(GLOB GRAINLAB_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/protocols/*.cpp)
