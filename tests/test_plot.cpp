@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "runtime/output/csv.hpp"
 #include "runtime/output/plot.hpp"
 #include "tests/test_files.hpp"
 
@@ -291,4 +292,14 @@ TEST_CASE("plot: legend, markers, panels and segment plots render", "[plot]") {
   CHECK(cs.pixel((as.x0 + as.x1) / 2, as.y0 + 5) == white);
   CHECK(s.segment_count() == 1);
   CHECK(testing::contains(invalid([] { SegmentPlot().add(0, std::nan(""), 1, 1, 1, black); }), "non-finite"));
+}
+
+TEST_CASE("csv: header with units, exact doubles, NaN as an empty field", "[plot][csv]") {
+  TempDir dir("csv");
+  const std::string path = dir.file("q.csv");
+  write_csv(path, {{"eps_a", "-"}, {"q", "Pa"}, {"note, quoted", ""}},
+            {{0.0, 1.0 / 3.0, -2.0}, {0.01, std::numeric_limits<double>::quiet_NaN(), 5e-300}});
+  CHECK(testing::read_text(path) == "eps_a [-],q [Pa],\"note, quoted\"\n0,0.33333333333333331,-2\n0.01,,5e-300\n");
+  CHECK(std::stod("0.33333333333333331") == 1.0 / 3.0);
+  CHECK(testing::contains(invalid([&] { write_csv(path, {{"a", "-"}}, {{1.0, 2.0}}); }), "row 0 has 2 values for 1"));
 }
