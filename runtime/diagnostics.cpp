@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "kernels/integrate.hpp"
+#include "runtime/analysis/coordination.hpp"
 #include "runtime/parallel.hpp"
 
 namespace grainlab {
@@ -112,11 +113,11 @@ Diagnostics compute_diagnostics(const Simulation& sim) {
     if (mc.active(c)) wall_force_sum += norm(mc.result.force_on_wall(c));
   const double mean_contact_force = active_contacts > 0 ? (ov.force_sum + wall_force_sum) / active_contacts : 0.0;
   d.ratio_pfc4 = mean_contact_force > 0.0 ? (b.unbalanced / n) / mean_contact_force : 0.0;
-  d.coordination = 2.0 * d.ball_contacts / n;
-  d.coordination_with_walls = (2.0 * d.ball_contacts + d.wall_contacts) / n;
-  const double mech_balls = n - static_cast<double>(b.n0 + b.n1);
-  d.mechanical_coordination = mech_balls > 0 ? (2.0 * d.ball_contacts - static_cast<double>(b.n1)) / mech_balls : 0.0;
-  d.contacts_per_particle = d.ball_contacts / n;
+  const CoordinationNumbers z = coordination_from_counts(p.count, b.ball_contact_ends, b.wall_contacts, b.n0, b.n1);
+  d.coordination = z.coordination;
+  d.coordination_with_walls = z.coordination_with_walls;
+  d.mechanical_coordination = z.mechanical_coordination;
+  d.contacts_per_particle = z.contacts_per_grain;
   d.solid_volume = b.solid;
   d.lens_volume = ov.lens;
   d.max_overlap_ratio = ov.overlap_ratio_max;
