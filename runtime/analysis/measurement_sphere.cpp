@@ -12,18 +12,17 @@
 
 namespace grainlab {
 
+double sphere_volume(double r) { return 4.0 / 3.0 * kPi * r * r * r; }
+
 double sphere_intersection_volume(double r1, double r2, double d) {
   if (d >= r1 + r2) return 0.0;
   if (d <= std::fabs(r1 - r2)) {
-    const double r = std::min(r1, r2);
-    return 4.0 / 3.0 * kPi * r * r * r;
+    return sphere_volume(std::min(r1, r2));
   }
   return lens_volume(r1, r2, d);
 }
 
 namespace {
-
-double ball_volume(double r) { return 4.0 / 3.0 * kPi * r * r * r; }
 
 void check_grains(const GrainState& g, const char* what) {
   if (g.radius.size() != g.position.size())
@@ -80,7 +79,7 @@ SphereMeasurement measure_sphere(const GrainState& grains, const ContactList& co
   check_grains(grains, "measure_sphere");
   check_contacts(grains, contacts, "measure_sphere");
   SphereMeasurement m;
-  m.volume = ball_volume(s.radius);
+  m.volume = sphere_volume(s.radius);
   const std::uint32_t n = grains.size();
   std::vector<char> inside(n, 0);
   double cut_volume = 0.0, inside_volume = 0.0;
@@ -89,7 +88,7 @@ SphereMeasurement measure_sphere(const GrainState& grains, const ContactList& co
     cut_volume += sphere_intersection_volume(grains.radius[k], s.radius, d);
     if (d < s.radius) {
       inside[k] = 1;
-      inside_volume += ball_volume(grains.radius[k]);
+      inside_volume += sphere_volume(grains.radius[k]);
       ++m.grains;
     }
   }
@@ -114,7 +113,7 @@ StressForms specimen_stress(const GrainState& grains, const ContactList& contact
   check_contacts(grains, contacts, "specimen_stress");
   const std::vector<char> all(grains.size(), 1);
   double solid = 0.0;
-  for (double r : grains.radius) solid += ball_volume(r);
+  for (double r : grains.radius) solid += sphere_volume(r);
   const StressSums sums = stress_sums(grains, contacts, all, [](const Vec3&) { return true; });
   StressForms f;
   f.contact = symmetric_part(scaled(sums.contact, 1.0 / specimen_volume));

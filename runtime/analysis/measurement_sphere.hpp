@@ -18,6 +18,9 @@ struct MeasurementSphere {
   double radius = 0.0;  ///< m (> 0)
 };
 
+/// Volume of a sphere of radius r, 4/3 π r³, m³.
+double sphere_volume(double r);
+
 /// Volume of the intersection of two spheres of radii r1, r2 with centres d apart, m³: 0 when apart,
 /// 4/3 π min(r1, r2)³ when one lies inside the other, the lens formula of §7.1 (lens_volume) in between.
 double sphere_intersection_volume(double r1, double r2, double d);

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "kernels/contact_stiffness.hpp"
+#include "runtime/analysis/measurement_sphere.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/errors.hpp"
 
@@ -41,7 +42,7 @@ ZoneProfile zone_void_ratios(const GrainState& grains, double z_bottom, double z
   }
   for (std::uint32_t k = 0; k < grains.size(); ++k) {
     const double zc = grains.position[k].z, r = grains.radius[k];
-    p.total_solid_volume += 4.0 / 3.0 * kPi * r * r * r;
+    p.total_solid_volume += sphere_volume(r);
     // only the slabs the grain spans (one more on each side against rounding; empty slices add 0)
     const auto first = static_cast<std::int64_t>(std::floor((zc - r - z_bottom) / h)) - 1;
     const auto last = static_cast<std::int64_t>(std::floor((zc + r - z_bottom) / h)) + 1;
