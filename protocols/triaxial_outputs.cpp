@@ -1,17 +1,162 @@
 #include "protocols/triaxial_outputs.hpp"
 
+#include <cmath>
+
+#include "grainlab/build_info.hpp"
+#include "runtime/analysis/measurement_sphere.hpp"
+#include "runtime/analysis/snapshot.hpp"
+#include "runtime/output/csv.hpp"
+#include "runtime/output/hdf5.hpp"
+#include "runtime/output/plot.hpp"
+#include "runtime/servo.hpp"
+
 namespace grainlab {
 
-TriaxialOutputReport write_triaxial_outputs(const std::string& /*dir*/, const Simulation& /*sim*/,
-                                            const std::vector<TriaxialRecord>& records,
-                                            const TriaxialSummary& /*summary*/,
+namespace {
+
+std::vector<double> column(const std::vector<TriaxialRecord>& records, double TriaxialRecord::*member, double scale) {
+  std::vector<double> v;
+  v.reserve(records.size());
+  for (const TriaxialRecord& r : records) v.push_back(scale * (r.*member));
+  return v;
+}
+
+std::vector<double> scaled(const std::vector<double>& v, double scale) {
+  std::vector<double> out(v);
+  for (double& x : out) x *= scale;
+  return out;
+}
+
+/// Final particles (by stable id order of storage) as datasets of `group`.
+void write_particles(hdf5::Group& group, const Simulation& sim) {
+  const ParticleStore& p = sim.particles();
+  const std::size_t n = p.size();
+  std::vector<double> position(3 * n), velocity(3 * n);
+  std::vector<std::int64_t> id(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    position[3 * i] = p.x[i], position[3 * i + 1] = p.y[i], position[3 * i + 2] = p.z[i];
+    velocity[3 * i] = p.vx[i], velocity[3 * i + 1] = p.vy[i], velocity[3 * i + 2] = p.vz[i];
+    id[i] = p.id[i];
+  }
+  group.write("id", id).set_attribute("unit", "-");
+  group.write("position", position, n, 3).set_attribute("unit", "m");
+  group.write("velocity", velocity, n, 3).set_attribute("unit", "m/s");
+  group.write("radius", p.radius).set_attribute("unit", "m");
+  group.write("mass", p.mass).set_attribute("unit", "kg");
+}
+
+/// Final ball–ball contacts: ids, contact point, normal, force on grain 2, overlap.
+void write_contacts(hdf5::Group& group, const ContactList& contacts) {
+  const std::size_t c = contacts.ball_ball.size();
+  std::vector<std::int64_t> ids(2 * c);
+  std::vector<double> point(3 * c), normal(3 * c), force(3 * c), overlap(c);
+  for (std::size_t k = 0; k < c; ++k) {
+    const BallContact& b = contacts.ball_ball[k];
+    ids[2 * k] = b.grain1, ids[2 * k + 1] = b.grain2;
+    const Vec3* v[3] = {&b.point, &b.normal, &b.force};
+    std::vector<double>* out[3] = {&point, &normal, &force};
+    for (int j = 0; j < 3; ++j) {
+      (*out[j])[3 * k] = v[j]->x, (*out[j])[3 * k + 1] = v[j]->y, (*out[j])[3 * k + 2] = v[j]->z;
+    }
+    overlap[k] = b.overlap;
+  }
+  group.write("ids", ids, c, 2).set_attribute("unit", "- (stable particle ids)");
+  group.write("point", point, c, 3).set_attribute("unit", "m");
+  group.write("normal", normal, c, 3).set_attribute("unit", "- (unit, from grain 1 to grain 2)");
+  group.write("force", force, c, 3).set_attribute("unit", "N (on grain 2)");
+  group.write("overlap", overlap).set_attribute("unit", "m");
+}
+
+}  // namespace
+
+TriaxialOutputReport write_triaxial_outputs(const std::string& dir, const Simulation& sim,
+                                            const std::vector<TriaxialRecord>& records, const TriaxialSummary& summary,
                                             const std::vector<MeasuredCurve>& measured,
-                                            const TriaxialOutputOptions& /*options*/,
-                                            const std::string& /*manifest_json*/) {
+                                            const TriaxialOutputOptions& options, const std::string& manifest_json) {
   TriaxialOutputReport report;
-  std::vector<double> ea, q, ev;
-  for (const TriaxialRecord& r : records) ea.push_back(r.eps_a), q.push_back(r.q), ev.push_back(r.eps_v);
+  const std::vector<double> ea = column(records, &TriaxialRecord::eps_a, 1.0);
+  const std::vector<double> q = column(records, &TriaxialRecord::q, 1.0);
+  const std::vector<double> ev = column(records, &TriaxialRecord::eps_v, 1.0);
   for (const MeasuredCurve& m : measured) report.misfits.push_back(curve_misfit(ea, q, ev, m));
+  const auto& fields = triaxial_record_fields();
+
+  if (options.hdf5) {
+    hdf5::File f = hdf5::File::create(dir + "/results.h5");
+    f.set_attribute("program", "grainlab");
+    f.set_attribute("version", build_info::version);
+    f.set_attribute("protocol", "triaxial (cubical cell, strain-controlled axial walls, servo-controlled lateral walls)");
+    f.set_attribute("units", "SI");
+    f.set_attribute("sign_convention", "compression positive for stresses and strains");
+    f.set_attribute("manifest", manifest_json);
+    std::vector<SeriesColumn> columns;
+    for (const RecordField& fl : fields) columns.push_back({fl.name, fl.unit});
+    hdf5::Table series = hdf5::create_series_table(f, "series", columns);
+    std::vector<double> block;
+    for (const TriaxialRecord& r : records)
+      for (const RecordField& fl : fields) block.push_back(r.*fl.member);
+    series.append_rows(block);
+    hdf5::Group s = f.group("summary");
+    s.set_attribute("e0", summary.e0);
+    s.set_attribute("peak_q_Pa", summary.peak_q);
+    s.set_attribute("peak_axial_strain", summary.peak_axial_strain);
+    s.set_attribute("phi_peak_deg", summary.phi_peak_deg);
+    s.set_attribute("phi_cs_deg", summary.phi_cs_deg);
+    s.set_attribute("dilatancy_angle_deg", summary.dilatancy_angle_deg);
+    s.set_attribute("e50_Pa", summary.e50);
+    s.set_attribute("inertial_number", summary.mean_inertial_number);
+    for (std::size_t k = 0; k < measured.size(); ++k) {
+      hdf5::Group m = f.group("measured/" + measured[k].name);
+      m.write("eps_a", measured[k].eps_a).set_attribute("unit", "-");
+      m.write("q", measured[k].q).set_attribute("unit", "Pa");
+      m.write("eps_v", measured[k].eps_v).set_attribute("unit", "-");
+      m.set_attribute("misfit_q", report.misfits[k].q_nrmse);
+      m.set_attribute("misfit_eps_v", report.misfits[k].eps_v_nrmse);
+    }
+    if (options.particles) {
+      hdf5::Group p = f.group("final/particles");
+      p.set_attribute("step", static_cast<std::int64_t>(sim.step_count()));
+      p.set_attribute("time", sim.time());
+      write_particles(p, sim);
+      const ContactList contacts = contact_list(sim);
+      hdf5::Group c = f.group("final/contacts");
+      write_contacts(c, contacts);
+      // The specimen's average stress from the particles (walls included) next to the wall stresses.
+      const BoxWalls box;
+      const double volume = box_dimension(sim, box, 0) * box_dimension(sim, box, 1) * box_dimension(sim, box, 2);
+      const StressForms st = specimen_stress(grain_state(sim), contacts, volume);
+      hdf5::Dataset t = f.group("final").write("average_stress_particles",
+                                               std::vector<double>(st.particle.m.begin(), st.particle.m.end()), 3, 3);
+      t.set_attribute("unit", "Pa");
+      t.set_attribute("definition", "sigma = -(1/V) sum_p sum_c (x_c - x_p) (x) F_c (particle form, walls included), compression positive");
+      const TriaxialRecord& last = records.back();
+      t.set_attribute("wall_stress_xx_yy_zz", std::vector<double>{last.sigma_xx, last.sigma_yy, last.sigma_zz});
+    }
+    f.flush();
+    report.files.push_back("results.h5");
+  }
+
+  if (options.plots) {
+    const std::vector<double> ea_pc = scaled(ea, 100.0);
+    plot::LinePlot pq, pv, pf;
+    pq.title("Deviator stress").x_label("axial strain", "%").y_label("q", "kPa").add_line("grainlab", ea_pc, scaled(q, 1e-3));
+    pv.title("Volumetric strain (compression +)").x_label("axial strain", "%").y_label("volumetric strain", "%")
+        .add_line("grainlab", ea_pc, scaled(ev, 100.0));
+    pf.title("Mobilised friction angle").x_label("axial strain", "%").y_label("phi_mob", "deg")
+        .add_line("grainlab", ea_pc, column(records, &TriaxialRecord::phi_mob_deg, 1.0));
+    for (const MeasuredCurve& m : measured) {
+      pq.add_markers(m.name, scaled(m.eps_a, 100.0), scaled(m.q, 1e-3));
+      pv.add_markers(m.name, scaled(m.eps_a, 100.0), scaled(m.eps_v, 100.0));
+    }
+    pq.write_png(dir + "/q_axial_strain.png");
+    pv.write_png(dir + "/volumetric_axial_strain.png");
+    pf.write_png(dir + "/friction_axial_strain.png");
+    report.files.insert(report.files.end(), {"q_axial_strain.png", "volumetric_axial_strain.png", "friction_axial_strain.png"});
+    std::vector<std::vector<double>> rows;
+    for (const TriaxialRecord& r : records) rows.push_back({r.eps_a, r.q, r.eps_v, r.p, r.phi_mob_deg, r.void_ratio});
+    write_csv(dir + "/curves.csv",
+              {{"eps_a", "-"}, {"q", "Pa"}, {"eps_v", "-"}, {"p", "Pa"}, {"phi_mob", "deg"}, {"void_ratio", "-"}}, rows);
+    report.files.push_back("curves.csv");
+  }
   return report;
 }
 

@@ -6,8 +6,12 @@
 
 #include "protocols/genesis.hpp"
 #include "protocols/triaxial.hpp"
+#include "runtime/analysis/measurement_sphere.hpp"
+#include "runtime/analysis/snapshot.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/grain_size.hpp"
+#include "runtime/output/hdf5.hpp"
+#include "runtime/servo.hpp"
 #include "tests/test_files.hpp"
 
 using namespace grainlab;
@@ -155,6 +159,16 @@ TEST_CASE("triaxial: a dense specimen dilates, a loose one contracts first, and 
       if (test.record_due()) rec.push_back(test.record());
     }
     rec.push_back(test.record());
+    {  // walls against the particle-based average stress of the whole specimen (particle form, walls included)
+      const BoxWalls box;
+      const double volume = box_dimension(*g.simulation, box, 0) * box_dimension(*g.simulation, box, 1) *
+                            box_dimension(*g.simulation, box, 2);
+      const StressForms st = specimen_stress(grain_state(*g.simulation), contact_list(*g.simulation), volume);
+      INFO("loose " << loose);
+      CHECK(st.particle(0, 0) == Approx(rec.back().sigma_xx).epsilon(0.03));
+      CHECK(st.particle(1, 1) == Approx(rec.back().sigma_yy).epsilon(0.03));
+      CHECK(st.particle(2, 2) == Approx(rec.back().sigma_zz).epsilon(0.03));
+    }
     for (std::size_t i = 1; i < rec.size(); ++i) {
       INFO("loose " << loose << " eps_a " << rec[i].eps_a);
       CHECK(rec[i].sigma_xx == Approx(s3).epsilon(0.03));
@@ -203,6 +217,25 @@ TEST_CASE("triaxial job: run directory outputs, no recompute, and a stopped run 
   while (std::getline(series, line)) last = line, ++rows;
   CHECK(rows >= 15);
   CHECK(std::filesystem::is_regular_file(a + "/specimen.bin"));
+  for (const char* f : {"results.h5", "q_axial_strain.png", "volumetric_axial_strain.png", "friction_axial_strain.png",
+                        "curves.csv"}) {
+    INFO(f);
+    CHECK(std::filesystem::file_size(a + "/" + f) > 1000);
+  }
+  {  // the HDF5 file: self-describing series of the same rows as series.tsv, final particles and contacts
+    const hdf5::File h5 = hdf5::File::open_read_only(a + "/results.h5");
+    CHECK(h5.string_attribute("units") == "SI");
+    CHECK(contains(h5.string_attribute("sign_convention"), "compression positive"));
+    const auto series_h5 = h5.read<double>("series");
+    CHECK(series_h5.rows() == rows);
+    CHECK(h5.open_dataset("series").string_array_attribute("columns").at(2) == "eps_a");
+    const auto radius = h5.read<double>("final/particles/radius");
+    CHECK(radius.values.size() == static_cast<std::size_t>(std::stoll(json_value(manifest, "grains"))));
+    const auto stress = h5.read<double>("final/average_stress_particles");
+    const auto wall = h5.open_dataset("final/average_stress_particles").double_array_attribute("wall_stress_xx_yy_zz");
+    CHECK(stress.values[8] == Approx(wall[2]).epsilon(0.05));
+    CHECK(h5.read<double>("final/contacts/force").cols() == 3);
+  }
   CHECK(std::filesystem::is_regular_file(a + "/config.resolved.toml"));
   // A finished run directory is not recomputed.
   REQUIRE(run_grainlab("run " + quoted(cfg) + " --out " + quoted(a), err) == 0);

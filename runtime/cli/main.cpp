@@ -22,7 +22,8 @@ namespace {
 constexpr const char* kUsage =
     "usage: grainlab run [CONFIG.toml] [--set key=value]... [--out DIR] [--threads N] [--quiet]\n"
     "       grainlab --version\n"
-    "Without CONFIG, runs the built-in default job (assets/bench/dense_box.toml).\n"
+    "Without CONFIG, runs the built-in default job: the paper's dense triaxial test at 300 kPa\n"
+    "(assets/triaxial/dense_300kPa.toml, ~10,000 grains).\n"
     "A run directory with checkpoint.bin and an unfinished run resumes from the checkpoint.\n"
     "SIGTERM/SIGINT: write DIR/checkpoint.bin, mark the manifest \"interrupted\" and exit with code 75.\n"
     "Exit codes: 0 done, 1 internal error, 2 bad input, 3 simulation error (numerical fault),\n"
@@ -30,7 +31,7 @@ constexpr const char* kUsage =
     "            75 interrupted after a checkpoint (rerun the same command to resume).\n";
 
 std::string default_config() {
-  const std::filesystem::path p = std::filesystem::path(GRAINLAB_SOURCE_DIR) / "assets" / "bench" / "dense_box.toml";
+  const std::filesystem::path p = std::filesystem::path(GRAINLAB_SOURCE_DIR) / "assets" / "triaxial" / "dense_300kPa.toml";
   return p.string();
 }
 
