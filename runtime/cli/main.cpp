@@ -12,6 +12,7 @@
 
 #include "grainlab/build_info.hpp"
 #include "protocols/job.hpp"
+#include "runtime/batch/commands.hpp"
 #include "runtime/checkpoint.hpp"
 #include "runtime/config.hpp"
 #include "runtime/errors.hpp"
@@ -41,6 +42,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty() || args[0] == "--help" || args[0] == "-h") {
     std::fputs(kUsage, args.empty() ? stderr : stdout);
+    std::fputs(batch::kBatchUsage, args.empty() ? stderr : stdout);
     return args.empty() ? 2 : 0;
   }
   if (args[0] == "--version") {
@@ -48,6 +50,9 @@ int main(int argc, char** argv) {
     return 0;
   }
   try {
+    const std::vector<std::string> rest(args.begin() + 1, args.end());
+    if (args[0] == "sweep") return batch::sweep_command(rest);
+    if (args[0] == "collect") return batch::collect_command(rest);
     if (args[0] != "run") throw InputError("unknown command '" + args[0] + "'\n" + kUsage);
     std::string config_path, out_dir;
     std::vector<std::string> overrides;
