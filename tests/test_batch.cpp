@@ -21,6 +21,7 @@
 #include "runtime/batch/collect.hpp"
 #include "runtime/batch/plan.hpp"
 #include "runtime/batch/pool.hpp"
+#include "runtime/batch/sensitivity.hpp"
 #include "tests/test_files.hpp"
 
 using namespace grainlab;
@@ -398,4 +399,39 @@ TEST_CASE("batch: emitted GNU parallel and Slurm files run the same runs as the 
     // a task id past the end is an error, not a silent success
     CHECK(exit_code(std::system(("SLURM_ARRAY_TASK_ID=6 bash " + quoted(out + "/sweep.slurm") + " 2>/dev/null").c_str())) == 2);
   }
+}
+
+TEST_CASE("batch: one-at-a-time design and linear sensitivity recover an exact linear response", "[batch]") {
+  TempDir dir("batch_oat");
+  write_text(dir.file("base.toml"), "[job]\nkind = \"box\"\n");
+  write_text(dir.file("plan.toml"), "[sweep]\nconfig = \"base.toml\"\ndesign = \"oat\"\n"
+                                    "[sweep.parameters.mu]\nkey = \"contact.ball_ball.friction\"\nbase = 0.5\nvalues = [0.4, 0.5, 0.6]\n"
+                                    "[sweep.parameters.mur]\nkey = \"contact.ball_ball.rolling_friction\"\nbase = 0.1\nvalues = [0.2]\n");
+  const SweepPlan plan = read_sweep_plan(dir.file("plan.toml"));
+  const RunTable t = expand_plan(plan);
+  REQUIRE(t.runs.size() == 4);  // base + 2 for mu + 1 for mur
+  CHECK(t.runs[0].values == std::vector<std::string>{"0.5", "0.1"});
+  CHECK(t.runs[1].values == std::vector<std::string>{"0.4", "0.1"});
+  CHECK(t.runs[2].values == std::vector<std::string>{"0.6", "0.1"});
+  CHECK(t.runs[3].values == std::vector<std::string>{"0.5", "0.2"});
+  // Manifests with phi = 20 + 30 mu - 10 mur (degrees), exactly linear: slopes exact, R² = 1.
+  fs::create_directories(plan.out_dir);
+  write_text(plan.out_dir + "/runs.tsv", format_run_table(t));
+  for (const auto& r : t.runs) {
+    fs::create_directories(r.out_dir);
+    const double phi = 20.0 + 30.0 * std::stod(r.values[0]) - 10.0 * std::stod(r.values[1]);
+    write_text(r.out_dir + "/manifest.json", "{\"status\": \"finished\", \"phi_peak_deg\": " + toml_number(phi) + "}");
+  }
+  const auto rows = linear_sensitivity(collect_sweep(plan.out_dir), {"mu", "mur"}, {"phi_peak_deg"});
+  REQUIRE(rows.size() == 2);
+  CHECK(rows[0].slope == Approx(30.0).epsilon(1e-12));
+  CHECK(rows[1].slope == Approx(-10.0).epsilon(1e-12));
+  CHECK(rows[0].r_squared == Approx(1.0).epsilon(1e-12));
+  // elasticity at the mean of the design: mean mu = 0.5, mean mur = 0.125, mean phi = 20 + 15 - 1.25
+  CHECK(rows[0].elasticity == Approx(30.0 * 0.5 / 33.75).epsilon(1e-12));
+  CHECK(rows[1].elasticity == Approx(-10.0 * 0.125 / 33.75).epsilon(1e-12));
+  CHECK(rows[0].runs == 4);
+  CHECK(contains(input_error([&] { linear_sensitivity(collect_sweep(plan.out_dir), {"mu"}, {"q"}); }), "metric 'q'"));
+  REQUIRE(run_grainlab("sensitivity " + quoted(plan.out_dir), dir.file("err")) == 0);
+  CHECK(contains(read_text(plan.out_dir + "/sensitivity.tsv"), "phi_peak_deg\tmu\t30"));
 }

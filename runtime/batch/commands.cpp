@@ -19,7 +19,8 @@ namespace fs = std::filesystem;
 const char* const kBatchUsage =
     "       grainlab sweep PLAN.toml [--out DIR] [--jobs K] [--threads T] [--emit slurm|parallel] [--throttle N]\n"
     "                      [--dry-run] [--quiet]\n"
-    "       grainlab collect DIR [--sim COL,COL,...] [--sim-dir D]\n";
+    "       grainlab collect DIR [--sim COL,COL,...] [--sim-dir D]\n"
+    "       grainlab sensitivity DIR [--metrics NAME,NAME,...]\n";
 
 namespace {
 

@@ -89,7 +89,7 @@ SweepPlan read_sweep_plan(const std::string& path) {
   if (config.empty()) throw fail("sweep.config", "is required (the config file of every run)");
   plan.base_config = absolute_from(base, config);
   if (!fs::is_regular_file(plan.base_config)) throw fail("sweep.config", "file '" + plan.base_config + "' not found");
-  plan.design = cfg.string("sweep.design", "grid", {"grid", "lhs", "sobol", "table"});
+  plan.design = cfg.string("sweep.design", "grid", {"grid", "oat", "lhs", "sobol", "table"});
   plan.seed = static_cast<std::uint64_t>(cfg.integer("sweep.seed", 1, 0, INT64_MAX));
   plan.jobs = static_cast<int>(cfg.integer("sweep.jobs", 1, 1, 4096));
   plan.threads = static_cast<int>(cfg.integer("sweep.threads", 1, 1, 4096));
@@ -134,11 +134,19 @@ SweepPlan read_sweep_plan(const std::string& path) {
     if (p.key.empty()) throw fail(pre + "key", "is required (the config key this parameter sets)");
     p.specimen = cfg.string(pre + "target", "run", {"run", "specimen"}) == "specimen";
     if (p.specimen && !plan.has_specimen) throw fail(pre + "target", "\"specimen\" needs a [sweep.specimen] table");
-    if (plan.design == "grid") {
+    if (plan.design == "grid" || plan.design == "oat") {
       const toml::array* vals = raw.at_path(pre + "values").as_array();
       if (!vals || vals->empty()) throw fail(pre + "values", "is required with design = \"grid\": a non-empty array of numbers");
       cfg.numbers(pre + "values", "-");  // type and finiteness check
       for (std::size_t i = 0; i < vals->size(); ++i) p.values.push_back(literal((*vals)[i]));
+      if (plan.design == "oat") {  // the base point first, then the other values
+        const toml::node* b = raw.at_path(pre + "base").node();
+        if (!b || literal(*b).empty()) throw fail(pre + "base", "is required with design = \"oat\": a number");
+        cfg.number(pre + "base", 0.0, Range{}, "-");
+        const std::string base_value = literal(*b);
+        p.values.erase(std::remove(p.values.begin(), p.values.end(), base_value), p.values.end());
+        p.values.insert(p.values.begin(), base_value);
+      }
     } else if (sampled) {
       p.min = cfg.required_number(pre + "min", Range{}, "(the config key's unit)");
       p.max = cfg.required_number(pre + "max", Range{}, "(the config key's unit)");
@@ -320,6 +328,16 @@ RunTable expand_plan(const SweepPlan& plan) {
       }
       rows.push_back(std::move(row));
     }
+  } else if (plan.design == "oat") {
+    // one at a time: the base point, then each parameter through its other values, the rest at base
+    std::vector<std::string> base(np);
+    for (std::size_t j = 0; j < np; ++j) base[j] = plan.parameters[j].values.front();
+    rows.push_back(base);
+    for (std::size_t j = 0; j < np; ++j)
+      for (std::size_t v = 1; v < plan.parameters[j].values.size(); ++v) {
+        rows.push_back(base);
+        rows.back()[j] = plan.parameters[j].values[v];
+      }
   } else if (plan.design == "lhs" || plan.design == "sobol") {
     const auto n = static_cast<std::size_t>(plan.samples);
     const auto unit = plan.design == "lhs" ? latin_hypercube(n, np, plan.seed) : sobol_points(n, np);

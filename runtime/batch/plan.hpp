@@ -14,7 +14,7 @@ namespace grainlab::batch {
 struct SweepParameter {
   std::string name;
   std::string key;                  ///< config key it sets through `--set key=value`
-  std::vector<std::string> values;  ///< grid: the values as TOML literals (numbers or quoted strings)
+  std::vector<std::string> values;  ///< grid / oat: the values as TOML literals (oat: the base value first)
   double min = 0.0, max = 0.0;      ///< lhs / sobol: the range
   bool log_scale = false;           ///< lhs / sobol: uniform in log(value) instead of value
   bool specimen = false;            ///< sets a key of the specimen (genesis) config instead of the run's
@@ -31,7 +31,7 @@ struct SweepPlan {
   std::string source;        ///< the plan file
   std::string name;          ///< run name prefix (default: the plan file's stem)
   std::string base_config;   ///< config of every run (absolute path)
-  std::string design;        ///< "grid", "lhs", "sobol" or "table"
+  std::string design;        ///< "grid", "oat" (one at a time around `base`), "lhs", "sobol" or "table"
   std::string table_file;    ///< design "table": the table (absolute path)
   std::vector<SweepParameter> parameters;
   std::vector<std::string> overrides;  ///< `key=value` applied to every run (before the swept ones)

@@ -13,6 +13,7 @@
 #include "grainlab/build_info.hpp"
 #include "protocols/job.hpp"
 #include "runtime/batch/commands.hpp"
+#include "runtime/batch/sensitivity.hpp"
 #include "runtime/checkpoint.hpp"
 #include "runtime/config.hpp"
 #include "runtime/errors.hpp"
@@ -53,6 +54,7 @@ int main(int argc, char** argv) {
     const std::vector<std::string> rest(args.begin() + 1, args.end());
     if (args[0] == "sweep") return batch::sweep_command(rest);
     if (args[0] == "collect") return batch::collect_command(rest);
+    if (args[0] == "sensitivity") return batch::sensitivity_command(rest);
     if (args[0] != "run") throw InputError("unknown command '" + args[0] + "'\n" + kUsage);
     std::string config_path, out_dir;
     std::vector<std::string> overrides;
