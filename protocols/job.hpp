@@ -3,6 +3,7 @@
 /// @brief What every job (lab-test protocol) receives from the CLI, and the jobs it can run.
 #include <cstddef>
 #include <string>
+#include <vector>
 
 #include "runtime/config.hpp"
 
@@ -25,5 +26,8 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& options);
 /// Triaxial test in a cubical cell (protocols/triaxial.hpp): specimen genesis (or a specimen file), shearing
 /// to the target axial strain with lateral servos, summary and outputs. Returns the exit code.
 int run_triaxial_job(ConfigReader& cfg, const JobOptions& options);
+
+/// `grainlab compare DIR... [--out DIR] [--measured FILE]...`: several triaxial runs on one set of plots.
+int compare_triaxial_command(const std::vector<std::string>& args);
 
 }  // namespace grainlab

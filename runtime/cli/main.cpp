@@ -23,6 +23,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: grainlab run [CONFIG.toml] [--set key=value]... [--out DIR] [--threads N] [--quiet]\n"
+    "       grainlab compare RUN_OR_SWEEP_DIR... [--out DIR] [--measured FILE]...   (triaxial curves together)\n"
     "       grainlab --version\n"
     "Without CONFIG, runs the built-in default job: the paper's dense triaxial test at 300 kPa\n"
     "(assets/triaxial/dense_300kPa.toml, ~10,000 grains).\n"
@@ -56,6 +57,7 @@ int main(int argc, char** argv) {
     if (args[0] == "sweep") return batch::sweep_command(rest);
     if (args[0] == "collect") return batch::collect_command(rest);
     if (args[0] == "sensitivity") return batch::sensitivity_command(rest);
+    if (args[0] == "compare") return compare_triaxial_command(rest);
     if (args[0] != "run") throw InputError("unknown command '" + args[0] + "'\n" + kUsage);
     std::string config_path, out_dir;
     std::vector<std::string> overrides;
