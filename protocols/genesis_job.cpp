@@ -64,12 +64,12 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
   for (const auto& [mu, e] : b.tried)
     std::fprintf(stderr, "[genesis] target e = %.3f: mu_pack %.4f gives e = %.4f\n", in.target.target, mu, e);
   const std::string fingerprint = specimen_fingerprint(in);
-  write_specimen(opt.out_dir + "/specimen.bin", b, fingerprint, in.sand.name);
+  write_specimen(opt.out_dir + "/specimen.h5", b, in);
   const Diagnostics d = compute_diagnostics(*b.specimen.simulation);
   record_specimen(manifest, b, in.sand);
   manifest.set("status", b.ok() ? "finished" : "failed")
       .set("exit_reason", b.ok() ? std::string("every stage met its criterion") : b.failure())
-      .set("specimen_file", opt.out_dir + "/specimen.bin").set("specimen_fingerprint", fingerprint)
+      .set("specimen_file", opt.out_dir + "/specimen.h5").set("specimen_fingerprint", fingerprint)
       .set("Z", d.coordination).set("Z_mechanical", d.mechanical_coordination)
       .set("contacts_per_particle", d.contacts_per_particle).set("ratio_average", d.ratio_average)
       .set("wall_seconds", seconds_since(t0)).set("finished_utc", utc_timestamp());

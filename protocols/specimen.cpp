@@ -2,6 +2,11 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <unistd.h>
+
+#include "grainlab/build_info.hpp"
+#include "runtime/output/hdf5.hpp"
 
 #include "protocols/job_common.hpp"
 #include "runtime/checkpoint.hpp"
@@ -114,8 +119,10 @@ std::string specimen_fingerprint(const CubeGenesisInputs& in) {
   return hex64(fnv1a64(w.bytes().data(), w.bytes().size()));
 }
 
-void write_specimen(const std::string& path, const SpecimenBuild& b, const std::string& fingerprint,
-                    const std::string& sand_name) {
+namespace {
+
+/// The build's record as a blob (inside the exact checkpoint image).
+std::string encode_record(const SpecimenBuild& b, const std::string& sand_name) {
   const GenesisResult& g = b.specimen;
   BlobWriter w;
   w.put(std::uint32_t{1});
@@ -128,19 +135,11 @@ void write_specimen(const std::string& path, const SpecimenBuild& b, const std::
   w.put(static_cast<std::uint64_t>(g.stages.size()));
   for (const GenesisStage& s : g.stages)
     w.put_string(s.name).put(s.steps).put(static_cast<int>(s.converged)).put_string(s.message);
-  write_checkpoint(path, *g.simulation, {{kSpecimenRecord, w.bytes()}, {kSpecimenFingerprint, fingerprint}});
+  return w.bytes();
 }
 
-SpecimenBuild read_specimen(const std::string& path, const std::string& expected_fingerprint) {
-  Checkpoint ck = read_checkpoint(path);
-  const auto rec = ck.blobs.find(kSpecimenRecord);
-  const auto fp = ck.blobs.find(kSpecimenFingerprint);
-  if (rec == ck.blobs.end() || fp == ck.blobs.end())
-    throw InputError(path + ": a checkpoint but not a specimen file (no specimen record)");
-  if (!expected_fingerprint.empty() && fp->second != expected_fingerprint)
-    throw InputError(path + ": specimen built from other genesis inputs (fingerprint " + fp->second + ", expected " +
-                     expected_fingerprint + ")");
-  BlobReader r(rec->second, path + " specimen record");
+SpecimenBuild decode_record(const std::string& bytes, const std::string& path) {
+  BlobReader r(bytes, path + " specimen record");
   if (r.get<std::uint32_t>() != 1) throw InputError(path + ": unknown specimen record version");
   SpecimenBuild b;
   GenesisResult& g = b.specimen;
@@ -170,7 +169,95 @@ SpecimenBuild read_specimen(const std::string& path, const std::string& expected
     s.message = r.get_string();
     g.stages.push_back(std::move(s));
   }
-  g.simulation = std::make_unique<Simulation>(std::move(ck.simulation));
+  return b;
+}
+
+}  // namespace
+
+void write_specimen(const std::string& path, const SpecimenBuild& b, const CubeGenesisInputs& in) {
+  const GenesisResult& g = b.specimen;
+  const Simulation& sim = *g.simulation;
+  const std::string fingerprint = specimen_fingerprint(in);
+  const std::string image =
+      serialize_checkpoint(sim, {{kSpecimenRecord, encode_record(b, in.sand.name)}, {kSpecimenFingerprint, fingerprint}});
+  const std::string tmp = path + "." + std::to_string(::getpid()) + ".tmp";
+  {
+    hdf5::File f = hdf5::File::create(tmp);
+    f.set_attribute("program", "grainlab");
+    f.set_attribute("version", build_info::version);
+    f.set_attribute("kind", "grainlab specimen (boundary contraction in a cube, physics.md §5)");
+    f.set_attribute("units", "SI");
+    f.set_attribute("sign_convention", "compression positive for stresses and strains");
+    f.set_attribute("fingerprint", fingerprint);
+    f.set_attribute("sand", in.sand.name);
+    f.set_attribute("gsd_assumed", static_cast<std::int64_t>(in.sand.gsd.assumed));
+    f.set_attribute("gsd_provenance", in.sand.gsd.provenance);
+    f.set_attribute("seed", static_cast<std::int64_t>(in.spec.seed));
+    f.set_attribute("grain_scale", in.scale);
+    f.set_attribute("packing_friction", b.packing_friction);
+    f.set_attribute("packing_rolling_friction", in.spec.packing_rolling_friction);
+    f.set_attribute("confining_stress", in.spec.confining_stress);
+    f.set_attribute("void_ratio", g.void_ratio);
+    f.set_attribute("mean_stress", g.mean_stress);
+    f.set_attribute("wall_stress_xx_yy_zz", std::vector<double>(g.wall_stress, g.wall_stress + 3));
+    f.set_attribute("edge_xyz", std::vector<double>(g.edge, g.edge + 3));
+    f.set_attribute("all_stages_converged", static_cast<std::int64_t>(g.ok));
+    const Diagnostics d = compute_diagnostics(sim);
+    f.set_attribute("Z", d.coordination);
+    f.set_attribute("Z_mechanical", d.mechanical_coordination);
+    f.set_attribute("Z_walls", d.coordination_with_walls);
+    f.set_attribute("ratio_average", d.ratio_average);
+    hdf5::Group gsd = f.group("gsd");
+    gsd.write("size", in.sand.gsd.size).set_attribute("unit", "m");
+    gsd.write("passing", in.sand.gsd.passing).set_attribute("unit", "- (mass fraction)");
+    gsd.set_attribute("truncate_low_high", std::vector<double>{in.truncate_low, in.truncate_high});
+    hdf5::Group stages = f.group("genesis");
+    std::vector<std::string> names;
+    std::vector<std::int64_t> steps, converged;
+    for (const GenesisStage& s : g.stages) names.push_back(s.name), steps.push_back(static_cast<std::int64_t>(s.steps)),
+                                            converged.push_back(s.converged);
+    stages.set_attribute("stages", names);
+    stages.write("steps", steps);
+    stages.write("converged", converged);
+    const ParticleStore& p = sim.particles();
+    std::vector<double> position;
+    std::vector<std::int64_t> id;
+    for (std::uint32_t i = 0; i < p.size(); ++i) {
+      position.insert(position.end(), {p.x[i], p.y[i], p.z[i]});
+      id.push_back(p.id[i]);
+    }
+    hdf5::Group parts = f.group("particles");
+    parts.write("id", id);
+    parts.write("position", position, p.size(), 3).set_attribute("unit", "m");
+    parts.write("radius", p.radius).set_attribute("unit", "m");
+    parts.write("mass", p.mass).set_attribute("unit", "kg");
+    hdf5::Dataset st = f.write("state/checkpoint", std::vector<std::uint8_t>(image.begin(), image.end()));
+    st.set_attribute("format", "grainlab checkpoint (runtime/checkpoint.hpp), the exact state: restoring it and "
+                               "stepping on is bitwise the same as never stopping");
+    f.flush();
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+SpecimenBuild read_specimen(const std::string& path, const std::string& expected_fingerprint) {
+  std::string image;
+  try {
+    const hdf5::File f = hdf5::File::open_read_only(path);
+    const auto bytes = f.read<std::uint8_t>("state/checkpoint");
+    image.assign(bytes.values.begin(), bytes.values.end());
+  } catch (const std::exception& e) {
+    throw InputError(path + ": not a readable specimen file (" + e.what() + ")");
+  }
+  Checkpoint ck = deserialize_checkpoint(image, path);
+  const auto rec = ck.blobs.find(kSpecimenRecord);
+  const auto fp = ck.blobs.find(kSpecimenFingerprint);
+  if (rec == ck.blobs.end() || fp == ck.blobs.end())
+    throw InputError(path + ": holds a checkpoint but no specimen record");
+  if (!expected_fingerprint.empty() && fp->second != expected_fingerprint)
+    throw InputError(path + ": specimen built from other genesis inputs (fingerprint " + fp->second + ", expected " +
+                     expected_fingerprint + ")");
+  SpecimenBuild b = decode_record(rec->second, path);
+  b.specimen.simulation = std::make_unique<Simulation>(std::move(ck.simulation));
   return b;
 }
 

@@ -48,11 +48,13 @@ SpecimenBuild build_specimen(const CubeGenesisInputs& in, const GenesisProgress&
 /// 16 hex digits over every input that fixes the specimen (grains, seeds, stage settings, materials, target).
 std::string specimen_fingerprint(const CubeGenesisInputs& in);
 
-/// Write a specimen file (crash-safe): the simulation plus the build's record, the fingerprint and the
-/// sand's name. Read it back with `read_specimen`, which throws InputError naming the file when it is not a
-/// specimen or (if `expected_fingerprint` is not empty) was built from other inputs.
-void write_specimen(const std::string& path, const SpecimenBuild& build, const std::string& fingerprint,
-                    const std::string& sand_name);
+/// The specimen as an HDF5 artefact (crash-safe: a temporary file renamed into place): provenance attributes (sand,
+/// grain size curve, seed, μ_pack, p0, e, wall stresses, coordination numbers, fingerprint), the particles
+/// (`particles/id`, `position`, `radius`, `mass`), the genesis stages, and the exact state (`state/checkpoint`, a
+/// checkpoint image with the build's record) from which `read_specimen` restores the Simulation bit for bit.
+/// `read_specimen` throws InputError naming the file when it is not a specimen or (if `expected_fingerprint` is not
+/// empty) was built from other inputs.
+void write_specimen(const std::string& path, const SpecimenBuild& build, const CubeGenesisInputs& inputs);
 SpecimenBuild read_specimen(const std::string& path, const std::string& expected_fingerprint = "");
 
 /// Progress of a genesis build on a job's reporter (stage, criterion, R_avg, elapsed time since t0).

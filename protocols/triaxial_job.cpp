@@ -156,10 +156,10 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
   if (report_if_finished(opt.out_dir)) return 0;
 
   const std::string specimen_fp = specimen_fingerprint(in.genesis);
-  const std::string run_specimen = opt.out_dir + "/specimen.bin";
+  const std::string run_specimen = opt.out_dir + "/specimen.h5";
   const std::string checkpoint_path = opt.out_dir + "/checkpoint.bin";
   const std::string series_path = opt.out_dir + "/series.tsv";
-  const std::string cache_path = in.cache_dir.empty() ? "" : in.cache_dir + "/specimen-" + specimen_fp + ".bin";
+  const std::string cache_path = in.cache_dir.empty() ? "" : in.cache_dir + "/specimen-" + specimen_fp + ".h5";
   // d50 and ρ of the grains fix the loading rate and the inertial number (physics.md §6.4).
   const double d50 = sample_gradation(in.genesis.spec.diameters).d50;
   const double density = in.genesis.spec.density;
@@ -213,7 +213,7 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
         reporter.print(buf);
       }
       if (specimen.ok()) {
-        write_specimen(run_specimen, specimen, specimen_fp, in.genesis.sand.name);
+        write_specimen(run_specimen, specimen, in.genesis);
         if (!cache_path.empty()) publish_to_cache(run_specimen, cache_path);
       }
     }

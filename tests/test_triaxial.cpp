@@ -216,7 +216,16 @@ TEST_CASE("triaxial job: run directory outputs, no recompute, and a stopped run 
   std::size_t rows = 0;
   while (std::getline(series, line)) last = line, ++rows;
   CHECK(rows >= 15);
-  CHECK(std::filesystem::is_regular_file(a + "/specimen.bin"));
+  {  // the specimen artefact: provenance attributes and particles readable without grainlab
+    const hdf5::File sp = hdf5::File::open_read_only(a + "/specimen.h5");
+    CHECK(sp.double_attribute("void_ratio") == Approx(std::stod(json_value(manifest, "void_ratio"))).epsilon(1e-12));
+    CHECK(sp.double_attribute("packing_friction") == Approx(0.03));
+    CHECK(sp.string_attribute("fingerprint") == json_value(manifest, "specimen_fingerprint").substr(1, 16));
+    CHECK(sp.read<double>("particles/position").cols() == 3);
+    CHECK(sp.read<double>("particles/radius").values.size() ==
+          static_cast<std::size_t>(std::stoll(json_value(manifest, "grains"))));
+    CHECK(sp.read<double>("gsd/passing").values.back() <= 1.0);
+  }
   for (const char* f : {"results.h5", "q_axial_strain.png", "volumetric_axial_strain.png", "friction_axial_strain.png",
                         "curves.csv"}) {
     INFO(f);
@@ -242,7 +251,7 @@ TEST_CASE("triaxial job: run directory outputs, no recompute, and a stopped run 
   CHECK(contains(read_text(err), "not recomputed"));
   // The same shear from the stored specimen, stopped part-way and resumed, ends in the same state.
   const std::string b = dir.file("b");
-  const std::string from_specimen = " --set specimen.file=" + quoted(a + "/specimen.bin");
+  const std::string from_specimen = " --set specimen.file=" + quoted(a + "/specimen.h5");
   const auto steps = std::stoll(json_value(manifest, "steps"));
   const auto stop = steps - std::stoll(json_value(manifest, "shear_steps")) / 2;
   REQUIRE(run_grainlab("run " + quoted(cfg) + " --threads 1 --out " + quoted(b) + from_specimen +

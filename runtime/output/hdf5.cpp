@@ -65,6 +65,7 @@ hid_t memory_type() {
   if constexpr (std::is_same_v<T, std::int64_t>) return H5T_NATIVE_INT64;
   if constexpr (std::is_same_v<T, std::uint64_t>) return H5T_NATIVE_UINT64;
   if constexpr (std::is_same_v<T, std::int32_t>) return H5T_NATIVE_INT32;
+  if constexpr (std::is_same_v<T, std::uint8_t>) return H5T_NATIVE_UINT8;
 }
 
 /// Portable little-endian type stored in the file for T.
@@ -74,6 +75,7 @@ hid_t file_type() {
   if constexpr (std::is_same_v<T, std::int64_t>) return H5T_STD_I64LE;
   if constexpr (std::is_same_v<T, std::uint64_t>) return H5T_STD_U64LE;
   if constexpr (std::is_same_v<T, std::int32_t>) return H5T_STD_I32LE;
+  if constexpr (std::is_same_v<T, std::uint8_t>) return H5T_STD_U8LE;
 }
 
 template <class T>
@@ -82,6 +84,7 @@ const char* type_name() {
   if constexpr (std::is_same_v<T, std::int64_t>) return "int64";
   if constexpr (std::is_same_v<T, std::uint64_t>) return "uint64";
   if constexpr (std::is_same_v<T, std::int32_t>) return "int32";
+  if constexpr (std::is_same_v<T, std::uint8_t>) return "uint8";
 }
 
 /// Stored type name for messages ("float64", "uint32", ...).
@@ -584,6 +587,7 @@ GRAINLAB_HDF5_INSTANTIATE(double)
 GRAINLAB_HDF5_INSTANTIATE(std::int64_t)
 GRAINLAB_HDF5_INSTANTIATE(std::uint64_t)
 GRAINLAB_HDF5_INSTANTIATE(std::int32_t)
+GRAINLAB_HDF5_INSTANTIATE(std::uint8_t)  // opaque byte blobs (e.g. an exact checkpoint image inside a specimen file)
 #undef GRAINLAB_HDF5_INSTANTIATE
 
 }  // namespace grainlab::hdf5

@@ -35,7 +35,7 @@ struct Array {
   std::size_t cols() const { return dims.size() < 2 ? 1 : dims[1]; }
 };
 
-/// Element types datasets and tables may hold: double, std::int64_t, std::uint64_t, std::int32_t.
+/// Element types datasets and tables may hold: double, std::int64_t, std::uint64_t, std::int32_t, std::uint8_t (bytes).
 /// Reading converts only where no value can change: any integer type to double, narrower to wider integers
 /// of the same signedness, unsigned to a wider signed type. Anything else (double to integer, uint64 to
 /// int64, int64 to int32) throws std::invalid_argument instead of truncating or clamping.
