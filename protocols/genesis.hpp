@@ -1,10 +1,15 @@
 #pragma once
 /// @file genesis.hpp
-/// @brief Specimen genesis by boundary contraction in a cubical vessel (physics.md §5, Itasca MMSP style):
-/// stage A an overlapping grain cloud at a chosen porosity, stage B frictionless rearrangement until the
-/// overlap ratio is ≤ 0.25, stage C servo of all six walls to the isotropic target with the packing friction,
+/// @brief Specimen genesis by boundary contraction in a cubical or cylindrical vessel (physics.md §5, Itasca
+/// MMSP style): stage A an overlapping grain cloud at a chosen porosity, stage B frictionless rearrangement
+/// until the overlap ratio is ≤ 0.25, stage C servo contraction to the target with the packing friction,
 /// stage D the test's contact properties installed and the specimen re-equilibrated. Each stage ends on its
-/// criterion (or fails with a message at its step limit), never on a fixed step count alone.
+/// criterion (or fails with a message at its step limit), never on a fixed step count alone. Stages B–D are
+/// one code path for both vessels; only the cloud, the walls and the servos differ:
+/// * cube: six planes, three symmetric pair servos to the isotropic target;
+/// * cylinder (oedometer ring, physics.md §5.3, §6.2): a rigid side wall of fixed radius (CGAL-meshed
+///   cylinder, mesh wall 0), a fixed bottom plane (plane 0) and the top plane (plane 1), which alone servos
+///   to the axial seating stress.
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -16,23 +21,54 @@
 
 namespace grainlab {
 
-struct CubeGenesisSpec {
+/// What every vessel's genesis needs.
+struct GenesisSpec {
   std::vector<double> diameters;        ///< grain diameters, m (e.g. from sample_diameters)
   double density = 2650.0;              ///< kg/m³
   double cloud_porosity = 0.6;          ///< porosity of the cloud ignoring overlaps (stage A)
   double overlap_ratio_limit = 0.25;    ///< stage B ends when max δ/min(R1,R2) ≤ this (Q7)
   double packing_friction = 0.0;        ///< μ_pack (stage C)
   double packing_rolling_friction = 0.5;  ///< μr while packing (Q8)
-  double confining_stress = 300e3;      ///< isotropic target p0, Pa
   MaterialPair ball_ball;               ///< the test's ball–ball set (stiffness also used while packing)
   MaterialPair ball_wall;               ///< ball–wall set (frictionless walls in the cubical cell)
   double stress_tolerance = 0.01;       ///< per wall, relative (paper)
   double ratio_limit = 1e-4;            ///< R_avg at the end of stages C and D (Q30)
   double max_wall_speed = 0.0;          ///< v_max of the servos, m/s (0: from the inertial number, see .cpp)
+  double servo_relaxation = 0.5;        ///< α of the servo gain (stages C and D), (0, 1]
   double local_damping = 0.7;           ///< α in every stage (Q3)
   double skin_ratio = 0.1;              ///< skin as a fraction of the mean radius
   std::uint64_t seed = 1;               ///< placement stream (the diameters carry their own)
   std::uint64_t max_steps_per_stage = 2000000;
+};
+
+struct CubeGenesisSpec : GenesisSpec {
+  double confining_stress = 300e3;  ///< isotropic target p0, Pa
+};
+
+/// A rigid cylindrical ring of fixed radius on a fixed bottom plate; the top plate contracts the cloud
+/// axially to the seating stress (the paper keeps bottom and side fixed, physics.md §5.3; Q10: 10 kPa).
+struct CylinderGenesisSpec : GenesisSpec {
+  double radius = 0.05;              ///< inner radius of the ring, m (the circumscribed circle of the facets)
+  double seating_stress = 10e3;      ///< axial target of stages C and D on the top plate, Pa
+  std::uint32_t facets_around = 0;   ///< facets of the ring around (0: about one per mean grain diameter, ≥ 64)
+};
+
+/// The walls of a cylindrical cell (as build_cylinder_specimen makes them) and its measures.
+struct CylinderCell {
+  std::uint32_t bottom = 0;          ///< plane, normal +z
+  std::uint32_t top = 1;             ///< plane, normal −z
+  std::uint32_t side = 0;            ///< mesh wall: the ring's inner face, axis z through the origin
+  double radius = 0.05;              ///< circumscribed radius of the facets, m
+  std::uint32_t facets_around = 64;
+
+  /// Cross-section the grains fill: the inscribed n-gon, ½ n R² sin(2π/n), m².
+  double area() const;
+  /// Distance between the plates, m.
+  double height(const Simulation& sim) const;
+  /// Compressive stress on a plate (F · (−n)/A), Pa.
+  double plate_stress(const Simulation& sim, std::uint32_t plane) const;
+  /// Radial stress on the side wall: Σ F·e_r / (2π R H) (physics.md §4.3; mesh_wall_load radial force), Pa.
+  double radial_stress(const Simulation& sim) const;
 };
 
 struct GenesisStage {
@@ -43,14 +79,17 @@ struct GenesisStage {
 };
 
 struct GenesisResult {
-  std::unique_ptr<Simulation> simulation;  ///< the specimen: six planes 0–5 as in the box job
+  std::unique_ptr<Simulation> simulation;  ///< the specimen: cube: six planes 0–5 as in the box job;
+                                           ///< cylinder: the walls of `cylinder`
   std::vector<GenesisStage> stages;
   bool ok = false;                 ///< every stage met its criterion
   double void_ratio = 0.0;         ///< e = (V_cell − V_s)/V_s at the end
-  double mean_stress = 0.0;        ///< mean of the three wall-pair stresses, Pa
-  double wall_stress[3] = {0, 0, 0};  ///< σ_xx, σ_yy, σ_zz from the walls, Pa
-  double edge[3] = {0, 0, 0};      ///< final cell dimensions, m
+  double mean_stress = 0.0;        ///< mean of the three wall stresses, Pa
+  double wall_stress[3] = {0, 0, 0};  ///< σ_xx, σ_yy, σ_zz from the walls (cylinder: σ_r, σ_r, mean of the plates), Pa
+  double edge[3] = {0, 0, 0};      ///< final cell dimensions (cylinder: 2R, 2R, H), m
   double max_overlap_ratio = 0.0;  ///< at the end of stage B
+  double solid_volume = 0.0;       ///< Σ 4/3 π R³ (no lens correction), m³
+  CylinderCell cylinder;           ///< cylinder vessels only
 };
 
 using GenesisProgress = std::function<void(const std::string& stage, std::uint64_t steps, double stress_error,
@@ -77,6 +116,25 @@ struct VoidRatioSearch {
 /// Repeat build_cube_specimen with varying packing friction (spec.packing_friction is the first guess).
 VoidRatioSearch build_cube_specimen_at_void_ratio(CubeGenesisSpec spec, const VoidRatioTarget& target,
                                                   const GenesisProgress& progress = {});
+
+/// Build a specimen in a cylinder (walls as in CylinderCell). Throws InputError like build_cube_specimen and
+/// for a non-positive radius, a seating stress ≤ 0, or a grain that does not fit the ring.
+GenesisResult build_cylinder_specimen(const CylinderGenesisSpec& spec, const GenesisProgress& progress = {});
+
+/// Target-height mode of the cylinder (physics.md §6.2: H after seating ≈ H0): the grains fill
+/// V_s = A H0/(1 + e_guess), drawn by `sample(V_s)`; if the seated height misses H0 by more than
+/// `height_tolerance` (relative), V_s is corrected once by H0/H (the factor kept within [1/1.3, 1.3]) and the
+/// specimen rebuilt with newly drawn grains. `heights` lists the seated height of each build.
+struct CylinderHeightSearch {
+  GenesisResult specimen;            ///< the last build
+  std::vector<double> heights;       ///< seated height per build, m
+  std::vector<std::size_t> grains;   ///< grain count per build
+};
+using GrainSampler = std::function<std::vector<double>(double solid_volume_m3)>;
+CylinderHeightSearch build_cylinder_specimen_at_height(CylinderGenesisSpec spec, double target_height,
+                                                       double void_ratio_guess, double height_tolerance,
+                                                       const GrainSampler& sample,
+                                                       const GenesisProgress& progress = {});
 
 /// Build a specimen in a cube. Throws InputError for an inconsistent spec (no grains, porosity out of
 /// (0, 1), non-positive stress); a stage that does not converge leaves ok = false with the stage's message.

@@ -22,4 +22,8 @@ int run_box_job(ConfigReader& cfg, const JobOptions& options);
 /// manifest with void ratio, relative densities, stresses and grain count. Returns the exit code.
 int run_genesis_job(ConfigReader& cfg, const JobOptions& options);
 
+/// Oedometer (protocols/oedometer.hpp): cylinder genesis at the target height, then the loading stages;
+/// writes manifest.json, series.tsv and stages.tsv. Returns 0, or 4 when a stage does not converge.
+int run_oedometer_job(ConfigReader& cfg, const JobOptions& options);
+
 }  // namespace grainlab

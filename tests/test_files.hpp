@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "runtime/errors.hpp"
 #include "tests/test_support.hpp"
@@ -108,6 +109,19 @@ inline std::string json_value(const std::string& json, const std::string& key) {
   const auto begin = at + k.size();
   const auto end = json.find_first_of(",\n}", begin);
   return json.substr(begin, end - begin);
+}
+
+/// Numeric rows of a run-directory table (series.tsv, stages.tsv): `#` lines skipped, whitespace separated.
+inline std::vector<std::vector<double>> table_rows(const std::string& text) {
+  std::vector<std::vector<double>> rows;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    rows.emplace_back();
+    for (double v; fields >> v;) rows.back().push_back(v);
+  }
+  return rows;
 }
 
 }  // namespace grainlab::testing

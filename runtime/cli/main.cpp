@@ -75,7 +75,7 @@ int main(int argc, char** argv) {
     if (config_path.empty()) config_path = default_config();
     ConfigReader cfg = ConfigReader::from_file(config_path);
     for (const auto& o : overrides) cfg.apply_override(o);
-    const std::string kind = cfg.string("job.kind", "box", {"box", "genesis"});
+    const std::string kind = cfg.string("job.kind", "box", {"box", "genesis", "oedometer"});
     if (out_dir.empty()) out_dir = "runs/" + std::filesystem::path(config_path).stem().string();
     std::unique_ptr<ThreadLimit> limit;
     if (threads > 0) limit = std::make_unique<ThreadLimit>(static_cast<std::size_t>(threads));
@@ -83,6 +83,7 @@ int main(int argc, char** argv) {
     // The box job polls a stop flag each step: SIGTERM/SIGINT then end it with a checkpoint (exit code 75).
     // Jobs that do not poll it keep the default action (terminate).
     if (kind == "box") install_stop_signal_handlers();
+    if (kind == "oedometer") return run_oedometer_job(cfg, opt);
     return kind == "genesis" ? run_genesis_job(cfg, opt) : run_box_job(cfg, opt);
   } catch (const InputError& e) {
     std::fprintf(stderr, "grainlab: input error: %s\n", e.what());

@@ -1,0 +1,89 @@
+#pragma once
+/// @file oedometer.hpp
+/// @brief One-dimensional compression in a rigid cylindrical ring (physics.md §6.2, §4.4): bottom plate
+/// and side wall fixed, the top plate servos (PlanarServo, §4.1) to each stage's axial stress. A stage ends
+/// when |σ_top − σ_target|/σ_target ≤ tolerance (paper: 0.01) and R_avg ≤ limit (paper: 1e-3), or fails with
+/// a message at its step limit; the run stops at the first failed stage.
+///
+/// Measures (compression positive): σ_a = mean of the top and bottom plate stresses (the paper's axial
+/// stress), ε_a = (H0 − H)/H0 with H0 the height at the start of loading, e = A H/V_s − 1, σ_r from the ring
+/// (CylinderCell::radial_stress), K0 = σ_r/σ_a, and per stage the constrained modulus M = Δσ_a/Δε_a from the
+/// previous stage's end state (the first stage from the seated state).
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "protocols/genesis.hpp"
+#include "runtime/run_directory.hpp"
+#include "runtime/servo.hpp"
+
+namespace grainlab {
+
+struct OedometerSpec {
+  std::vector<double> stages;          ///< axial targets σ_a of the top plate, Pa, in order (> 0)
+  double stress_tolerance = 0.01;      ///< relative, on the top plate
+  double ratio_limit = 1e-3;           ///< R_avg at the end of each stage
+  std::uint64_t max_steps_per_stage = 500000;
+  std::uint64_t check_interval = 100;  ///< steps between criterion checks (and series samples)
+  double servo_relaxation = 0.5;       ///< α of the top plate's gain
+  double servo_max_speed = 0.0;        ///< v_max, m/s (0: per stage from I = 1e-3 at the stage's target, see .cpp)
+};
+
+/// One state of the specimen (a series row, or a stage's end state).
+struct OedometerState {
+  std::uint64_t step = 0;    ///< simulation step count
+  double time = 0.0;         ///< s
+  int stage = 0;             ///< 0-based stage index (−1: the seated state before loading)
+  double sigma_top = 0.0, sigma_bottom = 0.0, sigma_a = 0.0;  ///< Pa
+  double height = 0.0;       ///< m
+  double eps_a = 0.0;        ///< (H0 − H)/H0
+  double void_ratio = 0.0;
+  double sigma_r = 0.0;      ///< Pa
+  double k0 = 0.0;           ///< σ_r/σ_a
+  double ratio_average = 0.0;
+};
+
+struct OedometerStage {
+  double target = 0.0;       ///< Pa
+  bool loading = true;       ///< target above the previous stage's (or the seating) stress
+  OedometerState end;        ///< state at the end of the stage
+  double modulus = 0.0;      ///< M = Δσ_a/Δε_a against the previous end state, Pa (0 if Δε_a = 0)
+  std::uint64_t steps = 0;
+  bool converged = false;
+  bool stress_met = false, ratio_met = false;
+  std::string message;
+};
+
+struct OedometerResult {
+  OedometerState initial;              ///< seated state (stage −1)
+  std::vector<OedometerStage> stages;  ///< the stages run (up to and including a failed one)
+  bool ok = false;                     ///< every stage converged
+  std::string message;                 ///< the failed stage's message, or a summary
+};
+
+/// Measure the specimen now.
+OedometerState measure_oedometer(const Simulation& sim, const CylinderCell& cell, double solid_volume,
+                                 double initial_height, int stage);
+
+/// Check a spec (InputError naming `source` and the key: empty stage list, a target ≤ 0, tolerance or
+/// limits out of range).
+void validate_oedometer_spec(const OedometerSpec& spec, const std::string& source);
+
+/// Called at every criterion check with the state then (for the series).
+using OedometerSample = std::function<void(const OedometerState&)>;
+
+/// Run the loading stages on a seated specimen (from build_cylinder_specimen). `solid_volume` is V_s.
+OedometerResult run_oedometer(Simulation& sim, const CylinderCell& cell, double solid_volume,
+                              const OedometerSpec& spec, const OedometerSample& sample = {});
+
+/// Write the run directory's stage table `DIR/stages.tsv` (one row per stage: target, σ_a, ε_a, e, σ_r, K0,
+/// M, steps, converged). The series rows are written while running (SeriesWriter, `oedometer_series_columns`).
+/// Plots (ε_a and e against log σ_a, measured curves overlaid) belong here once runtime/output/ lands.
+void write_oedometer_outputs(const std::string& out_dir, const OedometerResult& result);
+
+/// Columns of `series.tsv`: step, time, stage, sigma_top, sigma_bottom, sigma_a, eps_a, e, sigma_r, K0, R_avg.
+std::vector<SeriesColumn> oedometer_series_columns();
+std::vector<double> oedometer_series_row(const OedometerState& s);
+
+}  // namespace grainlab

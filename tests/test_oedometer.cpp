@@ -1,0 +1,198 @@
+// Cylinder genesis and the oedometer protocol (physics.md §5.3, §6.2) at small size: seating stress and
+// plate force balance, the radial stress against a by-hand contact sum, the height correction, and a small
+// oedometer run through the command line (monotonic compression, stiffer unloading, K0 range, both stage
+// criteria, M = Δσ_a/Δε_a), plus bad configurations rejected with exit code 2 naming the key.
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "protocols/genesis.hpp"
+#include "protocols/oedometer.hpp"
+#include "runtime/diagnostics.hpp"
+#include "runtime/grain_size.hpp"
+#include "tests/test_files.hpp"
+
+using namespace grainlab;
+using namespace grainlab::testing;
+
+namespace {
+
+/// A small ring (R = 12 mm) with ≈ 300 grains of 2.0–2.8 mm, the calibrated set, fast packing servo.
+CylinderGenesisSpec small_cylinder_spec() {
+  CylinderGenesisSpec s;
+  s.radius = 12e-3;
+  s.seating_stress = 10e3;
+  s.packing_friction = 0.15;
+  s.ball_ball.emod = 700e6;
+  s.ball_ball.kratio = 5.0;
+  s.ball_ball.friction = 0.42;
+  s.ball_ball.rolling_friction = 0.36;
+  s.ball_wall.emod = 700e6;
+  s.ball_wall.kratio = 5.0;
+  s.ratio_limit = 1e-3;
+  s.max_wall_speed = 0.2;
+  s.seed = 5;
+  s.max_steps_per_stage = 200000;
+  return s;
+}
+
+std::vector<double> uniform_diameters(double solid_volume, std::uint64_t seed) {
+  std::vector<double> d;
+  double v = 0.0;
+  for (std::uint64_t k = 0; v < solid_volume; ++k) {
+    d.push_back(2.0e-3 + 0.8e-3 * counter_uniform(seed, kPurposeDiameter, 0, k));
+    v += kPi / 6.0 * d.back() * d.back() * d.back();
+  }
+  return d;
+}
+
+/// σ_r of the ring from the contact results, by hand: Σ F·(x, y)/ρ over its active contacts / (2π R H).
+double radial_stress_by_hand(const Simulation& sim, const CylinderCell& cell) {
+  const BallMeshContacts& mc = sim.mesh_contacts();
+  const WallResultView r = mc.results();
+  double f = 0.0;
+  for (std::uint32_t c = 0; c < mc.size(); ++c) {
+    if (r.overlap[c] < 0.0 || mc.wall[c] != cell.side) continue;
+    const Vec3 x = column3(r.contact_point, c), F = column3(r.force_on_wall, c);
+    f += (F.x * x.x + F.y * x.y) / std::hypot(x.x, x.y);
+  }
+  return f / (2.0 * kPi * cell.radius * cell.height(sim));
+}
+
+}  // namespace
+
+TEST_CASE("cylinder cell area is the inscribed polygon's", "[oedometer]") {
+  CylinderCell c;
+  c.radius = 0.05;
+  c.facets_around = 4;
+  CHECK(c.area() == Approx(2.0 * 0.05 * 0.05).epsilon(1e-12));  // a square inscribed in the circle
+  c.facets_around = 1024;
+  CHECK(c.area() == Approx(kPi * 0.05 * 0.05).epsilon(1e-5));
+}
+
+TEST_CASE("cylinder genesis reaches its seating stress with every stage converged", "[oedometer][genesis]") {
+  CylinderGenesisSpec spec = small_cylinder_spec();
+  spec.diameters = uniform_diameters(kPi * spec.radius * spec.radius * 10e-3 / 1.7, 1);
+  const GenesisResult g = build_cylinder_specimen(spec);
+  for (const GenesisStage& s : g.stages) INFO(s.name << ": " << s.steps << " steps, " << s.message);
+  REQUIRE(g.stages.size() == 3);
+  REQUIRE(g.ok);
+  const Simulation& sim = *g.simulation;
+  const CylinderCell& cell = g.cylinder;
+  CHECK(cell.facets_around >= 64);
+  const double top = cell.plate_stress(sim, cell.top), bottom = cell.plate_stress(sim, cell.bottom);
+  CHECK(std::fabs(top - spec.seating_stress) <= spec.stress_tolerance * spec.seating_stress);
+  // no gravity, frictionless vertical ring: the plates carry the same force at equilibrium
+  CHECK(std::fabs(top - bottom) <= 0.03 * spec.seating_stress);
+  CHECK(compute_diagnostics(sim).ratio_average <= spec.ratio_limit);
+  // radial stress: the ring's radial force equals the contact sum, and the ring is loaded (K0-like ratio)
+  CHECK(cell.radial_stress(sim) == Approx(radial_stress_by_hand(sim, cell)).epsilon(1e-9));
+  CHECK(g.wall_stress[0] > 0.2 * spec.seating_stress);
+  CHECK(g.wall_stress[0] < 1.0 * spec.seating_stress);
+  // geometry: the bottom never moved, the grains stayed inside the ring and between the plates
+  CHECK(sim.plane(cell.bottom).point.z == 0.0);
+  const ParticleStore& p = sim.particles();
+  for (std::uint32_t i = 0; i < p.size(); ++i) {
+    REQUIRE(std::hypot(p.x[i], p.y[i]) < spec.radius);
+    REQUIRE(p.z[i] > 0.0);
+    REQUIRE(p.z[i] < cell.height(sim));
+  }
+  CHECK(g.void_ratio == Approx(cell.area() * cell.height(sim) / g.solid_volume - 1.0).epsilon(1e-12));
+  CHECK(g.void_ratio > 0.4);
+  CHECK(g.void_ratio < 1.2);
+}
+
+TEST_CASE("the height search corrects the grain count once towards the target height", "[oedometer][genesis]") {
+  CylinderGenesisSpec spec = small_cylinder_spec();
+  const double target = 7e-3;
+  // a far too dense guess (e = 0.2) puts too many grains in: the first specimen is too high
+  const CylinderHeightSearch s = build_cylinder_specimen_at_height(
+      spec, target, 0.2, 0.03, [](double solid) { return uniform_diameters(solid, 2); });
+  REQUIRE(s.heights.size() == 2);
+  REQUIRE(s.specimen.ok);
+  INFO("heights " << s.heights[0] << " -> " << s.heights[1] << " m");
+  CHECK(s.heights[0] > 1.15 * target);
+  CHECK(std::fabs(s.heights[1] - target) < 0.5 * std::fabs(s.heights[0] - target));
+  CHECK(s.grains[1] < s.grains[0]);
+  CHECK(s.grains[1] > 0.7 * s.grains[0]);  // the correction factor is bounded to [1/1.3, 1.3]
+}
+
+TEST_CASE("a spec with no stages or a stage stress <= 0 is refused before any step", "[oedometer]") {
+  OedometerSpec spec;
+  CHECK(contains(input_error([&] { validate_oedometer_spec(spec, "cfg.toml"); }), "oedometer.stages"));
+  spec.stages = {25e3, -5e3};
+  const std::string m = input_error([&] { validate_oedometer_spec(spec, "cfg.toml"); });
+  CHECK(contains(m, "cfg.toml"));
+  CHECK(contains(m, "element 2"));
+}
+
+TEST_CASE("a small oedometer compresses monotonically, unloads stiffer, and meets both stage criteria",
+          "[oedometer]") {
+  TempDir dir("oedometer");
+  const std::string out = dir.file("run");
+  const std::string config = std::string(GRAINLAB_SOURCE_DIR) + "/assets/oedometer/small_test.toml";
+  const int rc = run_grainlab("run " + quoted(config) + " --quiet --threads 1 --out " + quoted(out), dir.file("err"));
+  INFO(read_text(dir.file("err")));
+  REQUIRE(rc == 0);
+  const std::string manifest = read_text(out + "/manifest.json");
+  CHECK(json_value(manifest, "status") == "\"finished\"");
+  CHECK(json_value(manifest, "genesis_ok") == "true");
+  // stages.tsv: stage target loading sigma_a eps_a e sigma_r K0 M sigma_top sigma_bottom height steps R_avg converged
+  const auto t = table_rows(read_text(out + "/stages.tsv"));
+  REQUIRE(t.size() == 5);  // seated state + 4 stages (25, 50, 100, 50 kPa)
+  for (const auto& row : t) REQUIRE(row.size() == 15);
+  for (std::size_t k = 1; k < t.size(); ++k) {
+    INFO("stage " << k);
+    CHECK(t[k][14] == 1.0);                                            // converged
+    CHECK(std::fabs(t[k][9] - t[k][1]) <= 0.01 * t[k][1]);             // top stress within 1 %
+    CHECK(t[k][13] <= 1e-3);                                           // R_avg
+    CHECK(t[k][4] == Approx((t[0][11] - t[k][11]) / t[0][11]).epsilon(1e-5));  // ε_a = (H0 − H)/H0 (10 digits in the table)
+    const double m = (t[k][3] - t[k - 1][3]) / (t[k][4] - t[k - 1][4]);
+    CHECK(t[k][8] == Approx(m).epsilon(1e-5));                         // M = Δσ_a/Δε_a
+    CHECK(t[k][7] == Approx(t[k][6] / t[k][3]).epsilon(1e-8));        // K0 = σ_r/σ_a
+  }
+  // loading: strain up, void ratio down, K0 in [0.3, 0.7]
+  for (std::size_t k = 1; k <= 3; ++k) {
+    INFO("loading stage " << k << ": eps_a " << t[k][4] << ", e " << t[k][5] << ", K0 " << t[k][7]);
+    CHECK(t[k][2] == 1.0);
+    CHECK(t[k][4] > t[k - 1][4]);
+    CHECK(t[k][5] < t[k - 1][5]);
+    CHECK(t[k][7] >= 0.3);
+    CHECK(t[k][7] <= 0.7);
+  }
+  // unloading 100 → 50 kPa is stiffer than loading 50 → 100 kPa
+  CHECK(t[4][2] == 0.0);
+  INFO("M loading 50->100 kPa " << t[3][8] << " Pa, M unloading 100->50 kPa " << t[4][8] << " Pa");
+  CHECK(t[3][8] > 0.0);
+  CHECK(t[4][8] > t[3][8]);
+  CHECK(t[4][4] < t[3][4]);  // swelling on unloading
+  // the series: header, then rows from the seated state through the last stage
+  const std::string series = read_text(out + "/series.tsv");
+  CHECK(contains(series, "# step time stage sigma_top sigma_bottom sigma_a eps_a e sigma_r K0 R_avg"));
+  const auto rows = table_rows(series);
+  REQUIRE(rows.size() > 5);
+  CHECK(rows.front()[2] == -1.0);
+  CHECK(rows.back()[2] == 3.0);
+}
+
+TEST_CASE("bad oedometer configurations exit with code 2 naming the key", "[oedometer]") {
+  TempDir dir("oedometer_bad");
+  const std::string config = std::string(GRAINLAB_SOURCE_DIR) + "/assets/oedometer/small_test.toml";
+  const struct {
+    const char* set;
+    const char* key;
+  } cases[] = {{"oedometer.stages=[25e3,-10e3]", "oedometer.stages"},
+               {"oedometer.stages=[]", "oedometer.stages"},
+               {"oedometer.height=0", "oedometer.height"},
+               {"oedometer.diameter=-0.1", "oedometer.diameter"}};
+  for (const auto& c : cases) {
+    const std::string out = dir.file("run");
+    const int rc = run_grainlab("run " + quoted(config) + " --quiet --out " + quoted(out) + " --set " + quoted(c.set),
+                                dir.file("err"));
+    const std::string err = read_text(dir.file("err"));
+    INFO(c.set << ": " << err);
+    CHECK(rc == 2);
+    CHECK(contains(err, c.key));
+    CHECK_FALSE(std::filesystem::exists(out));  // nothing is written
+  }
+}
