@@ -100,6 +100,19 @@ TEST_CASE("cylinder genesis reaches its seating stress with every stage converge
   CHECK(g.void_ratio == Approx(cell.area() * cell.height(sim) / g.solid_volume - 1.0).epsilon(1e-12));
   CHECK(g.void_ratio > 0.4);
   CHECK(g.void_ratio < 1.2);
+
+  // a stage that cannot converge within its step limit ends the run with a message naming it (exit code 4)
+  OedometerSpec ospec;
+  ospec.stages = {400e3, 800e3};
+  ospec.max_steps_per_stage = 50;
+  const OedometerResult r = run_oedometer(*g.simulation, cell, g.solid_volume, ospec);
+  INFO(r.message);
+  CHECK_FALSE(r.ok);
+  REQUIRE(r.stages.size() == 1);  // the second stage is not attempted
+  CHECK_FALSE(r.stages[0].converged);
+  CHECK(r.stages[0].steps == 50);
+  CHECK(contains(r.message, "oedometer stage 1 of 2"));
+  CHECK(contains(r.message, "not converged within the step limit of 50 steps"));
 }
 
 TEST_CASE("the height search corrects the grain count once towards the target height", "[oedometer][genesis]") {
