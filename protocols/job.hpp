@@ -30,4 +30,8 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& options);
 /// `grainlab compare DIR... [--out DIR] [--measured FILE]...`: several triaxial runs on one set of plots.
 int compare_triaxial_command(const std::vector<std::string>& args);
 
+/// Oedometer (protocols/oedometer.hpp): cylinder genesis at the target height, then the loading stages;
+/// writes manifest.json, series.tsv and stages.tsv. Returns 0, or 4 when a stage does not converge.
+int run_oedometer_job(ConfigReader& cfg, const JobOptions& options);
+
 }  // namespace grainlab
