@@ -95,8 +95,7 @@ std::unique_ptr<Simulation> make_cloud_simulation(ParticleStore store, const Gen
 /// Servo speed: the quasi-static bound of Q29 via the inertial number. A wall speed v strains the cell at
 /// v/L; I = (v/L) d sqrt(ρ/p) ≤ 1e-3 gives v ≤ 1e-3 L sqrt(p/ρ)/d (d = mean diameter).
 double servo_speed(const GenesisSpec& spec, const GrainStats& g, double length, double stress) {
-  return spec.max_wall_speed > 0.0 ? spec.max_wall_speed
-                                   : 1e-3 * length * std::sqrt(stress / spec.density) / (2.0 * g.r_mean);
+  return quasi_static_servo_speed(spec, g.r_mean, length, stress);
 }
 
 /// Stages B, C and D on a cloud already in its vessel (shared by every vessel). `thin_walls`: the vessel has
@@ -130,6 +129,11 @@ void run_packing_stages(GenesisResult& result, const GenesisSpec& spec, double v
 }
 
 }  // namespace
+
+double quasi_static_servo_speed(const GenesisSpec& spec, double mean_radius, double length, double stress) {
+  return spec.max_wall_speed > 0.0 ? spec.max_wall_speed
+                                   : 1e-3 * length * std::sqrt(stress / spec.density) / (2.0 * mean_radius);
+}
 
 double CylinderCell::area() const {
   const double n = static_cast<double>(facets_around);

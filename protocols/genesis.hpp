@@ -41,6 +41,10 @@ struct GenesisSpec {
   std::uint64_t max_steps_per_stage = 2000000;
 };
 
+/// v_max of the genesis servos (Q29): spec.max_wall_speed if set, else the wall speed that strains a cell of size
+/// `length` (m) at an inertial number of 1e-3 under `stress` (Pa): v = 1e-3 L sqrt(p/ρ)/d with d the mean diameter.
+double quasi_static_servo_speed(const GenesisSpec& spec, double mean_radius, double length, double stress);
+
 struct CubeGenesisSpec : GenesisSpec {
   double confining_stress = 300e3;  ///< isotropic target p0, Pa
 };

@@ -16,6 +16,7 @@
 #include "runtime/checkpoint.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/errors.hpp"
+#include "runtime/servo.hpp"
 
 namespace grainlab {
 
@@ -25,6 +26,7 @@ namespace fs = std::filesystem;
 
 struct TriaxialJobInputs {
   CubeGenesisInputs genesis;
+  MaterialPair test_ball_ball, test_ball_wall;  ///< the contact set this run shears with
   std::string specimen_file;   ///< use this specimen instead of building one
   std::string cache_dir;       ///< share built specimens between runs (sweeps)
   TriaxialSpec spec;           ///< axial_strain_rate and servo v_max filled in once d50 is known
@@ -64,6 +66,13 @@ TriaxialJobInputs read_inputs(ConfigReader& cfg) {
     throw InputError(cfg.source() + ": key 'triaxial.critical_state_from' (" + std::to_string(in.critical_from) +
                      "): must be smaller than triaxial.max_axial_strain (" + std::to_string(s.max_axial_strain) + ")");
   in.genesis = read_cube_genesis_inputs(cfg, s.confining_stress);
+  in.test_ball_ball = in.genesis.spec.ball_ball;
+  in.test_ball_wall = in.genesis.spec.ball_wall;
+  // "sand": build (or share) the specimen with the sand's calibrated set whatever this run's contact.* keys say, then
+  // install this run's set and re-equilibrate before shearing, so that runs differing only in contact parameters
+  // (sweeps, calibration) start from one specimen.
+  if (cfg.string("specimen.genesis_contact", "test", {"test", "sand"}) == "sand")
+    in.genesis.spec.ball_ball = in.genesis.sand.ball_ball;
   in.specimen_file = config_relative_path(cfg, cfg.string("specimen.file", ""));
   in.cache_dir = config_relative_path(cfg, cfg.string("specimen.cache_dir", ""));
   for (const std::string& f : cfg.strings("measured.files")) in.measured.push_back(config_relative_path(cfg, f));
@@ -81,9 +90,19 @@ TriaxialJobInputs read_inputs(ConfigReader& cfg) {
 }
 
 /// Everything that fixes the shearing trajectory: a checkpoint resumes only a run with the same.
-std::string shear_fingerprint(const std::string& specimen_fp, const TriaxialSpec& s) {
+bool same_pair(const MaterialPair& a, const MaterialPair& b) {
+  return a.kn == b.kn && a.ks == b.ks && a.emod == b.emod && a.kratio == b.kratio && a.friction == b.friction &&
+         a.rolling_friction == b.rolling_friction && a.normal_damping_ratio == b.normal_damping_ratio &&
+         a.shear_damping_ratio == b.shear_damping_ratio && a.dashpot_mode == b.dashpot_mode;
+}
+
+std::string shear_fingerprint(const std::string& specimen_fp, const TriaxialSpec& s, const MaterialPair& bb,
+                              const MaterialPair& bw) {
   BlobWriter w;
   w.put_string(specimen_fp);
+  for (const MaterialPair* m : {&bb, &bw})
+    w.put(m->kn).put(m->ks).put(m->emod).put(m->kratio).put(m->friction).put(m->rolling_friction)
+        .put(m->normal_damping_ratio).put(m->shear_damping_ratio).put(m->dashpot_mode);
   w.put(s.confining_stress).put(s.intermediate_stress).put(s.b_value).put(s.axial_strain_rate).put(s.max_axial_strain)
       .put(s.record_strain_increment).put(s.lateral_servo.relaxation).put(s.lateral_servo.max_speed)
       .put(s.lateral_servo.gain_interval);
@@ -166,7 +185,7 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
   TriaxialSpec& spec = in.spec;
   if (!(spec.axial_strain_rate > 0.0))
     spec.axial_strain_rate = strain_rate_for_inertial_number(in.inertial_number, spec.confining_stress, density, d50);
-  const std::string shear_fp = shear_fingerprint(specimen_fp, spec);  // before v_max = 0 (auto) is resolved
+  const std::string shear_fp = shear_fingerprint(specimen_fp, spec, in.test_ball_ball, in.test_ball_wall);  // before v_max = 0 (auto) is resolved
 
   write_resolved_config(cfg, opt.out_dir);
   JsonObject manifest = start_manifest("triaxial", cfg, opt);
@@ -227,6 +246,40 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
       write_manifest();
       std::fprintf(stderr, "[triaxial] specimen genesis did not meet its criteria: %s\n", specimen.failure().c_str());
       return 4;
+    }
+
+    // ---- this run's contact set on a specimen built with another one (a shared or given specimen)
+    if (!resumed) {
+      Simulation& ss = *specimen.specimen.simulation;
+      const MaterialTable& m = ss.materials();
+      if (m.ball_ball.size() != 1 || m.ball_wall.size() != 1 || !same_pair(m.ball_ball[0], in.test_ball_ball) ||
+          !same_pair(m.ball_wall[0], in.test_ball_wall)) {
+        MaterialTable test = m;
+        test.ball_ball = {in.test_ball_ball};
+        test.ball_wall = {in.test_ball_wall};
+        ss.set_materials(test);
+        ServoSettings servo;
+        double mean_radius = 0.0;
+        for (double r : ss.particles().radius) mean_radius += r / ss.particles().size();
+        servo.max_speed = quasi_static_servo_speed(in.genesis.spec, mean_radius, specimen.specimen.edge[2], spec.confining_stress);
+        const double p0 = spec.confining_stress;
+        std::vector<PlanarServo> servos = make_box_servos(ss, BoxWalls{}, {p0, p0, p0}, servo);
+        ServoStageCriteria criteria;
+        criteria.stress_tolerance = in.genesis.spec.stress_tolerance;
+        criteria.ratio_limit = in.genesis.spec.ratio_limit;
+        criteria.max_steps = in.genesis.spec.max_steps_per_stage;
+        reporter.print("installing this run's contact set on the specimen and re-equilibrating at sigma3");
+        const ServoStageReport r = run_servo_stage(ss, servos, criteria);
+        for (const PlanarServo& sv : servos) sv.stop(ss);
+        manifest.set("reequilibration_steps", static_cast<std::int64_t>(r.last.steps));
+        if (!r.converged()) {
+          manifest.set("status", "failed").set("exit_reason", "re-equilibration with this run's contact set: " + r.message)
+              .set("wall_seconds", seconds_since(t0));
+          write_manifest();
+          std::fprintf(stderr, "[triaxial] re-equilibration did not converge: %s\n", r.message.c_str());
+          return 4;
+        }
+      }
     }
 
     // ---- shearing

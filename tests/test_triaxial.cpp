@@ -262,6 +262,22 @@ TEST_CASE("triaxial job: run directory outputs, no recompute, and a stopped run 
   CHECK(json_value(mb, "state_hash") == json_value(manifest, "state_hash"));
   CHECK(json_value(mb, "peak_q") == json_value(manifest, "peak_q"));
   CHECK(read_text(b + "/series.tsv") == read_text(a + "/series.tsv"));
+  // Runs that differ only in contact parameters share one specimen (built with the sand's set, then this run's set is
+  // installed and re-equilibrated at sigma3 before shearing).
+  const std::string shared = " --set specimen.genesis_contact=sand --set specimen.cache_dir=" + quoted(dir.file("cache"));
+  REQUIRE(run_grainlab("run " + quoted(cfg) + " --threads 2 --out " + quoted(dir.file("c")) + shared, err) == 0);
+  const std::string mc = read_text(dir.file("c") + "/manifest.json");
+  CHECK(json_value(mc, "specimen_source") == "\"built by this run\"");
+  CHECK(json_value(mc, "reequilibration_steps").empty());  // the sand's set is this run's set
+  const std::string other_contact = " --set contact.ball_ball.emod=1.2e9 --set contact.ball_ball.kratio=4"
+                                    " --set contact.ball_ball.friction=0.3 --set contact.ball_ball.rolling_friction=0.2";
+  REQUIRE(run_grainlab("run " + quoted(cfg) + " --threads 2 --out " + quoted(dir.file("d")) + shared + other_contact,
+                       err) == 0);
+  const std::string md = read_text(dir.file("d") + "/manifest.json");
+  CHECK(contains(json_value(md, "specimen_source"), "(cache)"));
+  CHECK(json_value(md, "specimen_fingerprint") == json_value(mc, "specimen_fingerprint"));
+  CHECK(std::stoll(json_value(md, "reequilibration_steps")) > 0);
+  CHECK(json_value(md, "peak_q") != json_value(mc, "peak_q"));  // and the contact set changed the response
 }
 
 TEST_CASE("triaxial job: bad input is refused before any work", "[triaxial][input]") {
