@@ -35,6 +35,13 @@ struct CollectTable {
 /// every numeric manifest key in order of first appearance. InputError if DIR has no runs.tsv.
 CollectTable collect_sweep(const std::string& sweep_dir);
 
+/// The same table as HDF5 (written to a temporary file, then renamed): dataset `/table` (float64, rows ×
+/// numeric columns, NaN where missing) with the string-array attribute `columns` (its column names); every
+/// numeric column also as the 1-D dataset `/columns/<name>` ('/' in a name becomes '_'); every text column
+/// (description, status, …) as a string-array attribute `<name>` of `/table`, their names in its attribute
+/// `text_columns`; root attribute `rows`.
+void write_collect_hdf5(const CollectTable& table, const std::string& path);
+
 /// Tab-separated, one header line of column names, numbers as the shortest text that reads back exactly ("nan" for missing).
 std::string format_collect_tsv(const CollectTable& table);
 

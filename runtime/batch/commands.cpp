@@ -20,7 +20,8 @@ const char* const kBatchUsage =
     "       grainlab sweep PLAN.toml [--out DIR] [--jobs K] [--threads T] [--emit slurm|parallel] [--throttle N]\n"
     "                      [--dry-run] [--quiet]\n"
     "       grainlab collect DIR [--sim COL,COL,...] [--sim-dir D]\n"
-    "       grainlab sensitivity DIR [--metrics NAME,NAME,...]\n";
+    "       grainlab sensitivity DIR [--metrics NAME,NAME,...]\n"
+    "       grainlab calibrate PLAN.toml [--out DIR] [--jobs K] [--threads T] [--quiet]\n";
 
 namespace {
 
@@ -41,6 +42,7 @@ std::vector<PoolJob> pool_jobs(const std::vector<RunSpec>& runs, const std::stri
 void write_collect(const std::string& dir) {
   const CollectTable t = collect_sweep(dir);
   write_file_atomically((fs::path(dir) / "collect.tsv").string(), format_collect_tsv(t));
+  write_collect_hdf5(t, (fs::path(dir) / "collect.h5").string());
 }
 
 }  // namespace
@@ -103,12 +105,22 @@ int sweep_command(const std::vector<std::string>& args) {
   for (const auto& run : table.runs)
     if (run.specimen < 0 || specimen_ok[static_cast<std::size_t>(run.specimen)]) runnable.push_back(run);
     else ++failed;
-  if (!stopped) {
-    const PoolReport r = run_pool(pool_jobs(runnable, binary), plan.jobs, quiet);
+  // With a specimen cache, the first run builds (and publishes) the specimen alone: runs started together
+  // with it would each build the same specimen.
+  std::vector<std::vector<RunSpec>> waves;
+  if (plan.specimen_cache && plan.jobs > 1 && runnable.size() > 1) {
+    waves.push_back({runnable.front()});
+    waves.emplace_back(runnable.begin() + 1, runnable.end());
+  } else {
+    waves.push_back(runnable);
+  }
+  for (const auto& wave : waves) {
+    if (stopped) break;
+    const PoolReport r = run_pool(pool_jobs(wave, binary), plan.jobs, quiet);
     stopped = r.stopped;
     failed += r.failed;
-    skipped = r.skipped;
-    finished = r.finished;
+    skipped += r.skipped;
+    finished += r.finished;
   }
   write_collect(plan.out_dir);
   if (!quiet)

@@ -121,6 +121,9 @@ SweepPlan read_sweep_plan(const std::string& path) {
       throw fail("sweep.specimen.path_key", "is required (config key of each run that receives the specimen path)");
     plan.specimen.file = cfg.string("sweep.specimen.file", "");
   }
+  plan.specimen_cache = cfg.boolean("sweep.specimen_cache", false);
+  if (plan.specimen_cache && plan.has_specimen)
+    throw fail("sweep.specimen_cache", "cannot be combined with a [sweep.specimen] table (both use OUT/specimens)");
   const toml::table* params = raw.at_path("sweep.parameters").as_table();
   if (!params || params->empty()) throw fail("sweep.parameters", "at least one [sweep.parameters.NAME] table is required");
   for (const auto& [k, node] : *params) {
@@ -387,6 +390,8 @@ RunTable expand_plan(const SweepPlan& plan) {
     run.config = plan.base_config;
     run.out_dir = (fs::path(plan.out_dir) / "runs" / run.description).string();
     run.overrides = plan.overrides;
+    if (plan.specimen_cache)
+      run.overrides.push_back("specimen.cache_dir=\"" + (fs::path(plan.out_dir) / "specimens").string() + "\"");
     std::vector<std::string> specimen_values, specimen_overrides;
     for (std::size_t j = 0; j < np; ++j) {
       const std::string kv = plan.parameters[j].key + "=" + rows[r][j];

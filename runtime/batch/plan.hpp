@@ -42,6 +42,10 @@ struct SweepPlan {
   std::string out_dir;                 ///< sweep directory (absolute path)
   bool has_specimen = false;
   SpecimenPlan specimen;
+  /// `sweep.specimen_cache`: every run gets `specimen.cache_dir=<out_dir>/specimens` (triaxial job: one
+  /// specimen per distinct genesis fingerprint, built by the first run that needs it); the local pool runs
+  /// the first run alone before the others so that a specimen common to all runs is built once.
+  bool specimen_cache = false;
 };
 
 /// Read and validate a plan file. Every problem is an InputError naming the file and key.

@@ -111,6 +111,7 @@ int sensitivity_command(const std::vector<std::string>& args) {
   const std::string file = (fs::path(dir) / "sensitivity.tsv").string();
   write_file_atomically(file, format_sensitivity_tsv(rows));
   std::printf("%s\n", file.c_str());
+  for (const auto& png : write_sensitivity_plots(t, runs.parameters, metrics, dir)) std::printf("%s\n", png.c_str());
   return 0;
 }
 

@@ -24,9 +24,16 @@ struct SensitivityRow {
 std::vector<SensitivityRow> linear_sensitivity(const CollectTable& table, const std::vector<std::string>& parameters,
                                                const std::vector<std::string>& metrics);
 
+/// One PNG per metric, `DIR/sensitivity_<metric>.png`: a panel per parameter, the metric against it. For a
+/// one-at-a-time design (every finished run differs from the first row, the base, in at most one parameter)
+/// a panel shows the base run and the runs varying that parameter, as a line in parameter order; for any
+/// other design every finished run is a marker. Returns the files written.
+std::vector<std::string> write_sensitivity_plots(const CollectTable& table, const std::vector<std::string>& parameters,
+                                                 const std::vector<std::string>& metrics, const std::string& dir);
+
 std::string format_sensitivity_tsv(const std::vector<SensitivityRow>& rows);
 
-/// `grainlab sensitivity DIR [--metrics a,b,…]`: DIR/sensitivity.tsv (default metrics: e50_pa,
+/// `grainlab sensitivity DIR [--metrics a,b,…]`: DIR/sensitivity.tsv and the plots (default metrics: e50_pa,
 /// phi_peak_deg, phi_cs_deg, dilatancy_angle_deg, e0, those present).
 int sensitivity_command(const std::vector<std::string>& args);
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "grainlab/build_info.hpp"
+#include "protocols/calibration.hpp"
 #include "protocols/job.hpp"
 #include "runtime/batch/commands.hpp"
 #include "runtime/batch/sensitivity.hpp"
@@ -56,6 +57,7 @@ int main(int argc, char** argv) {
     if (args[0] == "sweep") return batch::sweep_command(rest);
     if (args[0] == "collect") return batch::collect_command(rest);
     if (args[0] == "sensitivity") return batch::sensitivity_command(rest);
+    if (args[0] == "calibrate") return calibration::calibrate_command(rest);
     if (args[0] != "run") throw InputError("unknown command '" + args[0] + "'\n" + kUsage);
     std::string config_path, out_dir;
     std::vector<std::string> overrides;

@@ -1,0 +1,633 @@
+#include "protocols/calibration.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <sstream>
+
+#include <Eigen/Dense>
+#include <toml++/toml.h>
+
+#include "runtime/batch/collect.hpp"
+#include "runtime/batch/plan.hpp"
+#include "runtime/batch/pool.hpp"
+#include "runtime/checkpoint.hpp"
+#include "runtime/config.hpp"
+#include "runtime/errors.hpp"
+#include "runtime/output/plot.hpp"
+#include "runtime/run_directory.hpp"
+
+namespace grainlab::calibration {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::string absolute_from(const std::string& base_dir, const std::string& p) {
+  fs::path path(p);
+  if (path.is_relative() && !base_dir.empty()) path = fs::path(base_dir) / path;
+  return fs::absolute(path).lexically_normal().string();
+}
+
+bool safe_name(const std::string& s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' || c == '-' || c == '.';
+  });
+}
+
+std::string num(double v) {
+  if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
+  char buf[40];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+std::string json_num(double v) { return std::isfinite(v) ? num(v) : "null"; }
+
+std::size_t model_dims(const CurveModel& m) { return m.centre.size(); }
+
+}  // namespace
+
+// ---- plan
+
+Plan read_plan(const std::string& path) {
+  (void)ConfigReader::from_file(path);  // file checks and syntax errors with line and column
+  const toml::table raw = toml::parse_file(path);
+  toml::table rest = raw;
+  if (auto* c = rest["calibration"].as_table()) c->erase("curves");
+  ConfigReader cfg(std::move(rest), path);
+  const std::string base = cfg.base_directory();
+  const auto fail = [&](const std::string& key, const std::string& what) {
+    return InputError(path + ": key '" + key + "': " + what);
+  };
+  Plan plan;
+  plan.source = path;
+  plan.name = cfg.string("calibration.name", fs::path(path).stem().string());
+  if (!safe_name(plan.name)) throw fail("calibration.name", "'" + plan.name + "' must be letters, digits, '_', '-', '.'");
+  const std::string config = cfg.string("calibration.config", "");
+  if (config.empty()) throw fail("calibration.config", "is required (the triaxial config of every run)");
+  plan.base_config = absolute_from(base, config);
+  if (!fs::is_regular_file(plan.base_config)) throw fail("calibration.config", "file '" + plan.base_config + "' not found");
+  plan.out_dir = absolute_from(base, cfg.string("calibration.out", "calibrations/" + plan.name));
+  plan.overrides = cfg.strings("calibration.set");
+  for (const auto& s : plan.overrides)
+    if (s.find('=') == std::string::npos || s.front() == '=') throw fail("calibration.set", "'" + s + "': expected \"key=value\"");
+  plan.eps_v_weight = cfg.number("calibration.eps_v_weight", 1.0, Range::non_negative(), "-");
+  plan.jobs = static_cast<int>(cfg.integer("calibration.jobs", 1, 1, 4096));
+  plan.threads = static_cast<int>(cfg.integer("calibration.threads", 1, 1, 4096));
+  plan.batch = static_cast<int>(cfg.integer("calibration.batch", 0, 0, 4096));
+  plan.max_runs = static_cast<int>(cfg.integer("calibration.max_runs", 60, 1, 100000));
+  plan.max_iterations = static_cast<int>(cfg.integer("calibration.max_iterations", 15, 1, 10000));
+  plan.initial_radius = cfg.number("calibration.initial_radius", 0.25, Range{0.0, 1.0, false, true}, "(normalised)");
+  plan.min_radius = cfg.number("calibration.min_radius", 0.01, Range{0.0, 1.0, false, true}, "(normalised)");
+  plan.target_misfit = cfg.number("calibration.target_misfit", 0.0, Range::non_negative(), "-");
+  const toml::table* params = raw.at_path("calibration.parameters").as_table();
+  if (!params || params->empty()) throw fail("calibration.parameters", "at least one [calibration.parameters.NAME] table is required");
+  for (const auto& [k, node] : *params) {
+    Parameter p;
+    p.name = std::string(k.str());
+    const std::string pre = "calibration.parameters." + p.name + ".";
+    if (!node.is_table()) throw fail("calibration.parameters." + p.name, "expected a table with key, min, max");
+    if (!safe_name(p.name)) throw fail("calibration.parameters." + p.name, "names must be letters, digits, '_', '-', '.'");
+    p.key = cfg.string(pre + "key", "");
+    if (p.key.empty()) throw fail(pre + "key", "is required (the config key, e.g. \"contact.ball_ball.friction\")");
+    p.min = cfg.required_number(pre + "min", Range{}, "(the key's unit)");
+    p.max = cfg.required_number(pre + "max", Range{}, "(the key's unit)");
+    if (!(p.min < p.max)) throw fail(pre + "max", "must be larger than min = " + num(p.min));
+    p.log_scale = cfg.string(pre + "scale", "linear", {"linear", "log"}) == "log";
+    if (p.log_scale && p.min <= 0.0) throw fail(pre + "min", "must be > 0 with scale = \"log\"");
+    const double mid = from_unit(p, 0.5);
+    p.start = cfg.number(pre + "start", mid, Range::closed(p.min, p.max), "(the key's unit)");
+    plan.parameters.push_back(p);
+  }
+  const toml::node* curves = raw.at_path("calibration.curves").node();
+  const toml::array* arr = curves ? curves->as_array() : nullptr;
+  if (!arr || arr->empty()) throw fail("calibration.curves", "at least one [[calibration.curves]] table with file = \"...\" is required");
+  for (std::size_t i = 0; i < arr->size(); ++i) {
+    const std::string key = "calibration.curves[" + std::to_string(i) + "]";
+    const toml::table* t = (*arr)[i].as_table();
+    if (!t) throw fail(key, "expected a table with file, name, set");
+    for (const auto& [ck, cv] : *t) {
+      const std::string n(ck.str());
+      if (n != "file" && n != "name" && n != "set") throw fail(key + "." + n, "unknown key (allowed: file, name, set)");
+    }
+    Curve c;
+    const auto file = (*t)["file"].value<std::string>();
+    if (!file) throw fail(key + ".file", "is required: a string (TSV of ε_a q ε_v)");
+    c.file = absolute_from(base, *file);
+    if (!fs::is_regular_file(c.file)) throw fail(key + ".file", "file '" + c.file + "' not found");
+    c.measured = read_measured_curve(c.file);
+    c.name = (*t)["name"].value<std::string>().value_or(fs::path(c.file).stem().string());
+    if (!safe_name(c.name)) throw fail(key + ".name", "'" + c.name + "' must be letters, digits, '_', '-', '.'");
+    for (const auto& o : plan.curves)
+      if (o.name == c.name) throw fail(key + ".name", "'" + c.name + "' is used by two curves");
+    if (const toml::node* s = t->get("set")) {
+      const toml::array* sa = s->as_array();
+      if (!sa) throw fail(key + ".set", "expected an array of strings \"key=value\"");
+      for (std::size_t j = 0; j < sa->size(); ++j) {
+        const auto v = (*sa)[j].value<std::string>();
+        if (!v || v->find('=') == std::string::npos || v->front() == '=')
+          throw fail(key + ".set", "element " + std::to_string(j + 1) + ": expected a string \"key=value\"");
+        c.overrides.push_back(*v);
+      }
+    }
+    plan.curves.push_back(std::move(c));
+  }
+  cfg.reject_unknown_keys();
+  return plan;
+}
+
+double to_unit(const Parameter& p, double v) {
+  return p.log_scale ? std::log(v / p.min) / std::log(p.max / p.min) : (v - p.min) / (p.max - p.min);
+}
+double from_unit(const Parameter& p, double u) {
+  return p.log_scale ? p.min * std::exp(u * std::log(p.max / p.min)) : p.min + u * (p.max - p.min);
+}
+double unit_derivative(const Parameter& p, double u) {
+  return p.log_scale ? from_unit(p, u) * std::log(p.max / p.min) : p.max - p.min;
+}
+
+// ---- misfit and model
+
+Misfit total_misfit(const std::vector<std::vector<double>>& eps_a, const std::vector<std::vector<double>>& q,
+                    const std::vector<std::vector<double>>& eps_v, const std::vector<Curve>& curves, double w) {
+  Misfit m;
+  for (std::size_t c = 0; c < curves.size(); ++c) {
+    m.curves.push_back(curve_misfit(eps_a[c], q[c], eps_v[c], curves[c].measured));
+    m.total += m.curves.back().q_nrmse * m.curves.back().q_nrmse + w * m.curves.back().eps_v_nrmse * m.curves.back().eps_v_nrmse;
+  }
+  return m;
+}
+
+std::vector<double> curve_outputs(const std::vector<double>& ea, const std::vector<double>& q, const std::vector<double>& ev,
+                                  const MeasuredCurve& measured) {
+  const std::size_t n = measured.eps_a.size();
+  std::vector<double> out(2 * n, kNaN);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double x = measured.eps_a[i];
+    if (ea.empty() || x < ea.front() || x > ea.back()) continue;
+    std::size_t k = static_cast<std::size_t>(std::upper_bound(ea.begin(), ea.end(), x) - ea.begin());
+    if (k >= ea.size()) k = ea.size() - 1;
+    if (k == 0) k = 1;
+    if (ea.size() == 1) {
+      out[i] = q[0], out[n + i] = ev[0];
+      continue;
+    }
+    const double t = ea[k] > ea[k - 1] ? (x - ea[k - 1]) / (ea[k] - ea[k - 1]) : 0.0;
+    out[i] = q[k - 1] + t * (q[k] - q[k - 1]);
+    out[n + i] = ev[k - 1] + t * (ev[k] - ev[k - 1]);
+  }
+  return out;
+}
+
+CurveModel fit_model(const std::vector<Sample>& samples, const std::vector<double>& centre, double radius) {
+  const std::size_t d = centre.size();
+  std::vector<const Sample*> use;
+  for (const auto& s : samples) {
+    bool ok = true;
+    for (const auto& o : s.outputs)
+      for (double v : o) ok = ok && std::isfinite(v);
+    if (ok) use.push_back(&s);
+  }
+  if (use.size() < d + 1)
+    throw std::runtime_error("calibration: " + std::to_string(use.size()) + " complete sample(s), need " + std::to_string(d + 1) +
+                             " for a linear model in " + std::to_string(d) + " parameters");
+  const auto n = static_cast<Eigen::Index>(use.size());
+  Eigen::MatrixXd a(n, static_cast<Eigen::Index>(d + 1));
+  Eigen::VectorXd sw(n);
+  const double scale = 2.0 * radius;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    double r2 = 0.0;
+    for (std::size_t j = 0; j < d; ++j) r2 += (use[i]->u[j] - centre[j]) * (use[i]->u[j] - centre[j]);
+    sw(i) = std::sqrt(std::max(std::exp(-r2 / (2.0 * scale * scale)), 1e-3));
+    a(i, 0) = sw(i);
+    for (std::size_t j = 0; j < d; ++j) a(i, static_cast<Eigen::Index>(j + 1)) = sw(i) * (use[i]->u[j] - centre[j]);
+  }
+  const auto qr = a.colPivHouseholderQr();
+  if (qr.rank() < static_cast<Eigen::Index>(d + 1))
+    throw std::runtime_error("calibration: the samples do not span every parameter (linear model rank " +
+                             std::to_string(qr.rank()) + " < " + std::to_string(d + 1) + ")");
+  CurveModel m;
+  m.centre = centre;
+  m.runs = use.size();
+  const std::size_t nc = use.front()->outputs.size();
+  for (std::size_t c = 0; c < nc; ++c) {
+    const std::size_t no = use.front()->outputs[c].size();
+    Eigen::MatrixXd b(n, static_cast<Eigen::Index>(no));
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (std::size_t o = 0; o < no; ++o) b(i, static_cast<Eigen::Index>(o)) = sw(i) * use[i]->outputs[c][o];
+    const Eigen::MatrixXd coef = qr.solve(b);
+    m.a.emplace_back(no);
+    m.slope.emplace_back(no, std::vector<double>(d));
+    for (std::size_t o = 0; o < no; ++o) {
+      m.a[c][o] = coef(0, static_cast<Eigen::Index>(o));
+      for (std::size_t j = 0; j < d; ++j) m.slope[c][o][j] = coef(static_cast<Eigen::Index>(j + 1), static_cast<Eigen::Index>(o));
+    }
+  }
+  return m;
+}
+
+double model_misfit(const CurveModel& m, const std::vector<double>& u, const std::vector<Curve>& curves, double w) {
+  std::vector<std::vector<double>> ea, q, ev;
+  for (std::size_t c = 0; c < curves.size(); ++c) {
+    const std::size_t n = curves[c].measured.eps_a.size();
+    ea.push_back(curves[c].measured.eps_a);
+    q.emplace_back(n);
+    ev.emplace_back(n);
+    for (std::size_t o = 0; o < 2 * n; ++o) {
+      double v = m.a[c][o];
+      for (std::size_t j = 0; j < u.size(); ++j) v += m.slope[c][o][j] * (u[j] - m.centre[j]);
+      (o < n ? q[c][o] : ev[c][o - n]) = v;
+    }
+  }
+  return total_misfit(ea, q, ev, curves, w).total;
+}
+
+void model_quadratic(const CurveModel& m, const std::vector<Curve>& curves, double w, std::vector<double>& g,
+                     std::vector<std::vector<double>>& h, double& value) {
+  const std::size_t d = model_dims(m);
+  const auto f = [&](std::size_t j, double sj, std::size_t k, double sk) {
+    std::vector<double> u = m.centre;
+    if (j < d) u[j] += sj;
+    if (k < d) u[k] += sk;
+    return model_misfit(m, u, curves, w);
+  };
+  value = f(d, 0, d, 0);
+  g.assign(d, 0.0);
+  h.assign(d, std::vector<double>(d, 0.0));
+  for (std::size_t j = 0; j < d; ++j) {
+    const double fp = f(j, 1.0, d, 0), fm = f(j, -1.0, d, 0);
+    g[j] = 0.5 * (fp - fm);
+    h[j][j] = fp - 2.0 * value + fm;
+  }
+  for (std::size_t j = 0; j < d; ++j)
+    for (std::size_t k = j + 1; k < d; ++k)
+      h[j][k] = h[k][j] = f(j, 1.0, k, 1.0) - f(j, 1.0, d, 0) - f(k, 1.0, d, 0) + value;
+}
+
+std::vector<double> minimise_model(const CurveModel& m, const std::vector<Curve>& curves, double w, double radius) {
+  std::vector<double> g;
+  std::vector<std::vector<double>> h;
+  double f0 = 0;
+  model_quadratic(m, curves, w, g, h, f0);
+  const std::size_t d = model_dims(m);
+  std::vector<double> lo(d), hi(d), x = m.centre, s(d, 0.0);  // s = x − centre
+  for (std::size_t j = 0; j < d; ++j) {
+    lo[j] = std::max(0.0, m.centre[j] - radius) - m.centre[j];
+    hi[j] = std::min(1.0, m.centre[j] + radius) - m.centre[j];
+  }
+  // Projected coordinate descent on ½ sᵀHs + gᵀs (H is positive semi-definite: a sum of squares of linear terms).
+  for (int sweep = 0; sweep < 500; ++sweep) {
+    double change = 0.0;
+    for (std::size_t j = 0; j < d; ++j) {
+      if (!(h[j][j] > 0.0)) {
+        const double t = g[j] > 0 ? lo[j] : g[j] < 0 ? hi[j] : s[j];
+        change = std::max(change, std::fabs(t - s[j]));
+        s[j] = t;
+        continue;
+      }
+      double r = g[j];
+      for (std::size_t k = 0; k < d; ++k) r += h[j][k] * s[k];
+      const double t = std::clamp(s[j] - r / h[j][j], lo[j], hi[j]);
+      change = std::max(change, std::fabs(t - s[j]));
+      s[j] = t;
+    }
+    if (change < 1e-12) break;
+  }
+  for (std::size_t j = 0; j < d; ++j) x[j] = m.centre[j] + s[j];
+  return x;
+}
+
+// ---- the command
+
+namespace {
+
+struct Point {
+  int id = 0, iteration = 0;
+  std::string role;  ///< initial, step, refresh
+  std::vector<double> u, values;
+  std::vector<std::string> run_dirs;  ///< per curve
+  std::string status;                 ///< finished, failed, short (did not reach the measured strains)
+  Misfit misfit;
+  Sample sample;
+  std::vector<std::vector<double>> ea, q, ev;  ///< simulated curves, per curve
+};
+
+std::string set_name(int id) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "s%03d", id);
+  return buf;
+}
+
+void evaluate(Point& p, const Plan& plan) {
+  const std::size_t nc = plan.curves.size();
+  p.ea.assign(nc, {});
+  p.q.assign(nc, {});
+  p.ev.assign(nc, {});
+  p.sample.u = p.u;
+  p.sample.outputs.assign(nc, {});
+  p.status = "finished";
+  for (std::size_t c = 0; c < nc; ++c) {
+    if (batch::manifest_status(p.run_dirs[c]) != "finished" || !fs::is_regular_file(p.run_dirs[c] + "/series.tsv")) {
+      p.status = "failed";
+      continue;
+    }
+    const auto series = batch::read_series_file(p.run_dirs[c] + "/series.tsv");
+    for (const char* col : {"eps_a", "q", "eps_v"})
+      if (!series.count(col)) throw InputError(p.run_dirs[c] + "/series.tsv: no column '" + col + "'");
+    p.ea[c] = series.at("eps_a");
+    p.q[c] = series.at("q");
+    p.ev[c] = series.at("eps_v");
+    p.sample.outputs[c] = curve_outputs(p.ea[c], p.q[c], p.ev[c], plan.curves[c].measured);
+    for (double v : p.sample.outputs[c])
+      if (!std::isfinite(v) && p.status == "finished") p.status = "short";
+  }
+  if (p.status == "failed") {
+    p.misfit = Misfit{};
+    p.misfit.total = kNaN;
+    p.misfit.curves.assign(nc, CurveMisfit{kNaN, kNaN, 0});
+  } else {
+    p.misfit = total_misfit(p.ea, p.q, p.ev, plan.curves, plan.eps_v_weight);
+  }
+}
+
+std::string format_table(const Plan& plan, const std::vector<Point>& pts) {
+  std::ostringstream s;
+  s << "set\titeration\trole\tstatus";
+  for (const auto& p : plan.parameters) s << "\t" << p.name;
+  s << "\tmisfit";
+  for (const auto& c : plan.curves) s << "\tq_nrmse_" << c.name << "\teps_v_nrmse_" << c.name;
+  s << "\n";
+  for (const auto& p : pts) {
+    s << set_name(p.id) << "\t" << p.iteration << "\t" << p.role << "\t" << p.status;
+    for (double v : p.values) s << "\t" << num(v);
+    s << "\t" << num(p.misfit.total);
+    for (const auto& m : p.misfit.curves) s << "\t" << num(m.q_nrmse) << "\t" << num(m.eps_v_nrmse);
+    s << "\n";
+  }
+  return s.str();
+}
+
+void write_fit_plots(const Plan& plan, const Point& best, std::vector<std::string>& files) {
+  for (std::size_t c = 0; c < plan.curves.size(); ++c) {
+    const MeasuredCurve& m = plan.curves[c].measured;
+    plot::FigureGrid fig(1, 2, 640, 480);
+    const auto pct = [](std::vector<double> v) {
+      for (double& x : v) x *= 100.0;
+      return v;
+    };
+    const auto kpa = [](std::vector<double> v) {
+      for (double& x : v) x *= 1e-3;
+      return v;
+    };
+    plot::LinePlot& a = fig.panel(0, 0);
+    a.title("q - ε_a: " + plan.curves[c].name).x_label("ε_a", "%").y_label("q", "kPa").grid();
+    a.add_markers("measured", pct(m.eps_a), kpa(m.q));
+    a.add_line("best fit", pct(best.ea[c]), kpa(best.q[c]));
+    plot::LinePlot& b = fig.panel(0, 1);
+    b.title("ε_v - ε_a: " + plan.curves[c].name).x_label("ε_a", "%").y_label("ε_v", "%").grid();
+    b.add_markers("measured", pct(m.eps_a), pct(m.eps_v));
+    b.add_line("best fit", pct(best.ea[c]), pct(best.ev[c]));
+    const std::string file = (fs::path(plan.out_dir) / ("fit_" + plan.curves[c].name + ".png")).string();
+    fig.write_png(file);
+    files.push_back(file);
+  }
+}
+
+int positive_int(const std::string& option, const std::string& v) {
+  char* end = nullptr;
+  const long x = std::strtol(v.c_str(), &end, 10);
+  if (v.empty() || *end != '\0' || x < 1 || x > 4096) throw InputError(option + " '" + v + "': expected an integer in [1, 4096]");
+  return static_cast<int>(x);
+}
+
+}  // namespace
+
+int calibrate_command(const std::vector<std::string>& args) {
+  std::string plan_file, out;
+  int jobs = 0, threads = 0;
+  bool quiet = false;
+  for (std::size_t k = 0; k < args.size(); ++k) {
+    const std::string& a = args[k];
+    auto value = [&]() -> const std::string& {
+      if (k + 1 >= args.size()) throw InputError("calibrate: option " + a + " needs a value");
+      return args[++k];
+    };
+    if (a == "--out") out = value();
+    else if (a == "--jobs") jobs = positive_int(a, value());
+    else if (a == "--threads") threads = positive_int(a, value());
+    else if (a == "--quiet") quiet = true;
+    else if (!a.empty() && a[0] == '-') throw InputError("calibrate: unknown option '" + a + "'");
+    else if (plan_file.empty()) plan_file = a;
+    else throw InputError("calibrate: more than one plan given");
+  }
+  if (plan_file.empty()) throw InputError("calibrate: a plan file is required (grainlab calibrate PLAN.toml)");
+  Plan plan = read_plan(plan_file);
+  if (!out.empty()) plan.out_dir = fs::absolute(out).lexically_normal().string();
+  if (jobs > 0) plan.jobs = jobs;
+  if (threads > 0) plan.threads = threads;
+  fs::create_directories(plan.out_dir);
+  const std::string binary = batch::self_executable();
+  const std::size_t d = plan.parameters.size(), nc = plan.curves.size();
+  const auto log = [&](const std::string& s) {
+    if (!quiet) std::fprintf(stderr, "[calibrate] %s\n", s.c_str());
+  };
+  // Parameter sets per iteration: keep the pool full (a multiple of jobs runs), at least 2 (step + refresh).
+  int batch_sets = plan.batch;
+  if (batch_sets == 0) {
+    batch_sets = std::max(2, (plan.jobs + static_cast<int>(nc) - 1) / static_cast<int>(nc));
+  }
+  std::vector<Point> pts;
+  int runs_used = 0;
+  bool stopped = false;
+  const auto run_sets = [&](std::vector<Point> sets) {
+    const int room = (plan.max_runs - runs_used) / static_cast<int>(nc);
+    if (static_cast<int>(sets.size()) > room) sets.resize(static_cast<std::size_t>(std::max(room, 0)));
+    std::vector<batch::PoolJob> jobs_list;
+    for (auto& p : sets) {
+      p.id = static_cast<int>(pts.size() + (&p - sets.data()));
+      p.values.clear();
+      for (std::size_t j = 0; j < d; ++j) p.values.push_back(from_unit(plan.parameters[j], p.u[j]));
+      for (std::size_t c = 0; c < nc; ++c) {
+        batch::RunSpec r;
+        r.description = set_name(p.id) + "_" + plan.curves[c].name;
+        r.threads = plan.threads;
+        r.config = plan.base_config;
+        r.out_dir = (fs::path(plan.out_dir) / "runs" / r.description).string();
+        r.overrides = plan.overrides;
+        r.overrides.insert(r.overrides.end(), plan.curves[c].overrides.begin(), plan.curves[c].overrides.end());
+        for (std::size_t j = 0; j < d; ++j) r.overrides.push_back(plan.parameters[j].key + "=" + batch::toml_number(p.values[j]));
+        p.run_dirs.push_back(r.out_dir);
+        jobs_list.push_back({r.description, batch::run_argv(r, binary), r.out_dir, r.out_dir + "/log.txt", r.threads});
+      }
+    }
+    if (sets.empty()) return std::size_t{0};
+    const batch::PoolReport rep = batch::run_pool(jobs_list, plan.jobs, true);
+    stopped = rep.stopped;
+    runs_used += static_cast<int>(jobs_list.size());
+    for (auto& p : sets) {
+      evaluate(p, plan);
+      pts.push_back(std::move(p));
+    }
+    return sets.size();
+  };
+  const auto best_index = [&]() {
+    std::size_t b = pts.size();
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      if (pts[i].status != "failed" && std::isfinite(pts[i].misfit.total) &&
+          (b == pts.size() || pts[i].misfit.total < pts[b].misfit.total))
+        b = i;
+    return b;
+  };
+  // Iteration 0: the start and one point per parameter at ±radius (inside the box), more axis points to fill the pool.
+  double radius = plan.initial_radius;
+  std::vector<double> start(d);
+  for (std::size_t j = 0; j < d; ++j) start[j] = to_unit(plan.parameters[j], plan.parameters[j].start);
+  const auto axis_point = [&](const std::vector<double>& c, std::size_t j, double r, int sign) {
+    std::vector<double> u = c;
+    double t = c[j] + sign * r;
+    if (t > 1.0 || t < 0.0) t = c[j] - sign * r;
+    u[j] = std::clamp(t, 0.0, 1.0);
+    return u;
+  };
+  {
+    std::size_t n0 = d + 1;
+    while ((n0 * nc) % static_cast<std::size_t>(plan.jobs) != 0 && n0 < 2 * d + 1) ++n0;
+    std::vector<Point> sets;
+    for (std::size_t i = 0; i < n0; ++i) {
+      Point p;
+      p.role = "initial";
+      p.u = i == 0 ? start : axis_point(start, (i - 1) % d, radius, (i - 1) / d == 0 ? +1 : -1);
+      sets.push_back(p);
+    }
+    log("iteration 0: " + std::to_string(sets.size()) + " parameter set(s) x " + std::to_string(nc) + " curve(s)");
+    run_sets(sets);
+  }
+  std::string stop_reason = "max_iterations";
+  int iteration = 0;
+  std::size_t axis_cursor = 0;
+  while (!stopped) {
+    const std::size_t b = best_index();
+    if (b == pts.size()) {
+      stop_reason = "no run finished";
+      break;
+    }
+    log("best so far " + set_name(pts[b].id) + " misfit " + num(pts[b].misfit.total) + ", radius " + num(radius) + ", runs " +
+        std::to_string(runs_used));
+    if (pts[b].misfit.total <= plan.target_misfit) { stop_reason = "target_misfit"; break; }
+    if (radius < plan.min_radius) { stop_reason = "min_radius"; break; }
+    if (runs_used + static_cast<int>(nc) > plan.max_runs) { stop_reason = "max_runs"; break; }
+    if (++iteration > plan.max_iterations) { stop_reason = "max_iterations"; break; }
+    std::vector<Sample> samples;
+    for (const auto& p : pts)
+      if (p.status == "finished") samples.push_back(p.sample);
+    CurveModel model;
+    try {
+      model = fit_model(samples, pts[b].u, radius);
+    } catch (const std::runtime_error& e) {
+      stop_reason = e.what();
+      break;
+    }
+    const double best_f = pts[b].misfit.total;
+    const std::vector<double> step = minimise_model(model, plan.curves, plan.eps_v_weight, radius);
+    const double predicted = model_misfit(model, step, plan.curves, plan.eps_v_weight);
+    double step_len = 0.0;
+    for (std::size_t j = 0; j < d; ++j) step_len = std::max(step_len, std::fabs(step[j] - pts[b].u[j]));
+    std::vector<Point> sets;
+    if (step_len > 1e-9) {
+      Point p;
+      p.role = "step";
+      p.iteration = iteration;
+      p.u = step;
+      sets.push_back(p);
+    }
+    const std::vector<double> around = sets.empty() ? pts[b].u : step;
+    const double refresh_r = std::max(0.5 * radius, plan.min_radius);
+    while (static_cast<int>(sets.size()) < batch_sets) {
+      Point p;
+      p.role = "refresh";
+      p.iteration = iteration;
+      const std::size_t j = axis_cursor % d;
+      p.u = axis_point(around, j, refresh_r, (axis_cursor / d) % 2 == 0 ? -1 : +1);
+      ++axis_cursor;
+      sets.push_back(p);
+    }
+    const std::size_t first = pts.size();
+    if (run_sets(sets) == 0) { stop_reason = "max_runs"; break; }
+    const double actual = pts[first].role == "step" ? pts[first].misfit.total : kNaN;
+    const double expected_gain = best_f - predicted;
+    const double ratio = std::isfinite(actual) && expected_gain > 0 ? (best_f - actual) / expected_gain : -1.0;
+    log("iteration " + std::to_string(iteration) + ": step predicted " + num(predicted) + ", got " + num(actual) + " (ratio " +
+        num(ratio) + ")");
+    if (ratio > 0.75 && step_len > 0.9 * radius) radius = std::min(2.0 * radius, 0.5);
+    else if (ratio < 0.25) radius *= 0.5;
+  }
+  const std::size_t b = best_index();
+  write_file_atomically((fs::path(plan.out_dir) / "calibration.tsv").string(), format_table(plan, pts));
+  if (b == pts.size()) {
+    std::fprintf(stderr, "[calibrate] no parameter set finished every run (see %s/runs/*/log.txt)\n", plan.out_dir.c_str());
+    return stopped ? kExitInterrupted : 3;
+  }
+  const Point& best = pts[b];
+  // Uncertainty: Gauss–Newton covariance of the model at the best set, σ² (JᵀJ)⁻¹ = σ² 2 H⁻¹ with
+  // σ² = F_min / (residuals − parameters).
+  std::vector<double> sd(d, kNaN);
+  std::size_t residuals = 0;
+  for (const auto& m : best.misfit.curves) residuals += 2 * m.points;
+  std::vector<std::vector<double>> hess;
+  try {
+    std::vector<Sample> samples;
+    for (const auto& p : pts)
+      if (p.status == "finished") samples.push_back(p.sample);
+    const CurveModel model = fit_model(samples, best.u, std::max(radius, plan.min_radius));
+    std::vector<double> g;
+    double f0 = 0;
+    model_quadratic(model, plan.curves, plan.eps_v_weight, g, hess, f0);
+    Eigen::MatrixXd h(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(d));
+    for (std::size_t j = 0; j < d; ++j)
+      for (std::size_t k = 0; k < d; ++k) h(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(k)) = hess[j][k];
+    const auto lu = h.fullPivLu();
+    if (lu.isInvertible() && residuals > d) {
+      const Eigen::MatrixXd cov = 2.0 * best.misfit.total / static_cast<double>(residuals - d) * lu.inverse();
+      for (std::size_t j = 0; j < d; ++j) {
+        const double v = cov(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(j));
+        if (v >= 0) sd[j] = std::sqrt(v) * unit_derivative(plan.parameters[j], best.u[j]);
+      }
+    }
+  } catch (const std::runtime_error&) {
+  }
+  std::ostringstream js;
+  js << "{\n  \"best_set\": \"" << set_name(best.id) << "\",\n  \"misfit\": " << json_num(best.misfit.total)
+     << ",\n  \"misfit_definition\": \"sum over curves of q_nrmse^2 + " << num(plan.eps_v_weight) << " * eps_v_nrmse^2\",\n"
+     << "  \"parameters\": {";
+  for (std::size_t j = 0; j < d; ++j)
+    js << (j ? ", " : "") << "\"" << plan.parameters[j].name << "\": " << json_num(best.values[j]);
+  js << "},\n  \"keys\": {";
+  for (std::size_t j = 0; j < d; ++j) js << (j ? ", " : "") << "\"" << plan.parameters[j].name << "\": \"" << plan.parameters[j].key << "\"";
+  js << "},\n  \"standard_deviation\": {";
+  for (std::size_t j = 0; j < d; ++j) js << (j ? ", " : "") << "\"" << plan.parameters[j].name << "\": " << json_num(sd[j]);
+  js << "},\n  \"uncertainty_method\": \"Gauss-Newton covariance of the local linear curve model at the best set: "
+        "sigma^2 * 2 H^-1, sigma^2 = misfit / (residuals - parameters)\",\n  \"curves\": {";
+  for (std::size_t c = 0; c < nc; ++c)
+    js << (c ? ", " : "") << "\"" << plan.curves[c].name << "\": {\"q_nrmse\": " << json_num(best.misfit.curves[c].q_nrmse)
+       << ", \"eps_v_nrmse\": " << json_num(best.misfit.curves[c].eps_v_nrmse) << ", \"points\": " << best.misfit.curves[c].points
+       << "}";
+  js << "},\n  \"parameter_sets\": " << pts.size() << ",\n  \"runs\": " << runs_used << ",\n  \"iterations\": " << iteration
+     << ",\n  \"final_radius\": " << json_num(radius) << ",\n  \"stop_reason\": \"" << stop_reason << "\"\n}\n";
+  write_file_atomically((fs::path(plan.out_dir) / "result.json").string(), js.str());
+  std::vector<std::string> files = {(fs::path(plan.out_dir) / "calibration.tsv").string(),
+                                    (fs::path(plan.out_dir) / "result.json").string()};
+  if (best.status != "failed") write_fit_plots(plan, best, files);
+  for (const auto& f : files) std::printf("%s\n", f.c_str());
+  log("best " + set_name(best.id) + " misfit " + num(best.misfit.total) + " after " + std::to_string(runs_used) + " runs (" +
+      stop_reason + ")");
+  if (stopped) return kExitInterrupted;
+  return 0;
+}
+
+}  // namespace grainlab::calibration
