@@ -474,6 +474,7 @@ int calibrate_command(const std::vector<std::string>& args) {
       evaluate(p, plan);
       pts.push_back(std::move(p));
     }
+    write_file_atomically((fs::path(plan.out_dir) / "calibration.tsv").string(), format_table(plan, pts));
     return sets.size();
   };
   const auto best_index = [&]() {

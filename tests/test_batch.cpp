@@ -434,4 +434,5 @@ TEST_CASE("batch: one-at-a-time design and linear sensitivity recover an exact l
   CHECK(contains(input_error([&] { linear_sensitivity(collect_sweep(plan.out_dir), {"mu"}, {"q"}); }), "metric 'q'"));
   REQUIRE(run_grainlab("sensitivity " + quoted(plan.out_dir), dir.file("err")) == 0);
   CHECK(contains(read_text(plan.out_dir + "/sensitivity.tsv"), "phi_peak_deg\tmu\t30"));
+  CHECK(read_text(plan.out_dir + "/sensitivity_phi_peak_deg.png").substr(1, 3) == "PNG");
 }

@@ -110,4 +110,15 @@ inline std::string json_value(const std::string& json, const std::string& key) {
   return json.substr(begin, end - begin);
 }
 
+/// Write a small triaxial config (fast: ~600 grains, I = 1e-3, 3 % strain) into `dir`.
+inline std::string small_triaxial_config(const TempDir& dir, const std::string& extra = "") {
+  const std::string cfg = dir.file("tx.toml");
+  write_text(cfg, std::string("[job]\nkind = \"triaxial\"\nseed = 3\n[sand]\nfile = \"") + GRAINLAB_SOURCE_DIR +
+                      "/assets/cuxhaven_sand.toml\"\n[genesis]\nfinal_edge = 1.95e-3\nexpected_void_ratio = 0.6\n"
+                      "packing_friction = 0.03\n[triaxial]\nconfining_stress = 200e3\nmax_axial_strain = 0.03\n"
+                      "inertial_number = 1e-3\ncritical_state_from = 0.02\nrecord_strain_increment = 0.002\n" + extra);
+  return cfg;
+}
+
+
 }  // namespace grainlab::testing
