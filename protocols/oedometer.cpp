@@ -2,7 +2,14 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 
+#include "grainlab/build_info.hpp"
+#include "runtime/output/csv.hpp"
+#include "runtime/output/hdf5.hpp"
+#include "runtime/output/plot.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/errors.hpp"
 
@@ -131,16 +138,48 @@ std::vector<double> oedometer_series_row(const OedometerState& s) {
           s.ratio_average};
 }
 
-void write_oedometer_outputs(const std::string& out_dir, const OedometerResult& result) {
-  SeriesWriter table(out_dir + "/stages.tsv",
-                     {{"stage", "-"}, {"target", "Pa"}, {"loading", "-"}, {"sigma_a", "Pa"}, {"eps_a", "-"},
-                      {"e", "-"}, {"sigma_r", "Pa"}, {"K0", "-"}, {"M", "Pa"}, {"sigma_top", "Pa"},
-                      {"sigma_bottom", "Pa"}, {"height", "m"}, {"steps", "-"}, {"R_avg", "-"}, {"converged", "-"}});
+MeasuredCompression read_measured_compression(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open the measured compression curve (columns sigma_a eps_a [e])");
+  MeasuredCompression c;
+  c.name = std::filesystem::path(path).stem().string();
+  std::string line;
+  int lineno = 0;
+  std::size_t columns = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    const auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    std::istringstream fields(line);
+    std::vector<double> v;
+    for (double x; fields >> x;) v.push_back(x);
+    const std::string where = path + ":" + std::to_string(lineno) + ": ";
+    if (!fields.eof() || v.size() < 2 || v.size() > 3 || (columns != 0 && v.size() != columns))
+      throw InputError(where + "expected 'sigma_a eps_a' or 'sigma_a eps_a e' (Pa, fraction), the same on every row; got '" +
+                       line + "'");
+    columns = v.size();
+    if (!(v[0] > 0.0) || !std::isfinite(v[0])) throw InputError(where + "sigma_a must be > 0 Pa (log axis)");
+    if (!(std::fabs(v[1]) <= 1.0)) throw InputError(where + "eps_a outside [-1, 1]: give strains as fractions, not percent");
+    c.sigma_a.push_back(v[0]);
+    c.eps_a.push_back(v[1]);
+    if (columns == 3) c.void_ratio.push_back(v[2]);
+  }
+  if (c.sigma_a.empty()) throw InputError(path + ": no rows");
+  return c;
+}
+
+void write_oedometer_outputs(const std::string& out_dir, const OedometerResult& result,
+                             const std::vector<MeasuredCompression>& measured) {
+  const std::vector<SeriesColumn> columns{
+      {"stage", "-"},   {"target", "Pa"}, {"loading", "-"},   {"sigma_a", "Pa"},     {"eps_a", "-"},
+      {"e", "-"},       {"sigma_r", "Pa"}, {"K0", "-"},       {"M", "Pa"},           {"sigma_top", "Pa"},
+      {"sigma_bottom", "Pa"}, {"height", "m"}, {"steps", "-"}, {"R_avg", "-"}, {"converged", "-"}};
+  std::vector<std::vector<double>> rows;
   auto row = [&](int stage, double target, bool loading, const OedometerState& s, double modulus,
                  std::uint64_t steps, bool converged) {
-    table.write_row({static_cast<double>(stage), target, loading ? 1.0 : 0.0, s.sigma_a, s.eps_a, s.void_ratio,
-                     s.sigma_r, s.k0, modulus, s.sigma_top, s.sigma_bottom, s.height, static_cast<double>(steps),
-                     s.ratio_average, converged ? 1.0 : 0.0});
+    rows.push_back({static_cast<double>(stage), target, loading ? 1.0 : 0.0, s.sigma_a, s.eps_a, s.void_ratio,
+                    s.sigma_r, s.k0, modulus, s.sigma_top, s.sigma_bottom, s.height, static_cast<double>(steps),
+                    s.ratio_average, converged ? 1.0 : 0.0});
   };
   // stage −1: the seated specimen the strains are measured from
   row(-1, result.initial.sigma_top, true, result.initial, 0.0, 0, true);
@@ -148,6 +187,55 @@ void write_oedometer_outputs(const std::string& out_dir, const OedometerResult& 
     const OedometerStage& s = result.stages[k];
     row(static_cast<int>(k), s.target, s.loading, s.end, s.modulus, s.steps, s.converged);
   }
+  {
+    SeriesWriter table(out_dir + "/stages.tsv", columns);
+    for (const auto& r : rows) table.write_row(r);
+  }
+  write_csv(out_dir + "/stages.csv", columns, rows);
+  {
+    hdf5::File f = hdf5::File::create(out_dir + "/results.h5");
+    f.set_attribute("program", "grainlab");
+    f.set_attribute("version", build_info::version);
+    f.set_attribute("protocol", "oedometer (rigid ring, fixed bottom plate, stress-controlled top plate)");
+    f.set_attribute("units", "SI");
+    f.set_attribute("sign_convention", "compression positive for stresses and strains");
+    hdf5::Table t = hdf5::create_series_table(f, "stages", columns);
+    std::vector<double> block;
+    for (const auto& r : rows) block.insert(block.end(), r.begin(), r.end());
+    t.append_rows(block);
+    f.flush();
+  }
+  // Plots against log σ_a: the loading branch (seated state and loading stages) and the unloading branch.
+  std::vector<double> s_load, ea_load, e_load, s_un, ea_un, e_un;
+  bool unloading = false;
+  for (const auto& r : rows) {
+    unloading = unloading || r[2] == 0.0;
+    if (unloading && s_un.empty() && !s_load.empty())  // the branch starts where loading ended
+      s_un.push_back(s_load.back()), ea_un.push_back(ea_load.back()), e_un.push_back(e_load.back());
+    (unloading ? s_un : s_load).push_back(r[3] / 1e3);
+    (unloading ? ea_un : ea_load).push_back(100.0 * r[4]);
+    (unloading ? e_un : e_load).push_back(r[5]);
+  }
+  plot::LinePlot pe, pv;
+  pe.title("Oedometer: axial strain").x_label("sigma_a", "kPa").y_label("axial strain", "%").log_x();
+  pv.title("Oedometer: void ratio").x_label("sigma_a", "kPa").y_label("void ratio e", "-").log_x();
+  plot::Series load{"loading", s_load, ea_load, true, true};
+  plot::Series unload{"unloading", s_un, ea_un, true, true};
+  pe.add(load);
+  pv.add(plot::Series{"loading", s_load, e_load, true, true});
+  if (!s_un.empty()) {
+    pe.add(unload);
+    pv.add(plot::Series{"unloading", s_un, e_un, true, true});
+  }
+  for (const MeasuredCompression& m : measured) {
+    std::vector<double> s_kpa(m.sigma_a), ea_pc(m.eps_a);
+    for (double& x : s_kpa) x /= 1e3;
+    for (double& x : ea_pc) x *= 100.0;
+    pe.add_markers(m.name, s_kpa, ea_pc);
+    if (!m.void_ratio.empty()) pv.add_markers(m.name, s_kpa, m.void_ratio);
+  }
+  pe.write_png(out_dir + "/axial_strain_log_stress.png");
+  pv.write_png(out_dir + "/void_ratio_log_stress.png");
 }
 
 }  // namespace grainlab

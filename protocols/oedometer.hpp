@@ -80,7 +80,19 @@ OedometerResult run_oedometer(Simulation& sim, const CylinderCell& cell, double 
 /// Write the run directory's stage table `DIR/stages.tsv` (one row per stage: target, σ_a, ε_a, e, σ_r, K0,
 /// M, steps, converged). The series rows are written while running (SeriesWriter, `oedometer_series_columns`).
 /// Plots (ε_a and e against log σ_a, measured curves overlaid) belong here once runtime/output/ lands.
-void write_oedometer_outputs(const std::string& out_dir, const OedometerResult& result);
+/// A measured compression curve: σ_a (Pa, > 0) and ε_a (fraction), optionally e, per row.
+struct MeasuredCompression {
+  std::string name;
+  std::vector<double> sigma_a, eps_a, void_ratio;  ///< void_ratio empty when the file has two columns
+};
+/// Read whitespace columns `sigma_a eps_a [e]` (`#` comments). InputError naming the file and line for a malformed
+/// row, σ_a ≤ 0, or strains that look like percent (|ε_a| > 1).
+MeasuredCompression read_measured_compression(const std::string& path);
+
+/// stages.tsv, stages.csv, results.h5 (stages table with units, attributes SI / compression positive) and the PNG
+/// plots ε_a–log σ_a and e–log σ_a (loading and unloading branches; measured curves as markers).
+void write_oedometer_outputs(const std::string& out_dir, const OedometerResult& result,
+                             const std::vector<MeasuredCompression>& measured = {});
 
 /// Columns of `series.tsv`: step, time, stage, sigma_top, sigma_bottom, sigma_a, eps_a, e, sigma_r, K0, R_avg.
 std::vector<SeriesColumn> oedometer_series_columns();

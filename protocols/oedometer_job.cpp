@@ -10,6 +10,7 @@
 #include "grainlab/build_info.hpp"
 #include "protocols/genesis.hpp"
 #include "protocols/job.hpp"
+#include "protocols/job_common.hpp"
 #include "protocols/oedometer.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/engine_config.hpp"
@@ -94,6 +95,9 @@ int run_oedometer_job(ConfigReader& cfg, const JobOptions& opt) {
   wall_default.emod = 700e6;
   wall_default.kratio = 5.0;
   gen.ball_wall = cfg.has("contact.ball_wall") ? read_material_pair(cfg, "contact.ball_wall", "linear") : wall_default;
+  std::vector<MeasuredCompression> measured;
+  for (const std::string& f : cfg.strings("measured.files"))
+    measured.push_back(read_measured_compression(config_relative_path(cfg, f)));
   cfg.reject_unknown_keys();
 
   fs::create_directories(opt.out_dir);
@@ -169,7 +173,7 @@ int run_oedometer_job(ConfigReader& cfg, const JobOptions& opt) {
                  s.stage + 1, static_cast<unsigned long long>(s.step), s.sigma_top, s.eps_a, s.void_ratio, s.k0,
                  s.ratio_average, seconds());
   });
-  write_oedometer_outputs(opt.out_dir, r);
+  write_oedometer_outputs(opt.out_dir, r, measured);
 
   const Diagnostics d = compute_diagnostics(sim);
   double m_load = 0.0, m_unload = 0.0;  // last loading and first unloading modulus (the summary's stiffnesses)

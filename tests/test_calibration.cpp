@@ -208,7 +208,10 @@ TEST_CASE("calibration: synthetic triaxial curves give back the friction and mod
           "[.][calibration][synthetic]") {
   // Truth μ = 0.5, E* = 1 GPa; start in the middle of the normalised box (μ = 0.4, E* = 632 MPa).
   TempDir dir("calib_synthetic");
-  small_triaxial_config(dir, "[output]\nhdf5 = false\nplots = false\nfinal_particles = false\n");
+  // One specimen for every run (built with the sand's set; each run installs its own contact set and re-equilibrates),
+  // so the misfit varies with the parameters only, not with specimen-to-specimen scatter.
+  small_triaxial_config(dir, "[output]\nhdf5 = false\nplots = false\nfinal_particles = false\n[specimen]\n"
+                             "genesis_contact = \"sand\"\ncache_dir = \"specimens\"\n");
   const std::string err = dir.file("err.txt");
   REQUIRE(run_grainlab("run " + quoted(dir.file("tx.toml")) +
                            " --set contact.ball_ball.friction=0.5 --set contact.ball_ball.emod=1e9 --quiet --threads 2 --out " +

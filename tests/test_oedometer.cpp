@@ -10,6 +10,7 @@
 #include "protocols/oedometer.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/grain_size.hpp"
+#include "runtime/output/hdf5.hpp"
 #include "tests/test_files.hpp"
 
 using namespace grainlab;
@@ -144,9 +145,22 @@ TEST_CASE("a small oedometer compresses monotonically, unloads stiffer, and meet
   TempDir dir("oedometer");
   const std::string out = dir.file("run");
   const std::string config = std::string(GRAINLAB_SOURCE_DIR) + "/assets/oedometer/small_test.toml";
-  const int rc = run_grainlab("run " + quoted(config) + " --quiet --threads 1 --out " + quoted(out), dir.file("err"));
+  const std::string measured = dir.file("measured.tsv");  // a measured curve to overlay (sigma_a eps_a e)
+  write_text(measured, "# sigma_a eps_a e\n25e3 0.001 0.74\n50e3 0.002 0.738\n100e3 0.0035 0.735\n");
+  const int rc = run_grainlab("run " + quoted(config) + " --quiet --threads 1 --out " + quoted(out) +
+                                  " --set measured.files=[" + quoted("\"" + measured + "\"") + "]",
+                              dir.file("err"));
   INFO(read_text(dir.file("err")));
   REQUIRE(rc == 0);
+  for (const char* f : {"results.h5", "stages.csv", "axial_strain_log_stress.png", "void_ratio_log_stress.png"}) {
+    INFO(f);
+    CHECK(std::filesystem::file_size(out + "/" + f) > 500);
+  }
+  {
+    const hdf5::File h5 = hdf5::File::open_read_only(out + "/results.h5");
+    CHECK(h5.string_attribute("units") == "SI");
+    CHECK(h5.read<double>("stages").rows() == table_rows(read_text(out + "/stages.tsv")).size());
+  }
   const std::string manifest = read_text(out + "/manifest.json");
   CHECK(json_value(manifest, "status") == "\"finished\"");
   CHECK(json_value(manifest, "genesis_ok") == "true");
@@ -186,6 +200,25 @@ TEST_CASE("a small oedometer compresses monotonically, unloads stiffer, and meet
   REQUIRE(rows.size() > 5);
   CHECK(rows.front()[2] == -1.0);
   CHECK(rows.back()[2] == 3.0);
+}
+
+TEST_CASE("measured compression curves are read strictly", "[oedometer][input]") {
+  TempDir dir("oedometer_measured");
+  const std::string good = dir.file("lab.tsv");
+  write_text(good, "# sigma_a eps_a\n12.5e3 0.0005\n800e3 0.012\n");
+  const MeasuredCompression c = read_measured_compression(good);
+  CHECK(c.name == "lab");
+  CHECK(c.sigma_a.size() == 2);
+  CHECK(c.void_ratio.empty());
+  const std::string percent = dir.file("percent.tsv");
+  write_text(percent, "12.5e3 0.05\n800e3 1.2\n");
+  CHECK(contains(input_error([&] { read_measured_compression(percent); }), "percent.tsv:2"));
+  const std::string zero = dir.file("zero.tsv");
+  write_text(zero, "0 0.01\n");
+  CHECK(contains(input_error([&] { read_measured_compression(zero); }), "> 0 Pa"));
+  const std::string mixed = dir.file("mixed.tsv");
+  write_text(mixed, "1e4 0.01 0.7\n2e4 0.02\n");
+  CHECK(contains(input_error([&] { read_measured_compression(mixed); }), "mixed.tsv:2"));
 }
 
 TEST_CASE("bad oedometer configurations exit with code 2 naming the key", "[oedometer]") {
