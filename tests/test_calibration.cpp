@@ -214,11 +214,13 @@ TEST_CASE("calibration: synthetic triaxial curves give back the friction and mod
                              "genesis_contact = \"sand\"\ncache_dir = \"specimens\"\n");
   const std::string err = dir.file("err.txt");
   REQUIRE(run_grainlab("run " + quoted(dir.file("tx.toml")) +
-                           " --set contact.ball_ball.friction=0.5 --set contact.ball_ball.emod=1e9 --quiet --threads 2 --out " +
+                           " --set contact.ball_ball.friction=0.5 --set contact.ball_ball.emod=1e9"
+                           " --set triaxial.record_strain_increment=0.0005 --quiet --threads 2 --out " +
                            quoted(dir.file("truth")),
                        err) == 0);
   write_measured_from_run(dir.file("truth"), dir.file("measured.tsv"));
   write_text(dir.file("plan.toml"), "[calibration]\nconfig = \"tx.toml\"\njobs = 2\nmax_runs = 14\nmin_radius = 0.02\nout = \"cal\"\n"
+                                    "set = [\"triaxial.record_strain_increment=0.0005\"]\n"
                                     "[calibration.parameters.emod]\nkey = \"contact.ball_ball.emod\"\nmin = 2e8\nmax = 2e9\nscale = \"log\"\n"
                                     "[calibration.parameters.mu]\nkey = \"contact.ball_ball.friction\"\nmin = 0.2\nmax = 0.6\n"
                                     "[[calibration.curves]]\nfile = \"measured.tsv\"\nname = \"p200\"\n");
