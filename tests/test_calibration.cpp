@@ -192,7 +192,7 @@ TEST_CASE("batch: a sweep with specimen_cache builds the specimen once and the o
   REQUIRE(run_grainlab("sweep " + quoted(dir.file("plan.toml")) + " --quiet", err) == 0);
   const std::string out = dir.file("sweep");
   std::size_t cached = 0;
-  for (const auto& e : fs::directory_iterator(out + "/specimens")) cached += e.path().extension() == ".bin";
+  for (const auto& e : fs::directory_iterator(out + "/specimens")) cached += e.path().extension() == ".h5";
   CHECK(cached == 1);
   const std::string m0 = read_text(out + "/runs/tx_0/manifest.json"), m1 = read_text(out + "/runs/tx_1/manifest.json");
   CHECK(contains(json_value(m0, "specimen_source"), "built by this run"));
