@@ -79,6 +79,7 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
   mean_radius /= static_cast<double>(packing.radii.size());
   SimulationSettings settings = read_simulation_settings(cfg, mean_radius);
   cfg.reject_unknown_keys();
+  if (opt.check_only) return 0;
 
   if (report_if_finished(opt.out_dir)) return 0;
   // An unfinished run directory with a checkpoint resumes from it (validated before anything is written).
@@ -115,6 +116,13 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
   write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
 
   const auto t_start = Clock::now();
+  ProgressReporter reporter("box", opt.progress, progress_interval);
+  reporter.set_status_file(opt.out_dir + "/status.json");
+  JobStatus status;
+  status.stage = "box";
+  if (resumed) status.step = resumed->simulation.step_count();
+  status.progress = static_cast<double>(status.step) / static_cast<double>(steps);
+  reporter.report(status);
   std::uint64_t last_checkpoint_step = 0;
   bool have_checkpoint = static_cast<bool>(resumed);
   const bool resuming = static_cast<bool>(resumed);
@@ -174,7 +182,6 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
       return d;
     };
 
-    auto last_progress = Clock::now();
     auto last_checkpoint_time = Clock::now();
     const std::uint64_t first_step = sim.step_count();
     const std::uint64_t timed_from = std::max(warmup, first_step);  // a resumed run times what it runs
@@ -203,20 +210,27 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
               .set("wall_seconds", seconds_since(t_start))
               .set("interrupted_utc", utc_timestamp());
           write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
+          status.state = "checkpointed";
+          status.step = sim.step_count();
+          status.progress = static_cast<double>(sim.step_count()) / static_cast<double>(steps);
+          reporter.report(status);
           std::fprintf(stderr, "[box] interrupted at step %llu: checkpoint %s written; rerun the same command to resume "
                                "(exit code %d)\n",
                        static_cast<unsigned long long>(sim.step_count()), checkpoint_path.c_str(), kExitInterrupted);
           return kExitInterrupted;
         }
       }
-      if (opt.progress && seconds_since(last_progress) >= progress_interval) {
-        last_progress = Clock::now();
+      if (reporter.due()) {
         const double elapsed = seconds_since(t_start);
         const double rate = static_cast<double>(s + 1 - first_step) / elapsed;
-        std::fprintf(stderr, "[box] step %llu/%llu (%.1f %%)  %.0f steps/s  %.2e particle-steps/s  time left %.0f s\n",
-                     static_cast<unsigned long long>(s + 1), static_cast<unsigned long long>(steps),
-                     100.0 * static_cast<double>(s + 1) / static_cast<double>(steps), rate,
-                     rate * n_particles, static_cast<double>(steps - s - 1) / rate);
+        status.step = sim.step_count();
+        status.progress = static_cast<double>(s + 1) / static_cast<double>(steps);
+        reporter.report(status);
+        char buf[200];
+        std::snprintf(buf, sizeof buf, "step %llu/%llu (%.1f %%)  %.0f steps/s  %.2e particle-steps/s  time left %.0f s",
+                      static_cast<unsigned long long>(s + 1), static_cast<unsigned long long>(steps),
+                      100.0 * status.progress, rate, rate * n_particles, static_cast<double>(steps - s - 1) / rate);
+        reporter.print(buf);
       }
     }
     timed_seconds = seconds_since(t_timed);
@@ -240,6 +254,10 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
         .set("state_hash", hex64(sim.state_hash()))
         .set("finished_utc", utc_timestamp());
     write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
+    status.state = "finished";
+    status.step = sim.step_count();
+    status.progress = 1.0;
+    reporter.report(status);
     std::fprintf(stderr, "[box] finished: %llu steps, %.3g particle-steps/s, Z = %.3f, run directory %s\n",
                  static_cast<unsigned long long>(sim.step_count()),
                  n_particles * timed_steps / timed_seconds, d.coordination,
@@ -252,6 +270,9 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
                    static_cast<unsigned long long>(last_checkpoint_step), checkpoint_path.c_str());
     }
     write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
+    status.state = "failed";
+    status.last_error = e.what();
+    reporter.report(status);
     throw;
   }
   return 0;

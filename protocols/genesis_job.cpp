@@ -1,8 +1,10 @@
+#include <cmath>
 #include <cstdio>
 
 #include "protocols/job.hpp"
 #include "protocols/job_common.hpp"
 #include "protocols/specimen.hpp"
+#include "runtime/checkpoint.hpp"
 #include "runtime/diagnostics.hpp"
 
 namespace grainlab {
@@ -10,7 +12,16 @@ namespace grainlab {
 /// Reports a genesis build's progress (stage, criterion, R_avg) on the job's reporter.
 GenesisProgress genesis_progress_reporter(ProgressReporter& reporter, JobClock::time_point t0) {
   return [&reporter, t0](const std::string& stage, std::uint64_t steps, double err, double ratio) {
+    // A build keeps no checkpoint: a stop request ends it here (the job then exits with code 75).
+    if (stop_requested())
+      throw StopRequested("stop signal (SIGTERM/SIGINT) during genesis stage " + stage + " at step " +
+                          std::to_string(steps) + "; no checkpoint of a build in progress, a rerun restarts it");
     if (!reporter.due()) return;
+    JobStatus st;
+    st.stage = "genesis " + stage;
+    st.progress = NAN;  // a build's length is not known in advance
+    st.step = steps;
+    reporter.report(st);
     char buf[160];
     std::snprintf(buf, sizeof buf, "genesis %s: step %llu  criterion %.3g  R_avg %.2e  %s elapsed", stage.c_str(),
                   static_cast<unsigned long long>(steps), err, ratio, format_duration(seconds_since(t0)).c_str());
@@ -48,6 +59,7 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
   // ---- read and validate everything first
   const CubeGenesisInputs in = read_cube_genesis_inputs(cfg, 300e3);
   cfg.reject_unknown_keys();
+  if (opt.check_only) return 0;
   if (report_if_finished(opt.out_dir)) return 0;
 
   write_resolved_config(cfg, opt.out_dir);
@@ -60,7 +72,30 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
   write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
   const auto t0 = JobClock::now();
   ProgressReporter reporter("genesis", opt.progress);
-  const SpecimenBuild b = build_specimen(in, genesis_progress_reporter(reporter, t0));
+  reporter.set_status_file(opt.out_dir + "/status.json");
+  JobStatus status;
+  status.stage = "genesis";
+  reporter.report(status);
+  SpecimenBuild b;
+  try {
+    b = build_specimen(in, genesis_progress_reporter(reporter, t0));
+  } catch (const StopRequested& e) {
+    manifest.set("status", "interrupted").set("exit_reason", e.what()).set("wall_seconds", seconds_since(t0))
+        .set("interrupted_utc", utc_timestamp());
+    write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
+    status.state = "interrupted";
+    status.last_error = e.what();
+    reporter.report(status);
+    std::fprintf(stderr, "[genesis] interrupted: %s (exit code %d)\n", e.what(), kExitInterrupted);
+    return kExitInterrupted;
+  } catch (const std::exception& e) {
+    manifest.set("status", "failed").set("exit_reason", e.what()).set("wall_seconds", seconds_since(t0));
+    write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
+    status.state = "failed";
+    status.last_error = e.what();
+    reporter.report(status);
+    throw;
+  }
   for (const auto& [mu, e] : b.tried)
     std::fprintf(stderr, "[genesis] target e = %.3f: mu_pack %.4f gives e = %.4f\n", in.target.target, mu, e);
   const std::string fingerprint = specimen_fingerprint(in);
@@ -74,6 +109,10 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
       .set("contacts_per_particle", d.contacts_per_particle).set("ratio_average", d.ratio_average)
       .set("wall_seconds", seconds_since(t0)).set("finished_utc", utc_timestamp());
   write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
+  status.state = b.ok() ? "finished" : "failed";
+  status.progress = 1.0;
+  status.last_error = b.ok() ? "" : b.failure();
+  reporter.report(status);
   std::fprintf(stderr, "[genesis] %s: e = %.4f, p = %.4g Pa, %zu grains, Z = %.2f, %s\n", b.ok() ? "finished" : "FAILED",
                b.specimen.void_ratio, b.specimen.mean_stress, in.spec.diameters.size(), d.coordination,
                opt.out_dir.c_str());

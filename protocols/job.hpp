@@ -12,6 +12,7 @@ struct JobOptions {
   std::string out_dir;       ///< run directory
   std::size_t threads = 0;   ///< worker threads in use
   bool progress = true;      ///< print progress lines on stderr
+  bool check_only = false;   ///< read and validate every input, then return 0 without touching the run directory
 };
 
 /// The dense-box job: a packing in a box of six planar walls with prescribed inward speed
@@ -25,5 +26,8 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& options);
 /// Triaxial test in a cubical cell (protocols/triaxial.hpp): specimen genesis (or a specimen file), shearing
 /// to the target axial strain with lateral servos, summary and outputs. Returns the exit code.
 int run_triaxial_job(ConfigReader& cfg, const JobOptions& options);
+
+/// Run the job that `job.kind` names ("box" default, "genesis", "triaxial"). Returns the process exit code.
+int run_job(ConfigReader& cfg, const JobOptions& options);
 
 }  // namespace grainlab

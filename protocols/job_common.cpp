@@ -6,11 +6,20 @@
 #include <fstream>
 #include <sstream>
 
+#include <unistd.h>
+
 #include "grainlab/build_info.hpp"
 
 namespace grainlab {
 
 namespace fs = std::filesystem;
+
+int run_job(ConfigReader& cfg, const JobOptions& opt) {
+  const std::string kind = cfg.string("job.kind", "box", {"box", "genesis", "triaxial"});
+  if (kind == "genesis") return run_genesis_job(cfg, opt);
+  if (kind == "triaxial") return run_triaxial_job(cfg, opt);
+  return run_box_job(cfg, opt);
+}
 
 std::string hex64(std::uint64_t v) {
   char buf[24];
@@ -80,13 +89,36 @@ std::string format_duration(double seconds) {
 }
 
 bool ProgressReporter::due() {
-  if (!enabled_ || seconds_since(last_) < interval_) return false;
+  if (seconds_since(last_) < interval_) return false;
   last_ = JobClock::now();
   return true;
 }
 
 void ProgressReporter::print(const std::string& text) const {
   if (enabled_) std::fprintf(stderr, "[%s] %s\n", job_.c_str(), text.c_str());
+}
+
+std::string status_json(const std::string& job, const JobStatus& st, double wall_seconds) {
+  JsonObject j;
+  j.set("job", job)
+      .set("state", st.state)
+      .set("stage", st.stage)
+      .set("progress", st.progress)
+      .set("step", static_cast<std::int64_t>(st.step))
+      .set("wall_seconds", wall_seconds)
+      .set("pid", static_cast<std::int64_t>(::getpid()))
+      .set("updated_utc", utc_timestamp())
+      .set("last_error", st.last_error);
+  return j.str();
+}
+
+void ProgressReporter::report(const JobStatus& status) const {
+  if (status_path_.empty()) return;
+  try {
+    write_file_atomically(status_path_, status_json(job_, status, wall_seconds()));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "[%s] warning: cannot write %s: %s\n", job_.c_str(), status_path_.c_str(), e.what());
+  }
 }
 
 }  // namespace grainlab

@@ -1,5 +1,6 @@
 #include "protocols/specimen.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -57,7 +58,27 @@ CubeGenesisInputs read_cube_genesis_inputs(ConfigReader& cfg, double default_con
   spec.ball_wall = cfg.has("contact.ball_wall") ? read_material_pair(cfg, "contact.ball_wall", "linear") : wall_default;
   const double edge = in.final_edge;
   const double solid = solid_volume_at_void_ratio(edge * edge * edge, in.expected_void_ratio);
-  spec.diameters = sample_diameters(sand.gsd, solid, in.scale, in.truncate_low, in.truncate_high, spec.seed);
+  const auto g = [](double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return std::string(buf);
+  };
+  try {
+    spec.diameters = sample_diameters(sand.gsd, solid, in.scale, in.truncate_low, in.truncate_high, spec.seed);
+  } catch (const InputError& e) {
+    throw InputError(cfg.source() + ": keys 'genesis.final_edge' (" + g(edge) + " m), 'genesis.scale', " +
+                     "'genesis.expected_void_ratio' with the grain sizes of " + in.sand_file + ": " + e.what());
+  }
+  // The grains must fit the vessel (docs/physics-choices.md, "Specimen size checks").
+  const double d_max = spec.diameters.empty() ? 0.0 : *std::max_element(spec.diameters.begin(), spec.diameters.end());
+  if (edge < kMinEdgeOverLargestGrain * d_max)
+    throw InputError(cfg.source() + ": key 'genesis.final_edge': " + g(edge) + " m is smaller than the largest grain (" +
+                     g(d_max) + " m): the grains do not fit the vessel; allowed final_edge >= " +
+                     g(kMinEdgeOverLargestGrain * d_max) + " m");
+  if (spec.diameters.size() < kMinGenesisGrains)
+    throw InputError(cfg.source() + ": key 'genesis.final_edge': " + g(edge) + " m holds " +
+                     std::to_string(spec.diameters.size()) + " grains of " + in.sand_file + "; at least " +
+                     std::to_string(kMinGenesisGrains) + " are needed (a larger cube or a smaller genesis.scale)");
   return in;
 }
 

@@ -28,7 +28,13 @@ struct CubeGenesisInputs {
   double scale = 1.0, truncate_low = 0.0, truncate_high = 1.0;
 };
 
-/// Read and validate the genesis inputs; `default_confining_stress` is p0 unless genesis.confining_stress is set
+/// Consistency limits of a cube specimen: at least this many grains, and a final edge of at least this many
+/// largest-grain diameters (a smaller cube cannot hold its largest grain between two walls).
+constexpr std::size_t kMinGenesisGrains = 10;
+constexpr double kMinEdgeOverLargestGrain = 1.0;
+
+/// Read and validate the genesis inputs (InputError naming the file and key: ranges, ordering of paired keys,
+/// grains that do not fit the vessel); `default_confining_stress` is p0 unless genesis.confining_stress is set
 /// (a triaxial test prepares at its σ3).
 CubeGenesisInputs read_cube_genesis_inputs(ConfigReader& cfg, double default_confining_stress);
 

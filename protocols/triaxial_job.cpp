@@ -2,6 +2,7 @@
 /// or built by genesis) → shearing to the target axial strain → summary, series, outputs. Resumable: the
 /// specimen is kept in the run directory as soon as it exists, shearing writes checkpoints, and SIGTERM/SIGINT
 /// end the run with a checkpoint and exit code 75.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -37,6 +38,7 @@ struct TriaxialJobInputs {
   HealthSettings health;
   double progress_interval = 5.0, checkpoint_seconds = 600.0;
   std::uint64_t stop_after_steps = 0;
+  std::uint64_t checkpoint_interval = 0;  ///< shear steps between periodic checkpoints (0: off)
 };
 
 TriaxialJobInputs read_inputs(ConfigReader& cfg) {
@@ -75,6 +77,7 @@ TriaxialJobInputs read_inputs(ConfigReader& cfg) {
   in.progress_interval = cfg.number("output.progress_interval", 5.0, Range::positive(), "s");
   in.checkpoint_seconds = cfg.number("output.checkpoint_seconds", 600.0, Range::non_negative(), "s (0: off)");
   in.stop_after_steps = static_cast<std::uint64_t>(cfg.integer("output.stop_after_steps", 0, 0, 1000000000000));
+  in.checkpoint_interval = static_cast<std::uint64_t>(cfg.integer("output.checkpoint_interval", 0, 0, 1000000000000));
   if (!in.specimen_file.empty() && !fs::is_regular_file(in.specimen_file))
     throw InputError(cfg.source() + ": key 'specimen.file': no such file '" + in.specimen_file + "'");
   return in;
@@ -153,6 +156,7 @@ void publish_to_cache(const std::string& specimen_path, const std::string& cache
 int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
   TriaxialJobInputs in = read_inputs(cfg);
   cfg.reject_unknown_keys();
+  if (opt.check_only) return 0;
   if (report_if_finished(opt.out_dir)) return 0;
 
   const std::string specimen_fp = specimen_fingerprint(in.genesis);
@@ -181,6 +185,10 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
 
   const auto t0 = JobClock::now();
   ProgressReporter reporter("triaxial", opt.progress, in.progress_interval);
+  reporter.set_status_file(opt.out_dir + "/status.json");
+  JobStatus status;
+  status.stage = "specimen";
+  reporter.report(status);
   double preparation_seconds = 0.0;
   try {
     // ---- the specimen
@@ -291,7 +299,9 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
       health.after_step(sim);
       if (test->record_due()) write_record(test->record());
       const bool stop = stop_requested() || (in.stop_after_steps > 0 && sim.step_count() == in.stop_after_steps);
-      if (stop || (in.checkpoint_seconds > 0.0 && seconds_since(last_checkpoint) >= in.checkpoint_seconds)) {
+      const bool periodic = (in.checkpoint_seconds > 0.0 && seconds_since(last_checkpoint) >= in.checkpoint_seconds) ||
+                            (in.checkpoint_interval > 0 && sim.step_count() % in.checkpoint_interval == 0);
+      if (stop || periodic) {
         save_checkpoint();
         last_checkpoint = JobClock::now();
       }
@@ -299,12 +309,21 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
         manifest.set("status", "interrupted").set("exit_reason", "stop requested; checkpoint written")
             .set("checkpoint_step", static_cast<std::int64_t>(sim.step_count())).set("wall_seconds", seconds_since(t0));
         write_manifest();
+        status.state = "checkpointed";
+        status.step = sim.step_count();
+        status.stage = "shear";
+        status.progress = std::min(1.0, std::max(0.0, test->axial_strain() / spec.max_axial_strain));
+        reporter.report(status);
         reporter.print("interrupted at step " + std::to_string(sim.step_count()) + ": checkpoint " + checkpoint_path +
                        " written; rerun the same command to resume");
         return kExitInterrupted;
       }
       if (reporter.due()) {
         const double eps = test->axial_strain(), elapsed = seconds_since(t_shear);
+        status.stage = "shear";
+        status.step = sim.step_count();
+        status.progress = std::min(1.0, std::max(0.0, eps / spec.max_axial_strain));
+        reporter.report(status);
         const double rate = static_cast<double>(sim.step_count() - first_step) / elapsed;
         const double strain_rate_wall = eps > records.front().eps_a ? (eps - records.front().eps_a) / elapsed : 0.0;
         const double left = strain_rate_wall > 0.0 ? (spec.max_axial_strain - eps) / strain_rate_wall : NAN;
@@ -346,6 +365,11 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
       manifest.set("misfit_q_" + measured[k].name, out.misfits[k].q_nrmse)
           .set("misfit_eps_v_" + measured[k].name, out.misfits[k].eps_v_nrmse);
     write_manifest();
+    status.state = "finished";
+    status.stage = "shear";
+    status.progress = 1.0;
+    status.step = sim.step_count();
+    reporter.report(status);
     std::error_code ec;
     fs::remove(checkpoint_path, ec);  // the finished run does not need it
     std::fprintf(stderr, "[triaxial] finished: e0 %.3f  peak q %.1f kPa at eps_a %.1f %%  phi_peak %.1f deg  "
@@ -353,9 +377,20 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
                  sum.e0, sum.peak_q / 1e3, 100.0 * sum.peak_axial_strain, sum.phi_peak_deg, sum.phi_cs_deg,
                  sum.dilatancy_angle_deg, sum.mean_inertial_number, format_duration(preparation_seconds).c_str(),
                  format_duration(shear_seconds).c_str(), opt.out_dir.c_str());
+  } catch (const StopRequested& e) {  // during the specimen build: nothing to checkpoint, a rerun rebuilds
+    manifest.set("status", "interrupted").set("exit_reason", e.what()).set("wall_seconds", seconds_since(t0));
+    write_manifest();
+    status.state = "interrupted";
+    status.last_error = e.what();
+    reporter.report(status);
+    reporter.print(std::string("interrupted: ") + e.what());
+    return kExitInterrupted;
   } catch (const std::exception& e) {
     manifest.set("status", "failed").set("exit_reason", e.what()).set("wall_seconds", seconds_since(t0));
     write_manifest();
+    status.state = "failed";
+    status.last_error = e.what();
+    reporter.report(status);
     throw;
   }
   return 0;

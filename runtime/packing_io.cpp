@@ -1,5 +1,6 @@
 #include "runtime/packing_io.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -33,8 +34,10 @@ Packing read_packing_text(const std::string& path) {
     if (n <= 0 || n > 100000000) fail(1, "sphere count N = " + std::to_string(n) + " is out of range [1, 1e8]");
     if (!(p.box_edge > 0.0) || !std::isfinite(p.box_edge)) fail(1, "cube edge L must be a positive length in m");
   }
-  p.centres.reserve(static_cast<std::size_t>(n));
-  p.radii.reserve(static_cast<std::size_t>(n));
+  // Reserve no more than a modest block up front: N comes from the file and may be wrong.
+  const auto reserve = static_cast<std::size_t>(std::min<long long>(n, 1 << 20));
+  p.centres.reserve(reserve);
+  p.radii.reserve(reserve);
   std::size_t lineno = 1;
   while (std::getline(in, line)) {
     ++lineno;
@@ -44,6 +47,9 @@ Packing read_packing_text(const std::string& path) {
     std::string extra;
     if (!(s >> x >> y >> z >> r) || (s >> extra)) fail(lineno, "expected 4 numbers 'x y z r' in m, got '" + line + "'");
     if (!(r > 0.0) || !std::isfinite(r)) fail(lineno, "radius must be > 0 m");
+    if (2.0 * r > p.box_edge)
+      fail(lineno, "sphere of radius " + std::to_string(r) + " m does not fit the cube of edge L = " +
+                       std::to_string(p.box_edge) + " m (allowed r <= L/2)");
     for (double c : {x, y, z})
       if (!std::isfinite(c) || c < 0.0 || c > p.box_edge)
         fail(lineno, "centre outside the cube [0, L] with L = " + std::to_string(p.box_edge) + " m");

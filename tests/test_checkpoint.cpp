@@ -475,17 +475,7 @@ TEST_CASE("health: a kinetic-energy blow-up is caught when the other checks are 
 
 namespace {
 
-std::string config(std::uint64_t steps) {
-  return "[job]\nkind = \"box\"\nsteps = " + std::to_string(steps) + "\nwarmup_steps = 10\n"
-         "[packing]\nfile = \"packing.txt\"\ndensity = 2650.0\n"
-         "[box]\nwall_speed = 0.05\n"
-         "[timestep]\nmode = \"fixed\"\nvalue = 1.0e-7\n"
-         "[damping]\nlocal = 0.0\n"
-         "[neighbor]\nskin = 2.0e-6\nreorder_interval = 2\n"
-         "[contact.ball_ball]\nmodel = \"rrlinear\"\nkn = 1.0e5\nks = 2.0e4\nfriction = 0.42\nrolling_friction = 0.36\n"
-         "[contact.ball_wall]\nmodel = \"linear\"\nkn = 1.0e5\nks = 2.0e4\nfriction = 0.2\n"
-         "[output]\nseries_interval = 10\n";
-}
+std::string config(std::uint64_t steps) { return small_box_config(steps); }
 
 std::size_t series_rows(const std::string& series) {
   std::size_t rows = 0;

@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -98,6 +99,21 @@ inline void write_small_packing(const std::string& path) {
         s << (i + 0.5) * a + 0.01 * r0 * u(rng) << " " << (j + 0.5) * a + 0.01 * r0 * u(rng) << " "
           << (k + 0.5) * a + 0.01 * r0 * u(rng) << " " << r0 * (1.0 + 0.02 * u(rng)) << "\n";
   write_text(path, s.str());
+}
+
+/// A box-job config over `packing.txt` (next to the config; write it with write_small_packing): frictional
+/// balls, walls moving in at 0.05 m/s, fixed Δt = 1e-7 s, a series row every 10 steps; `extra` is appended.
+inline std::string small_box_config(std::uint64_t steps, const std::string& extra = "") {
+  return "[job]\nkind = \"box\"\nsteps = " + std::to_string(steps) + "\nwarmup_steps = 10\n"
+         "[packing]\nfile = \"packing.txt\"\ndensity = 2650.0\n"
+         "[box]\nwall_speed = 0.05\n"
+         "[timestep]\nmode = \"fixed\"\nvalue = 1.0e-7\n"
+         "[damping]\nlocal = 0.0\n"
+         "[neighbor]\nskin = 2.0e-6\nreorder_interval = 2\n"
+         "[contact.ball_ball]\nmodel = \"rrlinear\"\nkn = 1.0e5\nks = 2.0e4\nfriction = 0.42\nrolling_friction = 0.36\n"
+         "[contact.ball_wall]\nmodel = \"linear\"\nkn = 1.0e5\nks = 2.0e4\nfriction = 0.2\n"
+         "[output]\nseries_interval = 10\n" +
+         extra;
 }
 
 /// Value text of `"key": value` in a flat JSON object ("" when absent).

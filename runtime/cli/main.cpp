@@ -22,11 +22,12 @@
 namespace {
 
 constexpr const char* kUsage =
-    "usage: grainlab run [CONFIG.toml] [--set key=value]... [--out DIR] [--threads N] [--quiet]\n"
+    "usage: grainlab run [CONFIG.toml] [--set key=value]... [--out DIR] [--threads N] [--quiet] [--check]\n"
     "       grainlab --version\n"
     "Without CONFIG, runs the built-in default job: the paper's dense triaxial test at 300 kPa\n"
     "(assets/triaxial/dense_300kPa.toml, ~10,000 grains).\n"
     "A run directory with checkpoint.bin and an unfinished run resumes from the checkpoint.\n"
+    "--check: read and validate every input (config, packing, sand, measured curves), exit 0 or 2; runs nothing.\n"
     "SIGTERM/SIGINT: write DIR/checkpoint.bin, mark the manifest \"interrupted\" and exit with code 75.\n"
     "Exit codes: 0 done, 1 internal error, 2 bad input, 3 simulation error (numerical fault),\n"
     "            4 protocol criterion not reached (stage did not converge),\n"
@@ -60,7 +61,7 @@ int main(int argc, char** argv) {
     std::string config_path, out_dir;
     std::vector<std::string> overrides;
     long threads = 0;
-    bool quiet = false;
+    bool quiet = false, check_only = false;
     for (std::size_t k = 1; k < args.size(); ++k) {
       const std::string& a = args[k];
       auto value = [&]() -> const std::string& {
@@ -76,6 +77,7 @@ int main(int argc, char** argv) {
         if (*end != '\0' || threads < 1 || threads > 4096)
           throw InputError("--threads '" + v + "': expected an integer in [1, 4096]");
       } else if (a == "--quiet") quiet = true;
+      else if (a == "--check") check_only = true;
       else if (!a.empty() && a[0] == '-') throw InputError("unknown option '" + a + "'\n" + kUsage);
       else if (config_path.empty()) config_path = a;
       else throw InputError("more than one config file given ('" + config_path + "', '" + a + "')");
@@ -83,17 +85,16 @@ int main(int argc, char** argv) {
     if (config_path.empty()) config_path = default_config();
     ConfigReader cfg = ConfigReader::from_file(config_path);
     for (const auto& o : overrides) cfg.apply_override(o);
-    const std::string kind = cfg.string("job.kind", "box", {"box", "genesis", "triaxial"});
     if (out_dir.empty()) out_dir = "runs/" + std::filesystem::path(config_path).stem().string();
     std::unique_ptr<ThreadLimit> limit;
     if (threads > 0) limit = std::make_unique<ThreadLimit>(static_cast<std::size_t>(threads));
-    JobOptions opt{out_dir, available_threads(), !quiet};
-    // The box job polls a stop flag each step: SIGTERM/SIGINT then end it with a checkpoint (exit code 75).
-    // Jobs that do not poll it keep the default action (terminate).
-    if (kind == "box" || kind == "triaxial") install_stop_signal_handlers();
-    if (kind == "genesis") return run_genesis_job(cfg, opt);
-    if (kind == "triaxial") return run_triaxial_job(cfg, opt);
-    return run_box_job(cfg, opt);
+    JobOptions opt{out_dir, available_threads(), !quiet, check_only};
+    // Every job polls a stop flag: SIGTERM/SIGINT end box and triaxial runs with a checkpoint, a genesis build
+    // (and a triaxial run's specimen build) without one; all exit with code 75.
+    install_stop_signal_handlers();
+    const int rc = run_job(cfg, opt);
+    if (check_only && rc == 0) std::fprintf(stderr, "grainlab: %s: every input is valid\n", config_path.c_str());
+    return rc;
   } catch (const InputError& e) {
     std::fprintf(stderr, "grainlab: input error: %s\n", e.what());
     return 2;

@@ -1,0 +1,324 @@
+// Crash safety (issue 9): runs killed with SIGKILL at pseudo-random moments always leave a readable run
+// directory (manifest.json and status.json parse, series.tsv holds only complete rows, the checkpoint reads)
+// and resume to bitwise the state of a run never stopped; status.json follows the run; a genesis build
+// stops cleanly on SIGTERM (exit code 75) and a rerun rebuilds.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cctype>
+#include <cstring>
+#include <chrono>
+#include <filesystem>
+#include <random>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include "runtime/checkpoint.hpp"
+#include "runtime/config.hpp"
+#include "tests/test_files.hpp"
+
+using namespace grainlab;
+using namespace grainlab::testing;
+namespace fs = std::filesystem;
+
+namespace {
+
+/// Strict JSON syntax check (RFC 8259 values; no trailing commas, nothing after the value).
+class JsonSyntax {
+ public:
+  explicit JsonSyntax(const std::string& s) : s_(s) {}
+  bool valid() {
+    ws();
+    if (!value(0)) return false;
+    ws();
+    return at_ == s_.size();
+  }
+
+ private:
+  bool value(int depth) {
+    if (depth > 64 || at_ >= s_.size()) return false;
+    const char c = s_[at_];
+    if (c == '{') return object(depth);
+    if (c == '[') return array(depth);
+    if (c == '"') return string();
+    if (c == '-' || std::isdigit(static_cast<unsigned char>(c))) return number();
+    for (const char* lit : {"true", "false", "null"})
+      if (s_.compare(at_, std::strlen(lit), lit) == 0) return at_ += std::strlen(lit), true;
+    return false;
+  }
+  bool object(int depth) {
+    ++at_;
+    ws();
+    if (peek('}')) return ++at_, true;
+    while (true) {
+      ws();
+      if (!string()) return false;
+      ws();
+      if (!peek(':')) return false;
+      ++at_;
+      ws();
+      if (!value(depth + 1)) return false;
+      ws();
+      if (peek('}')) return ++at_, true;
+      if (!peek(',')) return false;
+      ++at_;
+    }
+  }
+  bool array(int depth) {
+    ++at_;
+    ws();
+    if (peek(']')) return ++at_, true;
+    while (true) {
+      ws();
+      if (!value(depth + 1)) return false;
+      ws();
+      if (peek(']')) return ++at_, true;
+      if (!peek(',')) return false;
+      ++at_;
+    }
+  }
+  bool string() {
+    if (!peek('"')) return false;
+    for (++at_; at_ < s_.size(); ++at_) {
+      const auto c = static_cast<unsigned char>(s_[at_]);
+      if (c == '"') return ++at_, true;
+      if (c < 0x20) return false;
+      if (c == '\\') {
+        if (++at_ >= s_.size()) return false;
+        const char e = s_[at_];
+        if (e == 'u') {
+          for (int k = 0; k < 4; ++k)
+            if (++at_ >= s_.size() || !std::isxdigit(static_cast<unsigned char>(s_[at_]))) return false;
+        } else if (std::string("\"\\/bfnrt").find(e) == std::string::npos) {
+          return false;
+        }
+      }
+    }
+    return false;
+  }
+  bool number() {
+    const std::size_t begin = at_;
+    if (peek('-')) ++at_;
+    if (!digits()) return false;
+    if (s_[begin + (s_[begin] == '-')] == '0' && at_ - begin > 1u + (s_[begin] == '-')) return false;  // 01
+    if (peek('.')) {
+      ++at_;
+      if (!digits()) return false;
+    }
+    if (peek('e') || peek('E')) {
+      ++at_;
+      if (peek('+') || peek('-')) ++at_;
+      if (!digits()) return false;
+    }
+    return true;
+  }
+  bool digits() {
+    const std::size_t b = at_;
+    while (at_ < s_.size() && std::isdigit(static_cast<unsigned char>(s_[at_]))) ++at_;
+    return at_ > b;
+  }
+  bool peek(char c) const { return at_ < s_.size() && s_[at_] == c; }
+  void ws() {
+    while (at_ < s_.size() && std::string(" \t\r\n").find(s_[at_]) != std::string::npos) ++at_;
+  }
+  const std::string& s_;
+  std::size_t at_ = 0;
+};
+
+bool json_parses(const std::string& text) { return JsonSyntax(text).valid(); }
+
+/// series.tsv of a box run: the two header lines, then complete rows of `columns` numbers each, every line
+/// ending in '\n'. Returns the step column of the rows.
+std::vector<double> complete_series_steps(const std::string& path, std::size_t columns) {
+  const std::string text = read_text(path);
+  INFO(path << ":\n" << text.substr(text.size() > 2000 ? text.size() - 2000 : 0));
+  REQUIRE(!text.empty());
+  REQUIRE(text.back() == '\n');
+  std::istringstream in(text);
+  std::string line;
+  std::vector<double> steps;
+  for (int h = 0; h < 2; ++h) {
+    REQUIRE(std::getline(in, line));
+    REQUIRE(line.rfind("#", 0) == 0);
+  }
+  while (std::getline(in, line)) {
+    std::istringstream row(line);
+    std::vector<double> v;
+    for (std::string w; row >> w;) {
+      std::size_t used = 0;
+      v.push_back(std::stod(w, &used));
+      REQUIRE(used == w.size());
+    }
+    REQUIRE(v.size() == columns);
+    steps.push_back(v[0]);
+  }
+  return steps;
+}
+
+/// Start `grainlab args...` (stdout to /dev/null, stderr to `err`); returns its pid.
+pid_t spawn_grainlab(const std::vector<std::string>& args, const std::string& err) {
+  std::vector<std::string> argv_s{GRAINLAB_BINARY};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  const pid_t pid = ::fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    std::vector<char*> argv;
+    for (auto& a : argv_s) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    if (!std::freopen("/dev/null", "w", stdout) || !std::freopen(err.c_str(), "w", stderr)) std::_Exit(126);
+    ::execv(argv[0], argv.data());
+    std::_Exit(127);
+  }
+  return pid;
+}
+
+/// Wait for `pid`: its exit code, or −(signal number) if a signal ended it.
+int wait_for(pid_t pid) {
+  int status = 0;
+  REQUIRE(::waitpid(pid, &status, 0) == pid);
+  if (WIFSIGNALED(status)) return -WTERMSIG(status);
+  REQUIRE(WIFEXITED(status));
+  return WEXITSTATUS(status);
+}
+
+constexpr std::size_t kBoxSeriesColumns = 16;
+
+}  // namespace
+
+TEST_CASE("json_parses accepts JSON and refuses broken text", "[crash]") {
+  CHECK(json_parses("{\n  \"a\": 1,\n  \"b\": \"x\\\"y\",\n  \"c\": -1.5e-3,\n  \"d\": null, \"e\": [true, false]\n}\n"));
+  CHECK(json_parses("{}"));
+  for (const char* bad : {"", "{", "{\"a\": 1", "{\"a\": 1,}", "{\"a\" 1}", "{\"a\": 01}", "{\"a\": 1} x", "{\"a\": tru}",
+                          "{\"a\": \"x}", "{\"a\": 1.}"}) {
+    INFO(bad);
+    CHECK_FALSE(json_parses(bad));
+  }
+}
+
+TEST_CASE("crash: a box run killed with SIGKILL at pseudo-random moments stays readable and resumes bitwise",
+          "[crash]") {
+  TempDir dir("crash");
+  write_small_packing(dir.file("packing.txt"));
+  const std::uint64_t steps = 20000, interval = 300;
+  write_text(dir.file("cfg.toml"), small_box_config(steps, "progress_interval = 0.01\n"));
+  const std::string cfg = dir.file("cfg.toml"), err = dir.file("err.txt");
+  const std::string ref = dir.file("ref"), run = dir.file("run");
+  const auto t_ref = std::chrono::steady_clock::now();
+  REQUIRE(run_grainlab("run " + grainlab::testing::quoted(cfg) + " --quiet --threads 1 --out " + grainlab::testing::quoted(ref), err) == 0);
+  // Kill times are fractions of the uninterrupted run's wall time, so that the kills spread over the run on any
+  // machine (8 kills, or fewer if it finishes first).
+  const double ref_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_ref).count();
+  std::mt19937_64 rng(20240917);
+  std::uniform_real_distribution<double> delay_fraction(0.03, 0.2);
+  int kills = 0, with_checkpoint = 0;
+  std::uint64_t last_checkpoint = 0;
+  for (int attempt = 0; attempt < 12 && kills < 8; ++attempt) {
+    const std::string threads = attempt % 2 ? "2" : "1";
+    const pid_t pid = spawn_grainlab({"run", cfg, "--quiet", "--threads", threads, "--out", run, "--set",
+                                      "output.checkpoint_interval=" + std::to_string(interval)},
+                                     err);
+    const int wait = static_cast<int>(delay_fraction(rng) * ref_ms) + 5;
+    std::this_thread::sleep_for(std::chrono::milliseconds(wait));
+    ::kill(pid, SIGKILL);
+    const int rc = wait_for(pid);
+    INFO("attempt " << attempt << ", killed after " << wait << " ms, stderr: " << read_text(err));
+    if (rc == 0) break;  // it finished before the kill
+    REQUIRE(rc == -SIGKILL);
+    ++kills;
+    // Whatever the moment: every file present is whole.
+    if (fs::exists(run + "/manifest.json")) CHECK(json_parses(read_text(run + "/manifest.json")));
+    if (fs::exists(run + "/status.json")) CHECK(json_parses(read_text(run + "/status.json")));
+    if (fs::exists(run + "/config.resolved.toml")) CHECK_NOTHROW(ConfigReader::from_file(run + "/config.resolved.toml"));
+    std::vector<double> rows;
+    if (fs::exists(run + "/series.tsv")) rows = complete_series_steps(run + "/series.tsv", kBoxSeriesColumns);
+    if (fs::exists(run + "/checkpoint.bin")) {
+      const Checkpoint ck = read_checkpoint(run + "/checkpoint.bin");
+      const std::uint64_t at = ck.simulation.step_count();
+      CHECK(at % interval == 0);
+      CHECK(at >= last_checkpoint);  // never replaced by an older or a partial one
+      last_checkpoint = at;
+      ++with_checkpoint;
+      // The series holds every row up to the checkpoint (rows after it are dropped on resume).
+      std::size_t upto = 0;
+      for (double s : rows) upto += s <= static_cast<double>(at);
+      CHECK(upto == at / 10);
+    }
+  }
+  INFO("kills survived " << kills << ", with a checkpoint " << with_checkpoint << ", last checkpoint step "
+                         << last_checkpoint);
+  CHECK(kills >= 5);
+  CHECK(with_checkpoint >= 3);
+  REQUIRE(run_grainlab("run " + grainlab::testing::quoted(cfg) + " --quiet --threads 2 --out " + grainlab::testing::quoted(run), err) == 0);
+  const std::string a = read_text(ref + "/manifest.json"), b = read_text(run + "/manifest.json");
+  INFO("reference " << a << "\nkilled and resumed " << b);
+  CHECK(json_value(b, "status") == "\"finished\"");
+  CHECK(json_value(b, "state_hash") == json_value(a, "state_hash"));
+  CHECK(json_value(b, "steps") == json_value(a, "steps"));
+  CHECK(read_text(run + "/series.tsv") == read_text(ref + "/series.tsv"));
+  const std::string st = read_text(run + "/status.json");
+  CHECK(json_parses(st));
+  CHECK(json_value(st, "state") == "\"finished\"");
+}
+
+TEST_CASE("status.json: running, checkpointed and finished states of a box run", "[crash]") {
+  TempDir dir("status");
+  write_small_packing(dir.file("packing.txt"));
+  write_text(dir.file("cfg.toml"), small_box_config(400));
+  const std::string cfg = grainlab::testing::quoted(dir.file("cfg.toml")), err = dir.file("err.txt"), run = dir.file("run");
+  REQUIRE(run_grainlab("run " + cfg + " --quiet --threads 1 --out " + grainlab::testing::quoted(run) + " --set output.stop_after_steps=250",
+                       err) == 75);
+  std::string st = read_text(run + "/status.json");
+  INFO("status.json " << st);
+  CHECK(json_parses(st));
+  CHECK(json_value(st, "job") == "\"box\"");
+  CHECK(json_value(st, "state") == "\"checkpointed\"");
+  CHECK(json_value(st, "step") == "250");
+  CHECK(std::stod(json_value(st, "progress")) == Approx(250.0 / 400.0));
+  CHECK(json_value(st, "last_error") == "\"\"");
+  CHECK(std::stod(json_value(st, "wall_seconds")) >= 0.0);
+  REQUIRE(run_grainlab("run " + cfg + " --quiet --threads 1 --out " + grainlab::testing::quoted(run), err) == 0);
+  st = read_text(run + "/status.json");
+  CHECK(json_value(st, "state") == "\"finished\"");
+  CHECK(json_value(st, "step") == "400");
+  CHECK(std::stod(json_value(st, "progress")) == 1.0);
+  // A numerical fault: state failed, the error in last_error.
+  const std::string bad = dir.file("bad");
+  CHECK(run_grainlab("run " + cfg + " --quiet --threads 1 --out " + grainlab::testing::quoted(bad) + " --set health.timestep_margin=0.001",
+                     err) == 3);
+  st = read_text(bad + "/status.json");
+  CHECK(json_parses(st));
+  CHECK(json_value(st, "state") == "\"failed\"");
+  CHECK(contains(st, "exceeds the stability limit"));  // last_error (json_value stops at commas)
+}
+
+TEST_CASE("genesis job: SIGTERM stops the build with exit code 75 and a rerun rebuilds", "[crash][genesis]") {
+  TempDir dir("genesis_sigterm");
+  const std::string preset = std::string(GRAINLAB_SOURCE_DIR) + "/assets/genesis/table2_mu0.23.toml";
+  const std::string run = dir.file("run"), err = dir.file("err.txt");
+  const std::vector<std::string> args{"run", preset, "--threads", "1", "--out", run, "--set",
+                                      "genesis.final_edge=1.5e-3", "--set", "genesis.confining_stress=100e3"};
+  const pid_t pid = spawn_grainlab(args, err);
+  // Wait until the build runs (status.json is written when it starts), then ask it to stop.
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!fs::exists(run + "/status.json") && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20))
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  REQUIRE(::kill(pid, SIGTERM) == 0);
+  const int rc = wait_for(pid);
+  INFO("stderr: " << read_text(err));
+  REQUIRE(rc == 75);
+  const std::string m = read_text(run + "/manifest.json");
+  CHECK(json_parses(m));
+  CHECK(json_value(m, "status") == "\"interrupted\"");
+  CHECK(contains(m, "a rerun restarts it"));
+  CHECK(json_value(read_text(run + "/status.json"), "state") == "\"interrupted\"");
+  CHECK_FALSE(fs::exists(run + "/specimen.bin"));
+  // The rerun builds the specimen from the start and finishes.
+  const pid_t again = spawn_grainlab(args, err);
+  REQUIRE(wait_for(again) == 0);
+  CHECK(json_value(read_text(run + "/manifest.json"), "status") == "\"finished\"");
+  CHECK(json_value(read_text(run + "/status.json"), "state") == "\"finished\"");
+  CHECK(fs::is_regular_file(run + "/specimen.bin"));
+}
