@@ -3,14 +3,19 @@
 # drive the TBB loops with several threads ([determinism]: 1, 2 and 4 threads; [neighbor]: the parallel
 # cell sort). Usage: scripts/tsan.sh [extra Catch2 test spec]
 #
-# Start-up: TSan needs its fixed shadow-memory layout. With a kernel whose mmap randomisation uses more
-# than 28 bits (vm.mmap_rnd_bits = 32 on recent kernels), TSan binaries of GCC 12 / clang 14 segfault or
-# abort at start-up ("FATAL: ThreadSanitizer: unexpected memory mapping"), and `setarch -R` does not
-# help under every container runtime. Fix (root): sysctl -w vm.mmap_rnd_bits=28. This script checks it.
+# Start-up (measured on this VM, kernel 6.18): with vm.mmap_rnd_bits = 32 every TSan binary (GCC 12 and
+# clang 14) dies at start-up with "FATAL: ThreadSanitizer: unexpected memory mapping", with or without
+# `setarch -R`; with vm.mmap_rnd_bits = 28 they run. Fix (root, not persistent across reboots):
+#   sysctl -w vm.mmap_rnd_bits=28      (persist: echo vm.mmap_rnd_bits=28 > /etc/sysctl.d/90-tsan.conf)
+# This script refuses to run with more than 28 bits.
 #
-# oneTBB itself is not instrumented: TSan sees its scheduler's hand-offs only through the atomics and
-# futexes it intercepts, so a report whose stack is entirely inside libtbb is a false positive; a report
-# with a grainlab frame is a real race. TSAN_OPTIONS below stops at the first report.
+# Limitation (measured): Debian's oneTBB (libtbb.so) is not instrumented, so TSan does not see the
+# happens-before edges of TBB's task hand-off. A probe of runtime/parallel.hpp (parallel_for_blocks with
+# per-index writes, deterministic_reduce) gives ~99 reports without any race, some at the probe's own
+# per-index writes; suppressing TBB frames (race:oneapi/tbb/...) also hides a deliberate race, because
+# every worker stack passes through TBB. Reports from this script are therefore only leads; a clean result
+# needs a oneTBB built with -fsanitize=thread (not a Debian package). TSAN_OPTIONS below keeps going
+# (halt_on_error=0) and writes the reports to build/tsan/tsan.log.*.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bits=$(sysctl -n vm.mmap_rnd_bits 2>/dev/null || echo unknown)
@@ -20,6 +25,11 @@ if [[ "$bits" != unknown && "$bits" -gt 28 ]]; then
 fi
 cmake --preset tsan
 cmake --build --preset tsan --target grainlab_tests
-export TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=1:second_deadlock_stack=1}"
+export TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=0:exitcode=0:log_path=build/tsan/tsan.log}"
 spec="${1:-[determinism],[neighbor]}"
+rm -f build/tsan/tsan.log.*
 build/tsan/tests/grainlab_tests "$spec"
+shopt -s nullglob
+logs=(build/tsan/tsan.log.*)
+echo "tsan.sh: ${#logs[@]} report file(s); $(cat /dev/null "${logs[@]}" | grep -c 'WARNING: ThreadSanitizer') report(s);" \
+  "$(cat /dev/null "${logs[@]}" | grep -A3 'WARNING: ThreadSanitizer' | grep -c 'grainlab::') with a grainlab frame at the top"
