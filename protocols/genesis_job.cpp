@@ -107,6 +107,7 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
       .set("specimen_file", opt.out_dir + "/specimen.bin").set("specimen_fingerprint", fingerprint)
       .set("Z", d.coordination).set("Z_mechanical", d.mechanical_coordination)
       .set("contacts_per_particle", d.contacts_per_particle).set("ratio_average", d.ratio_average)
+      .set("state_hash", hex64(b.specimen.simulation->state_hash()))
       .set("wall_seconds", seconds_since(t0)).set("finished_utc", utc_timestamp());
   write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
   status.state = b.ok() ? "finished" : "failed";

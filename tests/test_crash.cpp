@@ -1,12 +1,15 @@
 // Crash safety (issue 9): runs killed with SIGKILL at pseudo-random moments always leave a readable run
 // directory (manifest.json and status.json parse, series.tsv holds only complete rows, the checkpoint reads)
 // and resume to bitwise the state of a run never stopped; status.json follows the run; a genesis build
-// stops cleanly on SIGTERM (exit code 75) and a rerun rebuilds.
+// stops cleanly on SIGTERM (exit code 75) and a rerun rebuilds the same specimen; a triaxial shear killed with
+// SIGKILL after periodic step checkpoints resumes bitwise.
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cctype>
+#include <cstdio>
 #include <cstring>
 #include <chrono>
 #include <filesystem>
@@ -161,6 +164,8 @@ std::vector<double> complete_series_steps(const std::string& path, std::size_t c
 pid_t spawn_grainlab(const std::vector<std::string>& args, const std::string& err) {
   std::vector<std::string> argv_s{GRAINLAB_BINARY};
   argv_s.insert(argv_s.end(), args.begin(), args.end());
+  std::fflush(stdout);  // else the child's freopen writes our buffered output a second time
+  std::fflush(stderr);
   const pid_t pid = ::fork();
   REQUIRE(pid >= 0);
   if (pid == 0) {
@@ -293,13 +298,17 @@ TEST_CASE("status.json: running, checkpointed and finished states of a box run",
   CHECK(contains(st, "exceeds the stability limit"));  // last_error (json_value stops at commas)
 }
 
-TEST_CASE("genesis job: SIGTERM stops the build with exit code 75 and a rerun rebuilds", "[crash][genesis]") {
+TEST_CASE("genesis job: SIGTERM stops the build with exit code 75, a rerun rebuilds the same specimen, and a "
+          "triaxial shear of it killed with SIGKILL after step checkpoints resumes bitwise",
+          "[crash][genesis][triaxial]") {
   TempDir dir("genesis_sigterm");
   const std::string preset = std::string(GRAINLAB_SOURCE_DIR) + "/assets/genesis/table2_mu0.23.toml";
-  const std::string run = dir.file("run"), err = dir.file("err.txt");
-  const std::vector<std::string> args{"run", preset, "--threads", "1", "--out", run, "--set",
-                                      "genesis.final_edge=1.5e-3", "--set", "genesis.confining_stress=100e3"};
-  const pid_t pid = spawn_grainlab(args, err);
+  const std::string run = dir.file("run"), ref = dir.file("ref"), err = dir.file("err.txt");
+  auto genesis_args = [&](const std::string& out) {
+    return std::vector<std::string>{"run", preset, "--quiet", "--threads", "1", "--out", out, "--set",
+                                    "genesis.final_edge=1.5e-3", "--set", "genesis.confining_stress=100e3"};
+  };
+  const pid_t pid = spawn_grainlab(genesis_args(run), err);
   // Wait until the build runs (status.json is written when it starts), then ask it to stop.
   const auto t0 = std::chrono::steady_clock::now();
   while (!fs::exists(run + "/status.json") && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20))
@@ -315,10 +324,49 @@ TEST_CASE("genesis job: SIGTERM stops the build with exit code 75 and a rerun re
   CHECK(contains(m, "a rerun restarts it"));
   CHECK(json_value(read_text(run + "/status.json"), "state") == "\"interrupted\"");
   CHECK_FALSE(fs::exists(run + "/specimen.bin"));
-  // The rerun builds the specimen from the start and finishes.
-  const pid_t again = spawn_grainlab(args, err);
-  REQUIRE(wait_for(again) == 0);
-  CHECK(json_value(read_text(run + "/manifest.json"), "status") == "\"finished\"");
+  // The rerun builds the specimen from the start: the same as a build never stopped.
+  REQUIRE(wait_for(spawn_grainlab(genesis_args(run), err)) == 0);
+  REQUIRE(wait_for(spawn_grainlab(genesis_args(ref), err)) == 0);
+  const std::string mr = read_text(run + "/manifest.json");
+  CHECK(json_value(mr, "status") == "\"finished\"");
   CHECK(json_value(read_text(run + "/status.json"), "state") == "\"finished\"");
-  CHECK(fs::is_regular_file(run + "/specimen.bin"));
+  CHECK(!json_value(mr, "state_hash").empty());
+  CHECK(json_value(mr, "state_hash") == json_value(read_text(ref + "/manifest.json"), "state_hash"));
+  REQUIRE(fs::is_regular_file(run + "/specimen.bin"));
+
+  // Triaxial shear of that specimen: uninterrupted, and killed with SIGKILL once periodic step checkpoints
+  // (output.checkpoint_interval) exist, then resumed.
+  const std::string tx = dir.file("tx.toml");
+  write_text(tx, "[job]\nkind = \"triaxial\"\nseed = 1\n[sand]\nfile = \"" + std::string(GRAINLAB_SOURCE_DIR) +
+                     "/assets/cuxhaven_sand.toml\"\n[genesis]\nfinal_edge = 1.5e-3\nexpected_void_ratio = 0.65\n"
+                     "packing_friction = 0.23\n[specimen]\nfile = \"" + run + "/specimen.bin\"\n"
+                     "[triaxial]\nconfining_stress = 100e3\nmax_axial_strain = 0.01\ninertial_number = 1e-3\n"
+                     "critical_state_from = 0.005\nrecord_strain_increment = 0.001\n"
+                     "[output]\nhdf5 = false\nplots = false\ncheckpoint_seconds = 0\n");
+  const std::string tref = dir.file("tref"), trun = dir.file("trun");
+  REQUIRE(run_grainlab("run " + grainlab::testing::quoted(tx) + " --quiet --threads 1 --out " + grainlab::testing::quoted(tref), err) == 0);
+  const std::string a = read_text(tref + "/manifest.json");
+  const auto shear_steps = std::stoll(json_value(a, "shear_steps"));
+  REQUIRE(shear_steps > 100);
+  const std::string every = std::to_string(std::max<long long>(10, shear_steps / 20));
+  const pid_t tp = spawn_grainlab({"run", tx, "--quiet", "--threads", "2", "--out", trun, "--set",
+                                   "output.checkpoint_interval=" + every}, err);
+  const auto t1 = std::chrono::steady_clock::now();
+  while (!fs::exists(trun + "/checkpoint.bin") && std::chrono::steady_clock::now() - t1 < std::chrono::seconds(20))
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ::kill(tp, SIGKILL);
+  const int trc = wait_for(tp);
+  INFO("triaxial stderr: " << read_text(err));
+  if (trc == -SIGKILL) {  // (it may have finished first on a fast machine; the resume below is then a no-op)
+    CHECK(json_parses(read_text(trun + "/manifest.json")));
+    CHECK(read_checkpoint(trun + "/checkpoint.bin").simulation.step_count() % std::stoull(every) == 0);
+  }
+  REQUIRE(run_grainlab("run " + grainlab::testing::quoted(tx) + " --quiet --threads 1 --out " + grainlab::testing::quoted(trun), err) == 0);
+  const std::string b = read_text(trun + "/manifest.json");
+  INFO("uninterrupted " << a << "\nkilled and resumed " << b);
+  if (trc == -SIGKILL) CHECK(!json_value(b, "resumed_from_step").empty());
+  CHECK(json_value(b, "state_hash") == json_value(a, "state_hash"));
+  CHECK(json_value(b, "peak_q") == json_value(a, "peak_q"));
+  CHECK(read_text(trun + "/series.tsv") == read_text(tref + "/series.tsv"));
 }
