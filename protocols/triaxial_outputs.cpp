@@ -1,6 +1,7 @@
 #include "protocols/triaxial_outputs.hpp"
 
 #include <cmath>
+#include <filesystem>
 
 #include "grainlab/build_info.hpp"
 #include "runtime/analysis/measurement_sphere.hpp"
@@ -81,57 +82,63 @@ TriaxialOutputReport write_triaxial_outputs(const std::string& dir, const Simula
   const auto& fields = triaxial_record_fields();
 
   if (options.hdf5) {
-    hdf5::File f = hdf5::File::create(dir + "/results.h5");
-    f.set_attribute("program", "grainlab");
-    f.set_attribute("version", build_info::version);
-    f.set_attribute("protocol", "triaxial (cubical cell, strain-controlled axial walls, servo-controlled lateral walls)");
-    f.set_attribute("units", "SI");
-    f.set_attribute("sign_convention", "compression positive for stresses and strains");
-    f.set_attribute("manifest", manifest_json);
-    std::vector<SeriesColumn> columns;
-    for (const RecordField& fl : fields) columns.push_back({fl.name, fl.unit});
-    hdf5::Table series = hdf5::create_series_table(f, "series", columns);
-    std::vector<double> block;
-    for (const TriaxialRecord& r : records)
-      for (const RecordField& fl : fields) block.push_back(r.*fl.member);
-    series.append_rows(block);
-    hdf5::Group s = f.group("summary");
-    s.set_attribute("e0", summary.e0);
-    s.set_attribute("peak_q_Pa", summary.peak_q);
-    s.set_attribute("peak_axial_strain", summary.peak_axial_strain);
-    s.set_attribute("phi_peak_deg", summary.phi_peak_deg);
-    s.set_attribute("phi_cs_deg", summary.phi_cs_deg);
-    s.set_attribute("dilatancy_angle_deg", summary.dilatancy_angle_deg);
-    s.set_attribute("e50_Pa", summary.e50);
-    s.set_attribute("inertial_number", summary.mean_inertial_number);
-    for (std::size_t k = 0; k < measured.size(); ++k) {
-      hdf5::Group m = f.group("measured/" + measured[k].name);
-      m.write("eps_a", measured[k].eps_a).set_attribute("unit", "-");
-      m.write("q", measured[k].q).set_attribute("unit", "Pa");
-      m.write("eps_v", measured[k].eps_v).set_attribute("unit", "-");
-      m.set_attribute("misfit_q", report.misfits[k].q_nrmse);
-      m.set_attribute("misfit_eps_v", report.misfits[k].eps_v_nrmse);
+    // Written under a temporary name, then renamed: a run killed while writing never leaves a partial
+    // results.h5 where a complete one was (the rerun of an unfinished run writes it again).
+    const std::string h5_tmp = dir + "/results.h5.tmp";
+    {
+      hdf5::File f = hdf5::File::create(h5_tmp);
+      f.set_attribute("program", "grainlab");
+      f.set_attribute("version", build_info::version);
+      f.set_attribute("protocol", "triaxial (cubical cell, strain-controlled axial walls, servo-controlled lateral walls)");
+      f.set_attribute("units", "SI");
+      f.set_attribute("sign_convention", "compression positive for stresses and strains");
+      f.set_attribute("manifest", manifest_json);
+      std::vector<SeriesColumn> columns;
+      for (const RecordField& fl : fields) columns.push_back({fl.name, fl.unit});
+      hdf5::Table series = hdf5::create_series_table(f, "series", columns);
+      std::vector<double> block;
+      for (const TriaxialRecord& r : records)
+        for (const RecordField& fl : fields) block.push_back(r.*fl.member);
+      series.append_rows(block);
+      hdf5::Group s = f.group("summary");
+      s.set_attribute("e0", summary.e0);
+      s.set_attribute("peak_q_Pa", summary.peak_q);
+      s.set_attribute("peak_axial_strain", summary.peak_axial_strain);
+      s.set_attribute("phi_peak_deg", summary.phi_peak_deg);
+      s.set_attribute("phi_cs_deg", summary.phi_cs_deg);
+      s.set_attribute("dilatancy_angle_deg", summary.dilatancy_angle_deg);
+      s.set_attribute("e50_Pa", summary.e50);
+      s.set_attribute("inertial_number", summary.mean_inertial_number);
+      for (std::size_t k = 0; k < measured.size(); ++k) {
+        hdf5::Group m = f.group("measured/" + measured[k].name);
+        m.write("eps_a", measured[k].eps_a).set_attribute("unit", "-");
+        m.write("q", measured[k].q).set_attribute("unit", "Pa");
+        m.write("eps_v", measured[k].eps_v).set_attribute("unit", "-");
+        m.set_attribute("misfit_q", report.misfits[k].q_nrmse);
+        m.set_attribute("misfit_eps_v", report.misfits[k].eps_v_nrmse);
+      }
+      if (options.particles) {
+        hdf5::Group p = f.group("final/particles");
+        p.set_attribute("step", static_cast<std::int64_t>(sim.step_count()));
+        p.set_attribute("time", sim.time());
+        write_particles(p, sim);
+        const ContactList contacts = contact_list(sim);
+        hdf5::Group c = f.group("final/contacts");
+        write_contacts(c, contacts);
+        // The specimen's average stress from the particles (walls included) next to the wall stresses.
+        const BoxWalls box;
+        const double volume = box_dimension(sim, box, 0) * box_dimension(sim, box, 1) * box_dimension(sim, box, 2);
+        const StressForms st = specimen_stress(grain_state(sim), contacts, volume);
+        hdf5::Dataset t = f.group("final").write("average_stress_particles",
+                                                 std::vector<double>(st.particle.m.begin(), st.particle.m.end()), 3, 3);
+        t.set_attribute("unit", "Pa");
+        t.set_attribute("definition", "sigma = -(1/V) sum_p sum_c (x_c - x_p) (x) F_c (particle form, walls included), compression positive");
+        const TriaxialRecord& last = records.back();
+        t.set_attribute("wall_stress_xx_yy_zz", std::vector<double>{last.sigma_xx, last.sigma_yy, last.sigma_zz});
+      }
+      f.flush();
     }
-    if (options.particles) {
-      hdf5::Group p = f.group("final/particles");
-      p.set_attribute("step", static_cast<std::int64_t>(sim.step_count()));
-      p.set_attribute("time", sim.time());
-      write_particles(p, sim);
-      const ContactList contacts = contact_list(sim);
-      hdf5::Group c = f.group("final/contacts");
-      write_contacts(c, contacts);
-      // The specimen's average stress from the particles (walls included) next to the wall stresses.
-      const BoxWalls box;
-      const double volume = box_dimension(sim, box, 0) * box_dimension(sim, box, 1) * box_dimension(sim, box, 2);
-      const StressForms st = specimen_stress(grain_state(sim), contacts, volume);
-      hdf5::Dataset t = f.group("final").write("average_stress_particles",
-                                               std::vector<double>(st.particle.m.begin(), st.particle.m.end()), 3, 3);
-      t.set_attribute("unit", "Pa");
-      t.set_attribute("definition", "sigma = -(1/V) sum_p sum_c (x_c - x_p) (x) F_c (particle form, walls included), compression positive");
-      const TriaxialRecord& last = records.back();
-      t.set_attribute("wall_stress_xx_yy_zz", std::vector<double>{last.sigma_xx, last.sigma_yy, last.sigma_zz});
-    }
-    f.flush();
+    std::filesystem::rename(h5_tmp, dir + "/results.h5");
     report.files.push_back("results.h5");
   }
 
