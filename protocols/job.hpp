@@ -13,6 +13,7 @@ struct JobOptions {
   std::string out_dir;       ///< run directory
   std::size_t threads = 0;   ///< worker threads in use
   bool progress = true;      ///< print progress lines on stderr
+  bool check_only = false;   ///< read and validate every input, then return 0 without touching the run directory
 };
 
 /// The dense-box job: a packing in a box of six planar walls with prescribed inward speed
@@ -33,5 +34,8 @@ int compare_triaxial_command(const std::vector<std::string>& args);
 /// Oedometer (protocols/oedometer.hpp): cylinder genesis at the target height, then the loading stages;
 /// writes manifest.json, series.tsv and stages.tsv. Returns 0, or 4 when a stage does not converge.
 int run_oedometer_job(ConfigReader& cfg, const JobOptions& options);
+
+/// Run the job that `job.kind` names ("box" default, "genesis", "triaxial", "oedometer"). Returns the process exit code.
+int run_job(ConfigReader& cfg, const JobOptions& options);
 
 }  // namespace grainlab

@@ -99,6 +99,7 @@ int run_oedometer_job(ConfigReader& cfg, const JobOptions& opt) {
   for (const std::string& f : cfg.strings("measured.files"))
     measured.push_back(read_measured_compression(config_relative_path(cfg, f)));
   cfg.reject_unknown_keys();
+  if (opt.check_only) return 0;  // `grainlab run --check`: every input read and valid, nothing written
 
   fs::create_directories(opt.out_dir);
   {
