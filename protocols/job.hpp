@@ -26,4 +26,8 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& options);
 /// to the target axial strain with lateral servos, summary and outputs. Returns the exit code.
 int run_triaxial_job(ConfigReader& cfg, const JobOptions& options);
 
+/// Stacked-ring simple shear (protocols/simple_shear.hpp): specimen preparation in the ring cell, laminar shear
+/// with the cap servo-held, records, full records and outputs. Returns the exit code.
+int run_simple_shear_job(ConfigReader& cfg, const JobOptions& options);
+
 }  // namespace grainlab

@@ -83,7 +83,7 @@ int main(int argc, char** argv) {
     if (config_path.empty()) config_path = default_config();
     ConfigReader cfg = ConfigReader::from_file(config_path);
     for (const auto& o : overrides) cfg.apply_override(o);
-    const std::string kind = cfg.string("job.kind", "box", {"box", "genesis", "triaxial"});
+    const std::string kind = cfg.string("job.kind", "box", {"box", "genesis", "triaxial", "simple_shear"});
     if (out_dir.empty()) out_dir = "runs/" + std::filesystem::path(config_path).stem().string();
     std::unique_ptr<ThreadLimit> limit;
     if (threads > 0) limit = std::make_unique<ThreadLimit>(static_cast<std::size_t>(threads));
@@ -93,6 +93,7 @@ int main(int argc, char** argv) {
     if (kind == "box" || kind == "triaxial") install_stop_signal_handlers();
     if (kind == "genesis") return run_genesis_job(cfg, opt);
     if (kind == "triaxial") return run_triaxial_job(cfg, opt);
+    if (kind == "simple_shear") return run_simple_shear_job(cfg, opt);
     return run_box_job(cfg, opt);
   } catch (const InputError& e) {
     std::fprintf(stderr, "grainlab: input error: %s\n", e.what());

@@ -1,0 +1,338 @@
+#include "protocols/simple_shear_outputs.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "grainlab/build_info.hpp"
+#include "runtime/analysis/fabric.hpp"
+#include "runtime/analysis/force_chains.hpp"
+#include "runtime/analysis/zones.hpp"
+#include "runtime/output/csv.hpp"
+#include "runtime/output/hdf5.hpp"
+#include "runtime/output/plot.hpp"
+#include "runtime/particle_store.hpp"
+
+namespace grainlab {
+
+namespace {
+
+std::vector<double> field(const std::vector<ShearRecord>& records, double ShearRecord::*m, double scale = 1.0) {
+  std::vector<double> v;
+  for (const ShearRecord& r : records) v.push_back(scale * (r.*m));
+  return v;
+}
+
+/// Linear interpolation of y at x in a curve with ascending x; NaN outside.
+double interpolate(const std::vector<double>& x, const std::vector<double>& y, double at) {
+  for (std::size_t i = 1; i < x.size(); ++i)
+    if (x[i - 1] <= at && at <= x[i]) {
+      if (x[i] == x[i - 1]) return y[i];
+      if (std::isnan(y[i - 1])) return y[i];
+      return y[i - 1] + (y[i] - y[i - 1]) * (at - x[i - 1]) / (x[i] - x[i - 1]);
+    }
+  return NAN;
+}
+
+std::string percent_tag(double gamma) {
+  char b[16];
+  std::snprintf(b, sizeof b, "%03d", static_cast<int>(std::lround(100.0 * gamma)));
+  return b;
+}
+
+std::vector<double> flatten(const std::vector<Vec3>& v) {
+  std::vector<double> out;
+  out.reserve(3 * v.size());
+  for (const Vec3& p : v) out.insert(out.end(), {p.x, p.y, p.z});
+  return out;
+}
+
+/// Force chains of one snapshot: strong network (F_n > ⟨F_n⟩), line width ∝ F_n/⟨F_n⟩ (1.5 px at the mean,
+/// capped at 10 px for legibility), darker for stronger. Front x–z or top x–y.
+void force_chain_png(const std::string& path, const ShearSnapshot& s, bool front, double radius, double height) {
+  const ForceChains fc = force_chains(s.grains, s.contacts, ChainSelection::above_mean);
+  plot::SegmentPlot p;
+  char t[96];
+  std::snprintf(t, sizeof t, "Force chains, %s view, γ = %.0f %% (F_n > mean)", front ? "front x-z" : "top x-y",
+                100.0 * s.gamma);
+  p.title(t).x_label("x", "mm").y_label(front ? "z" : "y", "mm");
+  const double R = 1e3 * radius;
+  if (front) p.bounds(-1.4 * R, 1.6 * R, -0.05 * 1e3 * height, 1.05 * 1e3 * height);
+  else p.bounds(-1.3 * R, 1.5 * R, -1.3 * R, 1.3 * R);
+  const double mean = fc.mean_normal_force > 0.0 ? fc.mean_normal_force : 1.0;
+  for (const ForceChainSegment& g : fc.segments) {
+    const double ratio = g.normal_force / mean;
+    const double w = std::min(10.0, 1.5 * ratio);
+    const plot::Rgb c = plot::grey(std::max(0.0, 0.6 - 0.15 * ratio));
+    const double a0 = 1e3 * g.x1.x, a1 = 1e3 * g.x2.x;
+    const double b0 = 1e3 * (front ? g.x1.z : g.x1.y), b1 = 1e3 * (front ? g.x2.z : g.x2.y);
+    p.add(a0, b0, a1, b1, w, c);
+  }
+  if (p.segment_count() == 0) p.add(0, 0, 0, 0, 1.0, plot::white);
+  p.write_png(path);
+}
+
+}  // namespace
+
+ShearSummary summarize_simple_shear(const std::vector<ShearRecord>& records, double vertical_stress) {
+  ShearSummary s;
+  if (records.empty()) return s;
+  s.e0 = records.front().void_ratio;
+  s.final_void_ratio = records.back().void_ratio;
+  s.Z0 = records.front().Z;
+  s.Z_final = records.back().Z;
+  std::vector<double> g, tau, nc, ts;
+  double sum_i = 0.0;
+  std::size_t n_i = 0;
+  for (std::size_t k = 0; k < records.size(); ++k) {
+    const ShearRecord& r = records[k];
+    g.push_back(r.gamma), tau.push_back(r.tau), nc.push_back(r.non_coaxiality), ts.push_back(r.theta_sigma_sphere);
+    if (k > 0) {
+      if (r.stress_ratio > s.peak_stress_ratio) s.peak_stress_ratio = r.stress_ratio, s.peak_gamma = r.gamma;
+      s.max_sigma_v_error = std::max(s.max_sigma_v_error, std::abs(r.sigma_v - vertical_stress) / vertical_stress);
+      sum_i += r.inertial_number, ++n_i;
+      s.max_inertial_number = std::max(s.max_inertial_number, r.inertial_number);
+    }
+  }
+  s.mean_inertial_number = n_i ? sum_i / static_cast<double>(n_i) : 0.0;
+  for (int k = 0; k < 5; ++k) {
+    s.tau_at[k] = interpolate(g, tau, kShearSummaryStrains[k]);
+    s.non_coaxiality_at[k] = interpolate(g, nc, kShearSummaryStrains[k]);
+    s.theta_sigma_at[k] = interpolate(g, ts, kShearSummaryStrains[k]);
+  }
+  return s;
+}
+
+std::vector<ColumnLine> default_column_lines(double radius) {
+  return {{-radius / 2, 0.0}, {-radius / 6, 0.0}, {radius / 6, 0.0}, {radius / 2, 0.0}};
+}
+
+void write_shear_frame(const std::string& dir, const Simulation& sim, const ShearSnapshot& snap, int index,
+                       std::vector<vtk::PvdEntry>& entries) {
+  std::filesystem::create_directories(dir + "/vtk");
+  char stem[32];
+  std::snprintf(stem, sizeof stem, "%04d_gamma%s", index, percent_tag(snap.gamma).c_str());
+  const std::string p = std::string("vtk/particles_") + stem + ".vtp", c = std::string("vtk/contacts_") + stem + ".vtp",
+                    w = std::string("vtk/rings_") + stem + ".vtp";
+  vtk::write_particles_vtp(dir + "/" + p, sim.particles());
+  vtk::ContactSegments seg;
+  for (const BallContact& b : snap.contacts.ball_ball) {
+    seg.from.push_back(snap.grains.position[b.grain1]);
+    seg.to.push_back(snap.grains.position[b.grain2]);
+    seg.normal_force.push_back(std::abs(b.normal_force()));
+    seg.force.push_back(b.force);
+    seg.ids.push_back({b.grain1, b.grain2});
+  }
+  vtk::write_contacts_vtp(dir + "/" + c, seg);
+  vtk::write_walls_vtp(dir + "/" + w, sim.mesh_walls());
+  entries.push_back({snap.time, p, 0});
+  entries.push_back({snap.time, c, 1});
+  entries.push_back({snap.time, w, 2});
+  vtk::write_pvd(dir + "/shear.pvd", entries);
+}
+
+std::vector<std::string> write_simple_shear_outputs(const std::string& dir, const SimpleShearTest& test,
+                                                    const std::vector<ShearRecord>& records,
+                                                    const std::vector<ShearSnapshot>& snapshots,
+                                                    const ShearSummary& summary, double d50,
+                                                    const ShearOutputOptions& options, const std::string& manifest_json) {
+  std::vector<std::string> files;
+  const auto& fields = shear_record_fields();
+  const double R = test.radius();
+  const double col_radius = test.spec().column_radius > 0.0 ? test.spec().column_radius : d50;
+  const ParticleColumns columns = tag_columns(test.initial_state(), default_column_lines(R), col_radius);
+
+  if (options.hdf5) {
+    hdf5::File f = hdf5::File::create(dir + "/results.h5");
+    f.set_attribute("program", "grainlab");
+    f.set_attribute("version", build_info::version);
+    f.set_attribute("protocol", "stacked-ring simple shear (physics.md 6.3)");
+    f.set_attribute("units", "SI; angles in degrees");
+    f.set_attribute("sign_convention", "compression positive; tau = sigma_xz = -F_x(bottom plate)/(pi R^2); angles from +z towards +x");
+    f.set_attribute("manifest", manifest_json);
+    std::vector<SeriesColumn> cols;
+    for (const ShearRecordField& fl : fields) cols.push_back({fl.name, fl.unit});
+    hdf5::Table series = hdf5::create_series_table(f, "series", cols);
+    std::vector<double> block;
+    for (const ShearRecord& r : records)
+      for (const ShearRecordField& fl : fields) block.push_back(fl.get(r));
+    series.append_rows(block);
+    hdf5::Group s = f.group("summary");
+    s.set_attribute("e0", summary.e0);
+    s.set_attribute("final_void_ratio", summary.final_void_ratio);
+    s.set_attribute("peak_stress_ratio", summary.peak_stress_ratio);
+    s.set_attribute("peak_gamma", summary.peak_gamma);
+    s.set_attribute("gamma_at", std::vector<double>(std::begin(kShearSummaryStrains), std::end(kShearSummaryStrains)));
+    s.set_attribute("tau_at_Pa", std::vector<double>(std::begin(summary.tau_at), std::end(summary.tau_at)));
+    s.set_attribute("non_coaxiality_at_deg",
+                    std::vector<double>(std::begin(summary.non_coaxiality_at), std::end(summary.non_coaxiality_at)));
+    s.set_attribute("Z0", summary.Z0);
+    s.set_attribute("Z_final", summary.Z_final);
+    s.set_attribute("mean_inertial_number", summary.mean_inertial_number);
+    for (const ShearSnapshot& snap : snapshots) {
+      hdf5::Group g = f.group("records/gamma_" + percent_tag(snap.gamma));
+      g.set_attribute("gamma", snap.gamma);
+      g.set_attribute("time", snap.time);
+      g.write("position", flatten(snap.grains.position), snap.grains.size(), 3).set_attribute("unit", "m (grain id order)");
+      g.write("radius", snap.grains.radius).set_attribute("unit", "m");
+      const std::size_t c = snap.contacts.ball_ball.size();
+      std::vector<std::int64_t> ids(2 * c);
+      std::vector<Vec3> point(c), normal(c), force(c);
+      for (std::size_t k = 0; k < c; ++k) {
+        const BallContact& b = snap.contacts.ball_ball[k];
+        ids[2 * k] = b.grain1, ids[2 * k + 1] = b.grain2;
+        point[k] = b.point, normal[k] = b.normal, force[k] = b.force;
+      }
+      g.write("contact_ids", ids, c, 2).set_attribute("unit", "- (grain ids)");
+      g.write("contact_point", flatten(point), c, 3).set_attribute("unit", "m");
+      g.write("contact_normal", flatten(normal), c, 3).set_attribute("unit", "- (grain 1 to grain 2)");
+      g.write("contact_force", flatten(force), c, 3).set_attribute("unit", "N (on grain 2)");
+      // zones at the snapshot (bottom to top): the cell height is the top of the grains' slab in the record
+      const ShearRecord* rec = &records.front();
+      for (const ShearRecord& r : records)
+        if (std::abs(r.gamma - snap.gamma) < std::abs(rec->gamma - snap.gamma)) rec = &r;
+      const ZoneProfile zp = zone_void_ratios(snap.grains, 0.0, rec->height, 6, R);
+      std::vector<double> ze, zn;
+      for (const ZoneVoidRatio& z : zp.zones) ze.push_back(z.void_ratio), zn.push_back(z.normalised_void_ratio);
+      g.write("zone_void_ratio", ze).set_attribute("unit", "- (bottom zone first)");
+      g.write("zone_void_ratio_normalised", zn).set_attribute("unit", "- (e_zone / e_tot)");
+      g.set_attribute("e_tot", zp.void_ratio);
+      const Fabric fab = fabric_tensor(snap.contacts);
+      g.write("fabric", std::vector<double>(fab.tensor.m.begin(), fab.tensor.m.end()), 3, 3).set_attribute("unit", "-");
+      const RoseHistogram rose = rose_histogram(snap.contacts, RosePlane::xz, 36);
+      std::vector<std::int64_t> counts(rose.counts.begin(), rose.counts.end());
+      g.write("rose_xz", counts).set_attribute("unit", "contacts per 5 deg bin from +x towards +z, [0, 180)");
+      for (std::uint32_t k = 0; k < columns.lines.size(); ++k) {
+        hdf5::Group cg = g.group("columns/" + std::to_string(k));
+        cg.set_attribute("line_x", columns.lines[k].x);
+        cg.write("position", flatten(column_positions(snap.grains, columns, k)), columns.grains[k].size(), 3)
+            .set_attribute("unit", "m");
+        const ColumnShape sh = column_displacement_shape(test.initial_state(), snap.grains, columns, k, 2.0 * d50);
+        cg.set_attribute("shear_angle_deg", sh.shear_angle * 180.0 / kPi);
+        cg.set_attribute("max_deviation_m", sh.max_deviation);
+        cg.set_attribute("rms_deviation_m", sh.rms_deviation);
+        cg.set_attribute("max_local_shear", sh.max_local_shear);
+      }
+    }
+    f.flush();
+    files.push_back("results.h5");
+  }
+
+  if (options.plots) {
+    const std::vector<double> g = field(records, &ShearRecord::gamma, 100.0);
+    auto one = [&](const std::string& file, const std::string& title, const std::string& ylabel,
+                   const std::string& unit, const std::vector<std::pair<std::string, std::vector<double>>>& lines) {
+      plot::LinePlot p;
+      p.title(title).x_label("shear strain γ", "%").y_label(ylabel, unit).grid();
+      for (const auto& [name, y] : lines) p.add_line(name, g, y);
+      p.write_png(dir + "/" + file);
+      files.push_back(file);
+    };
+    one("tau_gamma.png", "Shear stress", "τ", "kPa",
+        {{"bottom plate", field(records, &ShearRecord::tau, 1e-3)}, {"top cap", field(records, &ShearRecord::tau_cap, 1e-3)}});
+    one("sigma_v_gamma.png", "Vertical stress", "σ_v", "kPa",
+        {{"top cap", field(records, &ShearRecord::sigma_v, 1e-3)},
+         {"bottom plate", field(records, &ShearRecord::sigma_v_bottom, 1e-3)}});
+    one("void_ratio_gamma.png", "Void ratio (whole specimen)", "e_tot", "-", {{"e_tot", field(records, &ShearRecord::void_ratio)}});
+    one("coordination_gamma.png", "Coordination numbers", "coordination", "-",
+        {{"Z = 2C/N", field(records, &ShearRecord::Z)}, {"Z_w (walls)", field(records, &ShearRecord::Z_walls)},
+         {"Z_m (mechanical)", field(records, &ShearRecord::Z_mechanical)},
+         {"C/N", field(records, &ShearRecord::contacts_per_grain)}});
+    one("non_coaxiality_gamma.png", "Principal directions in the x-z plane (from z towards x)", "angle", "°",
+        {{"θ_σ sphere", field(records, &ShearRecord::theta_sigma_sphere)},
+         {"θ_σ specimen", field(records, &ShearRecord::theta_sigma_specimen)},
+         {"θ_ε increment", field(records, &ShearRecord::theta_strain_increment)},
+         {"Δθ (increment)", field(records, &ShearRecord::non_coaxiality)},
+         {"Δθ (velocity)", field(records, &ShearRecord::non_coaxiality_velocity)}});
+    {  // zone void ratios: e_zone/e_tot against zone mid-height, one line per full record (as in the study)
+      plot::LinePlot p;
+      p.title("Zone void ratio / e_tot").x_label("e_zone / e_tot", "-").y_label("zone", "1 = bottom").grid();
+      for (const ShearSnapshot& snap : snapshots) {
+        const ShearRecord* rec = &records.front();
+        for (const ShearRecord& r : records)
+          if (std::abs(r.gamma - snap.gamma) < std::abs(rec->gamma - snap.gamma)) rec = &r;
+        std::vector<double> x(rec->zone_e, rec->zone_e + 6), y{1, 2, 3, 4, 5, 6};
+        char name[32];
+        std::snprintf(name, sizeof name, "γ = %.0f %%", 100.0 * snap.gamma);
+        plot::Series s;
+        s.name = name, s.x = x, s.y = y, s.markers = true;
+        p.add(s);
+      }
+      p.write_png(dir + "/zone_void_ratios.png");
+      files.push_back("zone_void_ratios.png");
+      plot::LinePlot q;
+      q.title("Zone void ratio / e_tot along the test").x_label("shear strain γ", "%").y_label("e_zone / e_tot", "-").grid();
+      for (int k = 0; k < 6; ++k) {
+        std::vector<double> y;
+        for (const ShearRecord& r : records) y.push_back(r.zone_e[k]);
+        q.add_line("zone " + std::to_string(k + 1), g, y);
+      }
+      q.write_png(dir + "/zone_void_ratios_gamma.png");
+      files.push_back("zone_void_ratios_gamma.png");
+    }
+    {  // particle columns: x against z of each column at each full record
+      plot::FigureGrid grid(1, static_cast<int>(columns.lines.size()), 420, 560);
+      for (std::uint32_t k = 0; k < columns.lines.size(); ++k) {
+        plot::LinePlot& p = grid.panel(0, static_cast<int>(k));
+        char t[48];
+        std::snprintf(t, sizeof t, "column x0 = %.1f mm", 1e3 * columns.lines[k].x);
+        p.title(t).x_label("x", "mm").y_label("z", "mm");
+        for (const ShearSnapshot& snap : snapshots) {
+          std::vector<double> x, z;
+          for (const Vec3& v : column_positions(snap.grains, columns, k)) x.push_back(1e3 * v.x), z.push_back(1e3 * v.z);
+          char name[32];
+          std::snprintf(name, sizeof name, "γ %.0f %%", 100.0 * snap.gamma);
+          plot::Series s;
+          s.name = name, s.x = x, s.y = z, s.line = false, s.markers = true, s.marker_size = 4.0;
+          p.add(s);
+        }
+      }
+      grid.write_png(dir + "/columns.png");
+      files.push_back("columns.png");
+    }
+    if (!snapshots.empty()) {  // contact-normal rose (x–z) of the first and last full record
+      plot::LinePlot p;
+      p.title("Contact normals in the x-z plane").x_label("angle from +x towards +z", "°").y_label("fraction per bin", "-").grid();
+      for (const ShearSnapshot* snap : {&snapshots.front(), &snapshots.back()}) {
+        const RoseHistogram rose = rose_histogram(snap->contacts, RosePlane::xz, 36);
+        double total = 0.0;
+        for (auto c : rose.counts) total += static_cast<double>(c);
+        std::vector<double> a, v;
+        for (std::size_t k = 0; k < rose.counts.size(); ++k)
+          a.push_back((k + 0.5) * rose.bin_width * 180.0 / kPi), v.push_back(total > 0 ? rose.counts[k] / total : 0.0);
+        char name[32];
+        std::snprintf(name, sizeof name, "γ = %.0f %%", 100.0 * snap->gamma);
+        p.add_line(name, a, v);
+      }
+      p.write_png(dir + "/rose_xz.png");
+      files.push_back("rose_xz.png");
+    }
+    for (double want : options.force_chain_records) {
+      const ShearSnapshot* best = nullptr;
+      for (const ShearSnapshot& s : snapshots)
+        if (!best || std::abs(s.gamma - want) < std::abs(best->gamma - want)) best = &s;
+      if (!best || std::abs(best->gamma - want) > 0.01) continue;  // not reached
+      const ShearRecord* rec = &records.front();
+      for (const ShearRecord& r : records)
+        if (std::abs(r.gamma - best->gamma) < std::abs(rec->gamma - best->gamma)) rec = &r;
+      const std::string tag = percent_tag(want);
+      force_chain_png(dir + "/force_chains_front_" + tag + ".png", *best, true, R, rec->height);
+      force_chain_png(dir + "/force_chains_top_" + tag + ".png", *best, false, R, rec->height);
+      files.push_back("force_chains_front_" + tag + ".png");
+      files.push_back("force_chains_top_" + tag + ".png");
+    }
+    std::vector<std::vector<double>> rows;
+    for (const ShearRecord& r : records)
+      rows.push_back({r.gamma, r.tau, r.sigma_v, r.void_ratio, r.Z, r.theta_sigma_sphere, r.theta_strain_increment,
+                      r.non_coaxiality});
+    write_csv(dir + "/curves.csv",
+              {{"gamma", "-"}, {"tau", "Pa"}, {"sigma_v", "Pa"}, {"void_ratio", "-"}, {"Z", "-"},
+               {"theta_sigma", "deg"}, {"theta_strain_increment", "deg"}, {"non_coaxiality", "deg"}},
+              rows);
+    files.push_back("curves.csv");
+  }
+  return files;
+}
+
+}  // namespace grainlab

@@ -1,0 +1,217 @@
+// Stacked-ring simple shear (protocols/simple_shear.hpp): the ring kinematics without grains, a small
+// consolidation + shear against the physics of §6.3/§7, and the job's run directory.
+#include <cmath>
+#include <filesystem>
+
+#include "protocols/simple_shear.hpp"
+#include "runtime/errors.hpp"
+#include "runtime/grain_size.hpp"
+#include <sstream>
+
+#include "runtime/output/hdf5.hpp"
+#include "tests/test_files.hpp"
+
+using namespace grainlab;
+using namespace grainlab::testing;
+
+namespace {
+
+MaterialPair linear_pair(double emod, double friction) {
+  MaterialPair m;
+  m.emod = emod;
+  m.kratio = 5.0;
+  m.friction = friction;
+  return m;
+}
+
+}  // namespace
+
+TEST_CASE("simple shear: a ring stack without grains moves exactly with its prescribed velocities", "[shear]") {
+  ParticleStore store;  // the engine needs one particle: it sits on the axis touching nothing
+  store.add({0.0, 0.0, 0.005}, 1e-3, 2650.0);
+  MaterialTable mat;
+  mat.wall_materials = 2;
+  mat.ball_ball = {linear_pair(700e6, 0.5)};
+  mat.ball_wall = {linear_pair(1.5e9, 0.1), linear_pair(1.5e9, 0.42)};
+  SimulationSettings set;
+  set.timestep = 1e-5;
+  set.skin = 1e-4;
+  Simulation sim(std::move(store), mat, set);
+  ShearCellSpec spec;
+  spec.radius = 0.02;
+  spec.height = 0.01;
+  spec.rings = 5;
+  spec.facets_around = 24;
+  const ShearCell cell = add_shear_cell(sim, spec, 0, 1);
+  REQUIRE(cell.rings.size() == 5);
+  std::vector<std::vector<Vec3>> v0;
+  for (std::uint32_t w : cell.rings) {
+    const MeshWall& m = sim.mesh_wall(w);
+    v0.emplace_back(sim.mesh_walls().vertices.begin() + m.first_vertex,
+                    sim.mesh_walls().vertices.begin() + m.first_vertex + m.vertex_count);
+    CHECK(m.fixed[2]);
+  }
+  // ring 1 (index 0) on top: its base is at H − h_r
+  CHECK(sim.mesh_wall(cell.rings[0]).reference_point.z == Approx(0.008).epsilon(1e-12));
+  CHECK(sim.mesh_wall(cell.rings[4]).reference_point.z == Approx(0.0).margin(1e-15));
+  const double V = 0.01;
+  set_laminar_shear(sim, cell, V);
+  sim.set_mesh_wall_velocity(cell.rings[2], {0.5 * V, 0.0, 1.0});  // a z component is refused (fixed in z)
+  const int steps = 200;
+  sim.run(steps);
+  const double t = sim.time();
+  REQUIRE(t == Approx(steps * 1e-5).epsilon(1e-12));
+  for (std::size_t k = 0; k < cell.rings.size(); ++k) {
+    const MeshWall& m = sim.mesh_wall(cell.rings[k]);
+    const double vx = V * static_cast<double>(k) / 4.0;
+    CHECK(m.velocity.z == 0.0);
+    for (std::uint32_t i = 0; i < m.vertex_count; ++i) {
+      const Vec3 d = sim.mesh_walls().vertices[m.first_vertex + i] - v0[k][i];
+      REQUIRE(std::abs(d.x - vx * t) <= 1e-15);
+      REQUIRE(std::abs(d.y) <= 1e-18);
+      REQUIRE(std::abs(d.z) <= 1e-18);
+    }
+  }
+  CHECK(sim.plane(cell.bottom).point.x == Approx(V * t).epsilon(1e-12));
+  CHECK(sim.mesh_contacts().size() == 0);
+  CHECK(sim.plane(cell.top).point.x == 0.0);
+  CHECK(sim.plane(cell.top).point.z == Approx(0.01).epsilon(1e-15));
+  CHECK(shear_cell_height(sim, cell) == Approx(0.01).epsilon(1e-12));
+  CHECK(shear_cell_radius(sim, cell) == Approx(0.02).epsilon(1e-12));
+  CHECK_THROWS_AS(add_shear_cell(sim, ShearCellSpec{0.02, 0.01, 1, 0.005, 24}, 0, 1), InputError);
+}
+
+TEST_CASE("simple shear: inertial-number rate and record fields", "[shear]") {
+  // V = I sqrt(σ/ρ) H / d: I = 1e-3, σ = 200 kPa, ρ = 2000 → sqrt = 10 m/s; H/d = 10 → 0.1 m/s
+  CHECK(shear_velocity_for_inertial_number(1e-3, 200e3, 2000.0, 1e-3, 1e-2) == Approx(0.1).epsilon(1e-12));
+  CHECK_THROWS_AS(shear_velocity_for_inertial_number(0.0, 200e3, 2000.0, 1e-3, 1e-2), InputError);
+  const auto& f = shear_record_fields();
+  CHECK(f.size() > 30);
+  CHECK(std::string(f[2].name) == "gamma");
+}
+
+TEST_CASE("simple shear: consolidation holds the stresses, shear follows the laminar kinematics", "[shear][protocol]") {
+  const SandAsset sand = load_sand_asset(std::string(GRAINLAB_SOURCE_DIR) + "/assets/cuxhaven_sand.toml");
+  RingGenesisSpec g;
+  g.cell.radius = 0.008;
+  g.cell.height = 0.008;
+  g.cell.rings = 4;
+  g.cell.ring_width = 0.002;
+  g.cell.facets_around = 32;
+  g.diameters = sample_diameters(sand.gsd, ring_cell_solid_volume(g.cell, 0.95), 5.0, 0.2, sand.sampling.trunc_hi, 3);
+  g.density = sand.density;
+  g.packing_friction = 0.1;
+  g.ball_ball = sand.ball_ball;
+  g.ball_ring = linear_pair(1.5e9, 0.1);
+  g.ball_cap = linear_pair(1.5e9, 0.42);
+  g.ratio_limit = 1e-3;
+  g.overlap_ratio_limit = 0.02;
+  RingSpecimen sp = build_ring_specimen(g);
+  INFO("grains " << g.diameters.size());
+  std::string stages;
+  for (const RingStage& s : sp.stages) stages += s.name + ": " + s.message + " (" + std::to_string(s.steps) + " steps); ";
+  INFO(stages << " e " << sp.void_ratio << " R " << sp.radius << " H " << sp.height);
+  REQUIRE(sp.ok);
+  CHECK(sp.vertical_stress == Approx(200e3).epsilon(0.02));
+  CHECK(sp.radius < g.cell.radius);  // contracted by the radial servo
+  CHECK(sp.void_ratio > 0.45);
+  CHECK(sp.void_ratio < 0.95);  // a cell ~5 grains across: the wall layers keep it loose (the cloud is at 0.95)
+  Simulation& sim = *sp.simulation;
+  const double d50 = sample_gradation(g.diameters).d50;
+  SimpleShearSpec s;
+  s.shear_velocity = shear_velocity_for_inertial_number(1e-3, 200e3, sand.density, d50, sp.height);
+  s.max_shear_strain = 0.03;
+  s.record_strain_increment = 0.005;
+  s.full_records = {0.0, 0.01};
+  s.sphere_radius = 0.35 * sp.height;
+  s.cap_servo.max_speed = 10.0 * s.shear_velocity;
+  SimpleShearTest test(sim, sp.cell, s, d50, sand.density);
+  const double r0 = shear_cell_radius(sim, sp.cell);
+  std::vector<ShearRecord> rec{test.record()};
+  int full = test.full_record_due() ? 1 : 0;
+  if (full) test.full_record();
+  while (!test.finished()) {
+    test.step();
+    if (test.record_due()) rec.push_back(test.record());
+    if (test.full_record_due()) {
+      test.full_record();
+      ++full;
+    }
+  }
+  CHECK(full == 2);
+  CHECK(rec.size() >= 6);
+  CHECK(std::isnan(rec[0].theta_strain_increment));
+  // frozen ring radius; ring k at (k−1)/(n−1) of the bottom plate's displacement
+  CHECK(shear_cell_radius(sim, sp.cell) == Approx(r0).epsilon(1e-12));
+  const double u = sim.plane(sp.cell.bottom).point.x;
+  for (std::size_t k = 0; k < 4; ++k)
+    CHECK(sim.mesh_wall(sp.cell.rings[k]).reference_point.x == Approx(u * k / 3.0).margin(1e-12));
+  for (std::size_t i = 1; i < rec.size(); ++i) {
+    const ShearRecord& r = rec[i];
+    INFO("gamma " << r.gamma << " tau " << r.tau << " sigma_v " << r.sigma_v << " theta_inc "
+                  << r.theta_strain_increment << " theta_sigma " << r.theta_sigma_sphere);
+    CHECK(r.sigma_v == Approx(200e3).epsilon(0.1));
+    CHECK(r.tau > 0.0);  // bottom plate moving +x: compression-positive σ_xz > 0
+    CHECK(r.sphere_sigma_xz > 0.0);
+    // the incremental strain of laminar shear: major compression at +45° (±15° for the grains' scatter)
+    CHECK(std::abs(r.theta_strain_increment - 45.0) < 15.0);
+    CHECK(r.theta_sigma_sphere > 0.0);  // the stress rotates towards the shear direction
+    CHECK(r.Z_mechanical > 3.0);
+    double mean_zone = 0.0;
+    for (double z : r.zone_e) mean_zone += z / 6.0;
+    CHECK(mean_zone == Approx(1.0).epsilon(0.1));
+    CHECK(r.inertial_number < 2e-3);
+  }
+  CHECK(rec.back().gamma >= 0.03);
+}
+
+TEST_CASE("simple shear job: the tiny preset runs the whole procedure and writes every output", "[shear][cli]") {
+  TempDir dir("simple_shear_job");
+  const std::string cfg = std::string(GRAINLAB_SOURCE_DIR) + "/assets/simple_shear/tiny.toml";
+  const std::string a = dir.file("a"), err = dir.file("err.txt");
+  REQUIRE(run_grainlab("run " + quoted(cfg) + " --threads 2 --out " + quoted(a), err) == 0);
+  const std::string manifest = read_text(a + "/manifest.json");
+  INFO(read_text(err));
+  CHECK(json_value(manifest, "status") == "\"finished\"");
+  for (const char* key : {"grains", "e0", "final_void_ratio", "peak_stress_ratio", "Z0", "Z_final", "inertial_number",
+                          "consolidated_void_ratio", "preparation_seconds", "shear_seconds", "shear_velocity"}) {
+    INFO(key);
+    const std::string v = json_value(manifest, key);
+    REQUIRE(!v.empty());
+    CHECK(std::isfinite(std::stod(v)));
+  }
+  CHECK(std::stod(json_value(manifest, "max_sigma_v_error")) < 0.1);
+  CHECK(std::stod(json_value(manifest, "full_records")) == 4);
+  std::istringstream series(read_text(a + "/series.tsv"));
+  std::string header, units, line;
+  std::getline(series, header);
+  std::getline(series, units);
+  for (const char* c : {"gamma", "tau", "sigma_v", "void_ratio", "Z_mechanical", "theta_sigma", "non_coaxiality",
+                        "zone6_e_norm"})
+    CHECK(contains(header, c));
+  std::size_t rows = 0;
+  while (std::getline(series, line)) ++rows;
+  CHECK(rows >= 8);
+  for (const char* f : {"results.h5", "tau_gamma.png", "sigma_v_gamma.png", "void_ratio_gamma.png",
+                        "zone_void_ratios.png", "zone_void_ratios_gamma.png", "non_coaxiality_gamma.png",
+                        "coordination_gamma.png", "columns.png", "rose_xz.png", "force_chains_front_000.png",
+                        "force_chains_top_000.png", "force_chains_front_002.png", "force_chains_top_004.png",
+                        "curves.csv", "shear.pvd", "vtk/particles_0000_gamma000.vtp",
+                        "vtk/contacts_0003_gamma004.vtp", "vtk/rings_0003_gamma004.vtp", "config.resolved.toml"}) {
+    INFO(f);
+    REQUIRE(std::filesystem::is_regular_file(a + "/" + f));
+    CHECK(std::filesystem::file_size(a + "/" + f) > 200);
+  }
+  const hdf5::File h5 = hdf5::File::open_read_only(a + "/results.h5");
+  CHECK(h5.read<double>("series").rows() == rows);
+  const auto zones = h5.read<double>("records/gamma_004/zone_void_ratio_normalised");
+  CHECK(zones.values.size() == 6);
+  CHECK(h5.read<double>("records/gamma_000/columns/0/position").cols() == 3);
+  CHECK(h5.read<double>("records/gamma_004/fabric").values.size() == 9);
+  // bad input is refused before any work
+  CHECK(run_grainlab("run " + quoted(cfg) + " --out " + quoted(dir.file("x")) + " --set shear.rings=1", err) == 2);
+  CHECK(contains(read_text(err), "shear.rings"));
+  CHECK(run_grainlab("run " + quoted(cfg) + " --out " + quoted(dir.file("x")) + " --set shear.sphere_radius=0.01",
+                     err) == 2);
+  CHECK(contains(read_text(err), "shear.sphere_radius"));
+}
