@@ -27,6 +27,7 @@ struct ShearJobInputs {
   ShearOutputOptions outputs;
   HealthSettings health;
   double progress_interval = 5.0;
+  double wall_time_limit = 0.0;  ///< s of shearing, 0: none
 };
 
 MaterialPair wall_pair(ConfigReader& cfg, const std::string& name, double emod, double friction) {
@@ -96,6 +97,7 @@ ShearJobInputs read_inputs(ConfigReader& cfg) {
   in.outputs.vtk = cfg.boolean("output.vtk", true);
   in.health = read_health_settings(cfg);
   in.progress_interval = cfg.number("output.progress_interval", 5.0, Range::positive(), "s");
+  in.wall_time_limit = cfg.number("output.wall_time_limit", 0.0, Range::non_negative(), "s (0: none)");
   if (s.sphere_radius > 0.5 * c.height)
     throw InputError(cfg.source() + ": key 'shear.sphere_radius' (" + std::to_string(s.sphere_radius) +
                      " m): must be at most half of shear.height (" + std::to_string(0.5 * c.height) + " m)");
@@ -191,7 +193,12 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
     if (test.full_record_due()) full_record();
     const auto t_shear = JobClock::now();
     const std::uint64_t first_step = sim.step_count();
+    bool out_of_time = false;
     while (!test.finished()) {
+      if (in.wall_time_limit > 0.0 && sim.step_count() % 100 == 0 && seconds_since(t_shear) > in.wall_time_limit) {
+        out_of_time = true;
+        break;
+      }
       test.step();
       health.after_step(sim);
       const bool full = test.full_record_due();
@@ -217,7 +224,12 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
     const ShearSummary sum = summarize_simple_shear(records, spec.vertical_stress);
     const std::vector<std::string> files =
         write_simple_shear_outputs(opt.out_dir, test, records, snapshots, sum, d50, in.outputs, manifest.str());
-    manifest.set("status", "finished").set("exit_reason", "reached the maximum shear strain")
+    char reason[160];
+    std::snprintf(reason, sizeof reason, "output.wall_time_limit (%.0f s) reached at gamma = %.4f before shear.max_shear_strain; outputs written up to there",
+                  in.wall_time_limit, test.shear_strain());
+    manifest.set("status", out_of_time ? "incomplete" : "finished")
+        .set("exit_reason", out_of_time ? std::string(reason) : std::string("reached the maximum shear strain"))
+        .set("final_gamma", test.shear_strain())
         .set("e0", sum.e0).set("final_void_ratio", sum.final_void_ratio)
         .set("peak_stress_ratio", sum.peak_stress_ratio).set("peak_gamma", sum.peak_gamma)
         .set("Z0", sum.Z0).set("Z_final", sum.Z_final).set("inertial_number", sum.mean_inertial_number)
@@ -239,12 +251,35 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
           .set("non_coaxiality_deg_at_" + tag + "_percent", sum.non_coaxiality_at[k])
           .set("theta_sigma_deg_at_" + tag + "_percent", sum.theta_sigma_at[k]);
     }
+    {  // zone void ratios (e_zone/e_tot, bottom first) and column shapes at every full record
+      const ParticleColumns cols = shear_columns(test, d50);
+      for (const ShearSnapshot& snap : snapshots) {
+        const ShearRecord* rec = &records.front();
+        for (const ShearRecord& r : records)
+          if (std::abs(r.gamma - snap.gamma) < std::abs(rec->gamma - snap.gamma)) rec = &r;
+        char tag[8];
+        std::snprintf(tag, sizeof tag, "%03d", static_cast<int>(std::lround(100.0 * snap.gamma)));
+        std::string zones, shear, kink;
+        for (double z : rec->zone_e) zones += (zones.empty() ? "" : " ") + std::to_string(z);
+        for (const ColumnShape& c : column_shapes(test, cols, snap, d50)) {
+          shear += (shear.empty() ? "" : " ") + std::to_string(c.max_local_shear);
+          kink += (kink.empty() ? "" : " ") + std::to_string(c.max_deviation);
+        }
+        manifest.set(std::string("zone_e_norm_at_") + tag, zones).set(std::string("void_ratio_at_") + tag, rec->void_ratio)
+            .set(std::string("Z_at_") + tag, rec->Z).set(std::string("column_max_local_shear_at_") + tag, shear)
+            .set(std::string("column_max_deviation_m_at_") + tag, kink);
+      }
+    }
     write_manifest();
     std::fprintf(stderr, "[simple_shear] finished: %zu grains  e0 %.3f  e_end %.3f  max tau/sigma_v %.3f at gamma %.1f %%  "
                          "I %.1e  prep %s  shear %s  -> %s\n",
                  in.genesis.diameters.size(), sum.e0, sum.final_void_ratio, sum.peak_stress_ratio,
                  100.0 * sum.peak_gamma, sum.mean_inertial_number, format_duration(preparation_seconds).c_str(),
                  format_duration(shear_seconds).c_str(), opt.out_dir.c_str());
+    if (out_of_time) {
+      std::fprintf(stderr, "[simple_shear] %s\n", reason);
+      return 4;
+    }
   } catch (const std::exception& e) {
     manifest.set("status", "failed").set("exit_reason", e.what()).set("wall_seconds", seconds_since(t0));
     write_manifest();

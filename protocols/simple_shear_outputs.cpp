@@ -54,9 +54,10 @@ void force_chain_png(const std::string& path, const ShearSnapshot& s, bool front
   const ForceChains fc = force_chains(s.grains, s.contacts, ChainSelection::above_mean);
   plot::SegmentPlot p;
   char t[96];
-  std::snprintf(t, sizeof t, "Force chains, %s view, γ = %.0f %% (F_n > mean)", front ? "front x-z" : "top x-y",
+  std::snprintf(t, sizeof t, "Force chains %s, γ = %.0f %%", front ? "front x-z" : "top x-y",
                 100.0 * s.gamma);
   p.title(t).x_label("x", "mm").y_label(front ? "z" : "y", "mm");
+  if (front) p.size(1000, 560);
   const double R = 1e3 * radius;
   if (front) p.bounds(-1.4 * R, 1.6 * R, -0.05 * 1e3 * height, 1.05 * 1e3 * height);
   else p.bounds(-1.3 * R, 1.5 * R, -1.3 * R, 1.3 * R);
@@ -108,6 +109,19 @@ std::vector<ColumnLine> default_column_lines(double radius) {
   return {{-radius / 2, 0.0}, {-radius / 6, 0.0}, {radius / 6, 0.0}, {radius / 2, 0.0}};
 }
 
+ParticleColumns shear_columns(const SimpleShearTest& test, double d50) {
+  const double r = test.spec().column_radius > 0.0 ? test.spec().column_radius : d50;
+  return tag_columns(test.initial_state(), default_column_lines(test.radius()), r);
+}
+
+std::vector<ColumnShape> column_shapes(const SimpleShearTest& test, const ParticleColumns& columns,
+                                       const ShearSnapshot& snapshot, double d50) {
+  std::vector<ColumnShape> out;
+  for (std::uint32_t k = 0; k < columns.lines.size(); ++k)
+    out.push_back(column_displacement_shape(test.initial_state(), snapshot.grains, columns, k, 2.0 * d50));
+  return out;
+}
+
 void write_shear_frame(const std::string& dir, const Simulation& sim, const ShearSnapshot& snap, int index,
                        std::vector<vtk::PvdEntry>& entries) {
   std::filesystem::create_directories(dir + "/vtk");
@@ -140,8 +154,7 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
   std::vector<std::string> files;
   const auto& fields = shear_record_fields();
   const double R = test.radius();
-  const double col_radius = test.spec().column_radius > 0.0 ? test.spec().column_radius : d50;
-  const ParticleColumns columns = tag_columns(test.initial_state(), default_column_lines(R), col_radius);
+  const ParticleColumns columns = shear_columns(test, d50);
 
   if (options.hdf5) {
     hdf5::File f = hdf5::File::create(dir + "/results.h5");
@@ -208,7 +221,7 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
         cg.set_attribute("line_x", columns.lines[k].x);
         cg.write("position", flatten(column_positions(snap.grains, columns, k)), columns.grains[k].size(), 3)
             .set_attribute("unit", "m");
-        const ColumnShape sh = column_displacement_shape(test.initial_state(), snap.grains, columns, k, 2.0 * d50);
+        const ColumnShape sh = column_shapes(test, columns, snap, d50)[k];
         cg.set_attribute("shear_angle_deg", sh.shear_angle * 180.0 / kPi);
         cg.set_attribute("max_deviation_m", sh.max_deviation);
         cg.set_attribute("rms_deviation_m", sh.rms_deviation);
@@ -239,12 +252,12 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
         {{"Z = 2C/N", field(records, &ShearRecord::Z)}, {"Z_w (walls)", field(records, &ShearRecord::Z_walls)},
          {"Z_m (mechanical)", field(records, &ShearRecord::Z_mechanical)},
          {"C/N", field(records, &ShearRecord::contacts_per_grain)}});
-    one("non_coaxiality_gamma.png", "Principal directions in the x-z plane (from z towards x)", "angle", "°",
-        {{"θ_σ sphere", field(records, &ShearRecord::theta_sigma_sphere)},
-         {"θ_σ specimen", field(records, &ShearRecord::theta_sigma_specimen)},
-         {"θ_ε increment", field(records, &ShearRecord::theta_strain_increment)},
-         {"Δθ (increment)", field(records, &ShearRecord::non_coaxiality)},
-         {"Δθ (velocity)", field(records, &ShearRecord::non_coaxiality_velocity)}});
+    one("non_coaxiality_gamma.png", "Major principal directions (x-z, from z to x)", "angle", "°",
+        {{"σ, sphere", field(records, &ShearRecord::theta_sigma_sphere)},
+         {"σ, specimen", field(records, &ShearRecord::theta_sigma_specimen)},
+         {"Δε, increment", field(records, &ShearRecord::theta_strain_increment)},
+         {"σ - Δε (non-coaxiality)", field(records, &ShearRecord::non_coaxiality)},
+         {"σ - ε rate (velocity fit)", field(records, &ShearRecord::non_coaxiality_velocity)}});
     {  // zone void ratios: e_zone/e_tot against zone mid-height, one line per full record (as in the study)
       plot::LinePlot p;
       p.title("Zone void ratio / e_tot").x_label("e_zone / e_tot", "-").y_label("zone", "1 = bottom").grid();
@@ -262,7 +275,7 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
       p.write_png(dir + "/zone_void_ratios.png");
       files.push_back("zone_void_ratios.png");
       plot::LinePlot q;
-      q.title("Zone void ratio / e_tot along the test").x_label("shear strain γ", "%").y_label("e_zone / e_tot", "-").grid();
+      q.title("Zone e / e_tot along the test").x_label("shear strain γ", "%").y_label("e_zone / e_tot", "-").grid();
       for (int k = 0; k < 6; ++k) {
         std::vector<double> y;
         for (const ShearRecord& r : records) y.push_back(r.zone_e[k]);

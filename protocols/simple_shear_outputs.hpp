@@ -39,6 +39,12 @@ ShearSummary summarize_simple_shear(const std::vector<ShearRecord>& records, dou
 /// Particle columns of physics.md §7.6: 4 lines on the x axis at x = −R/2, −R/6, R/6, R/2 (y = 0).
 std::vector<ColumnLine> default_column_lines(double radius);
 
+/// The 4 columns tagged when shearing started (tag radius spec.column_radius, or d50), and the shape of
+/// their displacement profiles u_x(z) in a snapshot (window 2 d50, physics.md §7.6).
+ParticleColumns shear_columns(const SimpleShearTest& test, double d50);
+std::vector<ColumnShape> column_shapes(const SimpleShearTest& test, const ParticleColumns& columns,
+                                       const ShearSnapshot& snapshot, double d50);
+
 /// One VTP frame (particles, ball–ball contacts, ring walls) named by its index, added to `entries`; rewrites
 /// `dir`/shear.pvd. Files go to `dir`/vtk/.
 void write_shear_frame(const std::string& dir, const Simulation& sim, const ShearSnapshot& snap, int index,

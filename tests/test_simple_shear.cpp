@@ -208,6 +208,12 @@ TEST_CASE("simple shear job: the tiny preset runs the whole procedure and writes
   CHECK(zones.values.size() == 6);
   CHECK(h5.read<double>("records/gamma_000/columns/0/position").cols() == 3);
   CHECK(h5.read<double>("records/gamma_004/fabric").values.size() == 9);
+  // a wall-time limit ends the shear early with every output up to there, status "incomplete", exit code 4
+  const std::string b = dir.file("b");
+  REQUIRE(run_grainlab("run " + quoted(cfg) + " --out " + quoted(b) + " --set output.wall_time_limit=1e-9", err) == 4);
+  CHECK(json_value(read_text(b + "/manifest.json"), "status") == "\"incomplete\"");
+  CHECK(std::filesystem::is_regular_file(b + "/tau_gamma.png"));
+  CHECK(std::filesystem::is_regular_file(b + "/force_chains_front_000.png"));
   // bad input is refused before any work
   CHECK(run_grainlab("run " + quoted(cfg) + " --out " + quoted(dir.file("x")) + " --set shear.rings=1", err) == 2);
   CHECK(contains(read_text(err), "shear.rings"));
