@@ -24,6 +24,7 @@ void check_cell(const ShearCellSpec& c) {
   if (c.rings < 2) throw InputError("simple shear: at least 2 rings are needed, got " + std::to_string(c.rings));
   if (!(c.ring_width > 0.0)) throw InputError("simple shear: ring width must be > 0 m");
   if (c.facets_around < 8) throw InputError("simple shear: ring facets around must be ≥ 8");
+  if (!(c.headroom >= 0.0)) throw InputError("simple shear: ring headroom must be ≥ 0");
 }
 
 double plate_gap(const Simulation& sim, const ShearCell& cell) {
@@ -78,6 +79,8 @@ ShearCell add_shear_cell(Simulation& sim, const ShearCellSpec& spec, std::uint32
   ShearCell cell;
   cell.radius = spec.radius;
   cell.stack_height = spec.height;
+  cell.ring_height = spec.height / spec.rings;
+  cell.headroom = spec.headroom * spec.height;
   cell.bottom = sim.add_plane({0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, {}, cap_material);
   cell.top = sim.add_plane({0.0, 0.0, spec.height}, {0.0, 0.0, -1.0}, {}, cap_material);
   const double h = spec.height / spec.rings;
@@ -86,7 +89,7 @@ ShearCell add_shear_cell(Simulation& sim, const ShearCellSpec& spec, std::uint32
     ring.base = {0.0, 0.0, spec.height - (k + 1) * h};
     ring.inner_radius = spec.radius;
     ring.width = spec.ring_width;
-    ring.height = h;
+    ring.height = k == 0 ? h + cell.headroom : h;
     ring.facets_around = spec.facets_around;
     const TriangleMesh mesh = make_shear_ring_mesh(ring);
     const std::uint32_t w = sim.add_mesh_wall(mesh.vertices, mesh.triangles, ring.base, {}, ring_material);
@@ -102,6 +105,24 @@ void set_laminar_shear(Simulation& sim, const ShearCell& cell, double v) {
     sim.set_mesh_wall_velocity(cell.rings[k], {v * static_cast<double>(k) / static_cast<double>(n - 1), 0.0, 0.0});
   sim.set_wall_velocity(cell.bottom, {v, 0.0, 0.0});
   sim.set_wall_velocity(cell.top, {0.0, 0.0, sim.plane(cell.top).velocity.z});
+}
+
+std::uint32_t grains_outside_cell(const Simulation& sim, const ShearCell& cell, double radius) {
+  const ParticleStore& p = sim.particles();
+  const double z0 = sim.plane(cell.bottom).point.z, top = cell.stack_height + cell.headroom;
+  std::uint32_t out = 0;
+  for (std::uint32_t i = 0; i < p.size(); ++i) {
+    const double z = p.z[i];
+    if (z < z0 || z > top) {
+      ++out;
+      continue;
+    }
+    const auto k = static_cast<std::size_t>(
+        std::clamp((cell.stack_height - z) / cell.ring_height, 0.0, static_cast<double>(cell.rings.size() - 1)));
+    const Vec3& axis = sim.mesh_wall(cell.rings[k]).reference_point;
+    if (std::hypot(p.x[i] - axis.x, p.y[i] - axis.y) > radius) ++out;
+  }
+  return out;
 }
 
 double shear_cell_height(const Simulation& sim, const ShearCell& cell) { return plate_gap(sim, cell); }
@@ -280,6 +301,7 @@ ShearRecord SimpleShearTest::record() {
   r.sigma_v_bottom = -dot(sim_.wall_load(cell_.bottom).force, sim_.plane(cell_.bottom).normal) / A;
   r.stress_ratio = r.sigma_v > 0.0 ? r.tau / r.sigma_v : NAN;
   for (std::uint32_t w : cell_.rings) r.ring_force_x += sim_.mesh_wall_load(w).force.x;
+  r.grains_outside = grains_outside_cell(sim_, cell_, radius_);
 
   const Diagnostics d = compute_diagnostics(sim_);
   r.Z = d.coordination;
@@ -384,6 +406,7 @@ const std::vector<ShearRecordField>& shear_record_fields() {
     f.push_back({"kinetic_energy", "J", [](const ShearRecord& r) { return r.kinetic_energy; }});
     f.push_back({"inertial_number", "-", [](const ShearRecord& r) { return r.inertial_number; }});
     f.push_back({"ring_force_x", "N", [](const ShearRecord& r) { return r.ring_force_x; }});
+    f.push_back({"grains_outside", "-", [](const ShearRecord& r) { return r.grains_outside; }});
     return f;
   }();
   return fields;

@@ -32,6 +32,9 @@ struct ShearCellSpec {
   double height = 0.0286;      ///< H of the ring stack (and initial cap height), m
   std::uint32_t rings = 10;    ///< n ≥ 2, each of height H/n
   double ring_width = 0.005;   ///< w, m (Q20)
+  /// Ring 1 (top) reaches this fraction of H above the initial cap, so that a dilating specimen (the cap rises)
+  /// stays inside the rings: the cap works as a piston inside ring 1, as in the laboratory cell.
+  double headroom = 0.25;
   std::uint32_t facets_around = 128;  ///< facets per turn of each ring face
 };
 
@@ -40,7 +43,9 @@ struct ShearCell {
   std::vector<std::uint32_t> rings;  ///< mesh walls, ring 1 (top) first
   std::uint32_t bottom = 0, top = 1; ///< planes: bottom plate (normal +z), top cap (normal −z)
   double radius = 0.0;               ///< nominal R_in, m
-  double stack_height = 0.0;         ///< m
+  double stack_height = 0.0;         ///< H of the specimen part of the stack (without the headroom), m
+  double ring_height = 0.0;          ///< H/n, m
+  double headroom = 0.0;             ///< extra height of ring 1 above z = H, m
 };
 
 /// Add the cell: planes bottom (z = 0, +z) and top (z = H, −z) with material `cap_material`, then the rings
@@ -52,6 +57,10 @@ ShearCell add_shear_cell(Simulation& sim, const ShearCellSpec& spec, std::uint32
 /// k−1) at ((k−1)/(n−1) v, 0, 0), bottom plate at (v, 0, 0), the cap's x and y velocity 0 (its z velocity is
 /// kept: the cap servo sets it).
 void set_laminar_shear(Simulation& sim, const ShearCell& cell, double v);
+
+/// Grains whose centre lies outside the cell: above ring 1, below the plate, or farther from the axis of the ring
+/// at its height than the ring radius `radius` (escaped between rings or over the top). 0 in a sound test.
+std::uint32_t grains_outside_cell(const Simulation& sim, const ShearCell& cell, double radius);
 
 /// Current cap–plate gap H, m.
 double shear_cell_height(const Simulation& sim, const ShearCell& cell);
@@ -152,6 +161,7 @@ struct ShearRecord {
   double kinetic_energy = 0;
   double inertial_number = 0;           ///< γ̇ d50 / sqrt(σ_v/ρ) over the last interval
   double ring_force_x = 0;              ///< Σ F_x on the rings, N
+  double grains_outside = 0;            ///< grains_outside_cell (leak check)
 };
 
 struct ShearRecordField {

@@ -49,6 +49,7 @@ ShearJobInputs read_inputs(ConfigReader& cfg) {
   c.rings = static_cast<std::uint32_t>(cfg.integer("shear.rings", 10, 2, 100));
   c.ring_width = cfg.number("shear.ring_width", 0.005, Range::positive(), "m");
   c.facets_around = static_cast<std::uint32_t>(cfg.integer("shear.facets_around", 128, 8, 4096));
+  c.headroom = cfg.number("shear.headroom", 0.25, Range::closed(0.0, 2.0), "- (fraction of shear.height)");
   in.scale = cfg.number("shear.scale", 5.0, Range::positive(), "-");
   in.truncate_low = cfg.number("shear.truncate_low", 0.20, Range::half_open(0.0, 1.0), "-");
   in.truncate_high = cfg.number("shear.truncate_high", in.sand.sampling.trunc_hi, Range{0.0, 1.0, false, true}, "-");
@@ -234,6 +235,11 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
         .set("peak_stress_ratio", sum.peak_stress_ratio).set("peak_gamma", sum.peak_gamma)
         .set("Z0", sum.Z0).set("Z_final", sum.Z_final).set("inertial_number", sum.mean_inertial_number)
         .set("max_inertial_number", sum.max_inertial_number).set("max_sigma_v_error", sum.max_sigma_v_error)
+        .set("max_grains_outside", [&] {
+          double m = 0.0;
+          for (const ShearRecord& r : records) m = std::max(m, r.grains_outside);
+          return static_cast<std::int64_t>(m);
+        }())
         .set("steps", static_cast<std::int64_t>(sim.step_count()))
         .set("shear_steps", static_cast<std::int64_t>(sim.step_count() - first_step))
         .set("shear_seconds", shear_seconds).set("records", static_cast<std::int64_t>(records.size()))

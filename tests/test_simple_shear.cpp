@@ -54,6 +54,13 @@ TEST_CASE("simple shear: a ring stack without grains moves exactly with its pres
   // ring 1 (index 0) on top: its base is at H − h_r
   CHECK(sim.mesh_wall(cell.rings[0]).reference_point.z == Approx(0.008).epsilon(1e-12));
   CHECK(sim.mesh_wall(cell.rings[4]).reference_point.z == Approx(0.0).margin(1e-15));
+  CHECK(grains_outside_cell(sim, cell, 0.02) == 0);
+  {  // ring 1 reaches the headroom above the cap: its highest vertex at H (1 + 0.25)
+    const MeshWall& m = sim.mesh_wall(cell.rings[0]);
+    double top = 0.0;
+    for (std::uint32_t i = 0; i < m.vertex_count; ++i) top = std::max(top, sim.mesh_walls().vertices[m.first_vertex + i].z);
+    CHECK(top == Approx(0.0125).epsilon(1e-12));
+  }
   const double V = 0.01;
   set_laminar_shear(sim, cell, V);
   sim.set_mesh_wall_velocity(cell.rings[2], {0.5 * V, 0.0, 1.0});  // a z component is refused (fixed in z)
@@ -161,6 +168,7 @@ TEST_CASE("simple shear: consolidation holds the stresses, shear follows the lam
     for (double z : r.zone_e) mean_zone += z / 6.0;
     CHECK(mean_zone == Approx(1.0).epsilon(0.1));
     CHECK(r.inertial_number < 2e-3);
+    CHECK(r.grains_outside == 0);
   }
   CHECK(rec.back().gamma >= 0.03);
 }
@@ -181,6 +189,7 @@ TEST_CASE("simple shear job: the tiny preset runs the whole procedure and writes
     CHECK(std::isfinite(std::stod(v)));
   }
   CHECK(std::stod(json_value(manifest, "max_sigma_v_error")) < 0.1);
+  CHECK(json_value(manifest, "max_grains_outside") == "0");
   CHECK(std::stod(json_value(manifest, "full_records")) == 4);
   std::istringstream series(read_text(a + "/series.tsv"));
   std::string header, units, line;
