@@ -252,7 +252,7 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
         {{"Z = 2C/N", field(records, &ShearRecord::Z)}, {"Z_w (walls)", field(records, &ShearRecord::Z_walls)},
          {"Z_m (mechanical)", field(records, &ShearRecord::Z_mechanical)},
          {"C/N", field(records, &ShearRecord::contacts_per_grain)}});
-    one("non_coaxiality_gamma.png", "Major principal directions (x-z, from z to x)", "angle", "°",
+    one("non_coaxiality_gamma.png", "Principal angles, x-z (from z to x)", "angle", "°",
         {{"σ, sphere", field(records, &ShearRecord::theta_sigma_sphere)},
          {"σ, specimen", field(records, &ShearRecord::theta_sigma_specimen)},
          {"Δε, increment", field(records, &ShearRecord::theta_strain_increment)},
