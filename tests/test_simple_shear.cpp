@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "protocols/simple_shear.hpp"
+#include "protocols/simple_shear_outputs.hpp"
 #include "runtime/errors.hpp"
 #include "runtime/grain_size.hpp"
 #include <sstream>
@@ -229,4 +230,36 @@ TEST_CASE("simple shear job: the tiny preset runs the whole procedure and writes
   CHECK(run_grainlab("run " + quoted(cfg) + " --out " + quoted(dir.file("x")) + " --set shear.sphere_radius=0.01",
                      err) == 2);
   CHECK(contains(read_text(err), "shear.sphere_radius"));
+}
+
+TEST_CASE("simple shear: the summary interpolates the curve and finds the peak stress ratio", "[shear]") {
+  std::vector<ShearRecord> rec;
+  for (int k = 0; k <= 50; ++k) {  // τ = 1 MPa × γ up to γ = 0.3, σ_v 200 kPa ± 2 %, Δθ = 100 γ degrees
+    ShearRecord r;
+    r.gamma = 0.01 * k;
+    r.tau = 1e6 * std::min(r.gamma, 0.3);
+    r.sigma_v = 200e3 * (k % 2 ? 1.02 : 0.99);
+    r.stress_ratio = r.tau / r.sigma_v;
+    r.void_ratio = 0.6 + 0.1 * r.gamma;
+    r.non_coaxiality = 100.0 * r.gamma;
+    r.Z = 4.0 - r.gamma;
+    r.inertial_number = 1e-4;
+    rec.push_back(r);
+  }
+  const ShearSummary s = summarize_simple_shear(rec, 200e3);
+  CHECK(s.e0 == Approx(0.6));
+  CHECK(s.final_void_ratio == Approx(0.65));
+  CHECK(s.tau_at[1] == Approx(1e5).epsilon(1e-9));   // γ = 10 %
+  CHECK(s.tau_at[4] == Approx(3e5).epsilon(1e-9));   // γ = 40 %: on the plateau
+  CHECK(s.non_coaxiality_at[3] == Approx(20.0).epsilon(1e-9));
+  CHECK(s.peak_stress_ratio == Approx(3e5 / (200e3 * 0.99)).epsilon(1e-12));
+  CHECK(s.max_sigma_v_error == Approx(0.02).epsilon(1e-9));
+  CHECK(s.Z0 == Approx(4.0));
+  CHECK(s.mean_inertial_number == Approx(1e-4));
+  rec.resize(10);  // γ ≤ 9 %: later strains not reached
+  CHECK(std::isnan(summarize_simple_shear(rec, 200e3).tau_at[2]));
+  const auto lines = default_column_lines(0.03);
+  REQUIRE(lines.size() == 4);
+  CHECK(lines[0].x == Approx(-0.015));
+  CHECK(lines[2].x == Approx(0.005));
 }
