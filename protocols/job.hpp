@@ -35,7 +35,11 @@ int compare_triaxial_command(const std::vector<std::string>& args);
 /// writes manifest.json, series.tsv and stages.tsv. Returns 0, or 4 when a stage does not converge.
 int run_oedometer_job(ConfigReader& cfg, const JobOptions& options);
 
-/// Run the job that `job.kind` names ("box" default, "genesis", "triaxial", "oedometer"). Returns the process exit code.
+/// Run the job that `job.kind` names ("box" default, "genesis", "triaxial", "oedometer", "simple_shear"). Returns the process exit code.
 int run_job(ConfigReader& cfg, const JobOptions& options);
+
+/// Stacked-ring simple shear (protocols/simple_shear.hpp): specimen preparation in the ring cell, laminar shear
+/// with the cap servo-held, records, full records and outputs. Returns the exit code.
+int run_simple_shear_job(ConfigReader& cfg, const JobOptions& options);
 
 }  // namespace grainlab

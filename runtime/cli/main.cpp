@@ -93,9 +93,6 @@ int main(int argc, char** argv) {
     std::unique_ptr<ThreadLimit> limit;
     if (threads > 0) limit = std::make_unique<ThreadLimit>(static_cast<std::size_t>(threads));
     JobOptions opt{out_dir, available_threads(), !quiet, check_only};
-    // Every job polls a stop flag: SIGTERM/SIGINT end box and triaxial runs with a checkpoint, a genesis build
-    // (and a triaxial run's specimen build) without one; all exit with code 75.
-    install_stop_signal_handlers();
     const int rc = run_job(cfg, opt);
     if (check_only && rc == 0) std::fprintf(stderr, "grainlab: %s: every input is valid\n", config_path.c_str());
     return rc;
