@@ -97,7 +97,7 @@ TEST_CASE("bad inputs: each exits with code 2, names file, key or line and what 
       {"gravity with 2 components", "box", "--set 'simulation.gravity=[0,0]'", {"simulation.gravity", "3 numbers"}},
       {"misspelt key", "box", "--set box.wal_speed=0.1", {"box.wal_speed", "unknown key"}},
       {"TOML syntax error", "[job]\nsteps = = 3\n", "", {"cfg.toml:2:", "TOML syntax error"}},
-      {"unknown job kind", "box", "--set job.kind=oedometer", {"job.kind", "\"triaxial\""}},
+      {"unknown job kind", "box", "--set job.kind=centrifuge", {"job.kind", "\"triaxial\""}},
       // packing files
       {"packing header count not an integer", "box", "--set packing.file=p_header.txt", {"p_header.txt:1:", "not an integer"}},
       {"packing line with 3 numbers", "box", "--set packing.file=p_line.txt", {"p_line.txt:3:", "expected 4 numbers"}},

@@ -323,7 +323,7 @@ TEST_CASE("genesis job: SIGTERM stops the build with exit code 75, a rerun rebui
   CHECK(json_value(m, "status") == "\"interrupted\"");
   CHECK(contains(m, "a rerun restarts it"));
   CHECK(json_value(read_text(run + "/status.json"), "state") == "\"interrupted\"");
-  CHECK_FALSE(fs::exists(run + "/specimen.bin"));
+  CHECK_FALSE(fs::exists(run + "/specimen.h5"));
   // The rerun builds the specimen from the start: the same as a build never stopped.
   REQUIRE(wait_for(spawn_grainlab(genesis_args(run), err)) == 0);
   REQUIRE(wait_for(spawn_grainlab(genesis_args(ref), err)) == 0);
@@ -332,14 +332,14 @@ TEST_CASE("genesis job: SIGTERM stops the build with exit code 75, a rerun rebui
   CHECK(json_value(read_text(run + "/status.json"), "state") == "\"finished\"");
   CHECK(!json_value(mr, "state_hash").empty());
   CHECK(json_value(mr, "state_hash") == json_value(read_text(ref + "/manifest.json"), "state_hash"));
-  REQUIRE(fs::is_regular_file(run + "/specimen.bin"));
+  REQUIRE(fs::is_regular_file(run + "/specimen.h5"));
 
   // Triaxial shear of that specimen: uninterrupted, and killed with SIGKILL once periodic step checkpoints
   // (output.checkpoint_interval) exist, then resumed.
   const std::string tx = dir.file("tx.toml");
   write_text(tx, "[job]\nkind = \"triaxial\"\nseed = 1\n[sand]\nfile = \"" + std::string(GRAINLAB_SOURCE_DIR) +
                      "/assets/cuxhaven_sand.toml\"\n[genesis]\nfinal_edge = 1.5e-3\nexpected_void_ratio = 0.65\n"
-                     "packing_friction = 0.23\n[specimen]\nfile = \"" + run + "/specimen.bin\"\n"
+                     "packing_friction = 0.23\n[specimen]\nfile = \"" + run + "/specimen.h5\"\n"
                      "[triaxial]\nconfining_stress = 100e3\nmax_axial_strain = 0.01\ninertial_number = 1e-3\n"
                      "critical_state_from = 0.005\nrecord_strain_increment = 0.001\n"
                      "[output]\nhdf5 = false\nplots = false\ncheckpoint_seconds = 0\n");
