@@ -130,6 +130,19 @@ void run_packing_stages(GenesisResult& result, const GenesisSpec& spec, double v
 
 }  // namespace
 
+ParticleStore cylinder_cloud(const std::vector<double>& diameters, double density, double radius, double height,
+                             std::uint64_t seed) {
+  ParticleStore store;
+  for (std::size_t k = 0; k < diameters.size(); ++k) {
+    const double r = 0.5 * diameters[k];
+    const double rho = (radius - r) * std::sqrt(counter_uniform(seed, kPurposePosition, k, 0));
+    const double theta = 2.0 * kPi * counter_uniform(seed, kPurposePosition, k, 1);
+    const double z = r + (height - 2.0 * r) * counter_uniform(seed, kPurposePosition, k, 2);
+    store.add({rho * std::cos(theta), rho * std::sin(theta), z}, r, density);
+  }
+  return store;
+}
+
 double quasi_static_servo_speed(const GenesisSpec& spec, double mean_radius, double length, double stress) {
   return spec.max_wall_speed > 0.0 ? spec.max_wall_speed
                                    : 1e-3 * length * std::sqrt(stress / spec.density) / (2.0 * mean_radius);
@@ -225,14 +238,7 @@ GenesisResult build_cylinder_specimen(const CylinderGenesisSpec& spec, const Gen
   if (apothem <= 2.0 * g.r_max || cloud_height <= 2.0 * g.r_max)
     throw InputError("genesis: the largest grain does not fit the ring (radius " + std::to_string(spec.radius) +
                      " m, cloud height " + std::to_string(cloud_height) + " m)");
-  ParticleStore store;
-  for (std::size_t k = 0; k < spec.diameters.size(); ++k) {
-    const double r = 0.5 * spec.diameters[k];
-    const double rho = (apothem - r) * std::sqrt(counter_uniform(spec.seed, kPurposePosition, k, 0));
-    const double theta = 2.0 * kPi * counter_uniform(spec.seed, kPurposePosition, k, 1);
-    const double z = r + (cloud_height - 2.0 * r) * counter_uniform(spec.seed, kPurposePosition, k, 2);
-    store.add({rho * std::cos(theta), rho * std::sin(theta), z}, r, spec.density);
-  }
+  ParticleStore store = cylinder_cloud(spec.diameters, spec.density, apothem, cloud_height, spec.seed);
   GenesisResult result;
   result.simulation = make_cloud_simulation(std::move(store), spec, g);
   Simulation& sim = *result.simulation;

@@ -45,6 +45,11 @@ struct GenesisSpec {
 /// `length` (m) at an inertial number of 1e-3 under `stress` (Pa): v = 1e-3 L sqrt(p/ρ)/d with d the mean diameter.
 double quasi_static_servo_speed(const GenesisSpec& spec, double mean_radius, double length, double stress);
 
+/// Stage A in a cylinder: grain centres uniform in the cylinder of `radius` (shrunk by each grain's radius) between
+/// z = r and `height` − r, from the counter-based stream of `seed` (the same cloud for any thread count), m.
+ParticleStore cylinder_cloud(const std::vector<double>& diameters, double density, double radius, double height,
+                             std::uint64_t seed);
+
 struct CubeGenesisSpec : GenesisSpec {
   double confining_stress = 300e3;  ///< isotropic target p0, Pa
 };

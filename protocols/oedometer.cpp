@@ -6,7 +6,6 @@
 #include <fstream>
 #include <sstream>
 
-#include "grainlab/build_info.hpp"
 #include "runtime/output/csv.hpp"
 #include "runtime/output/hdf5.hpp"
 #include "runtime/output/plot.hpp"
@@ -194,11 +193,7 @@ void write_oedometer_outputs(const std::string& out_dir, const OedometerResult& 
   write_csv(out_dir + "/stages.csv", columns, rows);
   {
     hdf5::File f = hdf5::File::create(out_dir + "/results.h5");
-    f.set_attribute("program", "grainlab");
-    f.set_attribute("version", build_info::version);
-    f.set_attribute("protocol", "oedometer (rigid ring, fixed bottom plate, stress-controlled top plate)");
-    f.set_attribute("units", "SI");
-    f.set_attribute("sign_convention", "compression positive for stresses and strains");
+    hdf5::set_provenance(f, "oedometer (rigid ring, fixed bottom plate, stress-controlled top plate)");
     hdf5::Table t = hdf5::create_series_table(f, "stages", columns);
     std::vector<double> block;
     for (const auto& r : rows) block.insert(block.end(), r.begin(), r.end());

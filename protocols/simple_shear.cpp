@@ -1,4 +1,5 @@
 #include "protocols/simple_shear.hpp"
+#include "protocols/genesis.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -159,14 +160,7 @@ RingSpecimen build_ring_specimen(const RingGenesisSpec& spec, const RingProgress
     throw InputError("simple shear genesis: the grains fill more than 70 % of the cell; lower the grain count");
 
   // ---- stage A: centres uniform in the cylinder shrunk by each grain's radius
-  ParticleStore store;
-  for (std::size_t k = 0; k < spec.diameters.size(); ++k) {
-    const double r = 0.5 * spec.diameters[k];
-    const double rho = (R - r) * std::sqrt(counter_uniform(spec.seed, kPurposePosition, k, 0));
-    const double phi = 2.0 * kPi * counter_uniform(spec.seed, kPurposePosition, k, 1);
-    const double z = r + (H - 2.0 * r) * counter_uniform(spec.seed, kPurposePosition, k, 2);
-    store.add({rho * std::cos(phi), rho * std::sin(phi), z}, r, spec.density);
-  }
+  ParticleStore store = cylinder_cloud(spec.diameters, spec.density, R, H, spec.seed);
   MaterialTable mat;
   mat.wall_materials = 2;  // 0: rings, 1: caps
   MaterialPair bb = spec.ball_ball;

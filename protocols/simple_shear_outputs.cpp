@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "grainlab/build_info.hpp"
 #include "runtime/analysis/fabric.hpp"
 #include "runtime/analysis/force_chains.hpp"
 #include "runtime/analysis/zones.hpp"
@@ -158,11 +157,8 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
 
   if (options.hdf5) {
     hdf5::File f = hdf5::File::create(dir + "/results.h5");
-    f.set_attribute("program", "grainlab");
-    f.set_attribute("version", build_info::version);
-    f.set_attribute("protocol", "stacked-ring simple shear (physics.md 6.3)");
-    f.set_attribute("units", "SI; angles in degrees");
-    f.set_attribute("sign_convention", "compression positive; tau = sigma_xz = -F_x(bottom plate)/(pi R^2); angles from +z towards +x");
+    hdf5::set_provenance(f, "stacked-ring simple shear (physics.md 6.3)", "SI; angles in degrees",
+                         "compression positive; tau = sigma_xz = -F_x(bottom plate)/(pi R^2); angles from +z towards +x");
     f.set_attribute("manifest", manifest_json);
     std::vector<SeriesColumn> cols;
     for (const ShearRecordField& fl : fields) cols.push_back({fl.name, fl.unit});

@@ -6,7 +6,6 @@
 #include <filesystem>
 #include <unistd.h>
 
-#include "grainlab/build_info.hpp"
 #include "runtime/output/hdf5.hpp"
 
 #include "protocols/job_common.hpp"
@@ -204,11 +203,7 @@ void write_specimen(const std::string& path, const SpecimenBuild& b, const CubeG
   const std::string tmp = path + "." + std::to_string(::getpid()) + ".tmp";
   {
     hdf5::File f = hdf5::File::create(tmp);
-    f.set_attribute("program", "grainlab");
-    f.set_attribute("version", build_info::version);
-    f.set_attribute("kind", "grainlab specimen (boundary contraction in a cube, physics.md §5)");
-    f.set_attribute("units", "SI");
-    f.set_attribute("sign_convention", "compression positive for stresses and strains");
+    hdf5::set_provenance(f, "grainlab specimen (boundary contraction in a cube, physics.md §5)");
     f.set_attribute("fingerprint", fingerprint);
     f.set_attribute("sand", in.sand.name);
     f.set_attribute("gsd_assumed", static_cast<std::int64_t>(in.sand.gsd.assumed));

@@ -7,6 +7,7 @@
 
 #include "protocols/job.hpp"
 #include "protocols/triaxial.hpp"
+#include "protocols/triaxial_outputs.hpp"
 #include "runtime/batch/collect.hpp"
 #include "runtime/errors.hpp"
 #include "runtime/output/plot.hpp"
@@ -71,9 +72,7 @@ int compare_triaxial_command(const std::vector<std::string>& args) {
   plot::LinePlot& pq = fig.panel(0, 0);
   plot::LinePlot& pv = fig.panel(0, 1);
   plot::LinePlot& pf = fig.panel(0, 2);
-  pq.title("Deviator stress").x_label("axial strain", "%").y_label("q", "kPa");
-  pv.title("Volumetric strain (compression +)").x_label("axial strain", "%").y_label("volumetric strain", "%");
-  pf.title("Mobilised friction angle").x_label("axial strain", "%").y_label("phi_mob", "deg");
+  label_triaxial_plots(pq, pv, pf);
   const char* keys[] = {"e0", "peak_q", "peak_axial_strain", "phi_peak_deg", "phi_cs_deg", "dilatancy_angle_deg",
                         "e50_pa", "inertial_number", "confining_stress", "grains", "wall_seconds"};
   std::ostringstream table;
@@ -100,10 +99,7 @@ int compare_triaxial_command(const std::vector<std::string>& args) {
     }
     table << "\n";
   }
-  for (const MeasuredCurve& c : measured) {
-    pq.add_markers(c.name, scaled(c.eps_a, 100.0), scaled(c.q, 1e-3));
-    pv.add_markers(c.name, scaled(c.eps_a, 100.0), scaled(c.eps_v, 100.0));
-  }
+  add_measured_markers(pq, pv, measured);
   fig.write_png(out + "/compare_triaxial.png");
   pq.write_png(out + "/compare_q.png");
   pv.write_png(out + "/compare_volumetric.png");

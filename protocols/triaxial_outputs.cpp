@@ -3,7 +3,6 @@
 #include <cmath>
 #include <filesystem>
 
-#include "grainlab/build_info.hpp"
 #include "runtime/analysis/measurement_sphere.hpp"
 #include "runtime/analysis/snapshot.hpp"
 #include "runtime/output/csv.hpp"
@@ -70,6 +69,19 @@ void write_contacts(hdf5::Group& group, const ContactList& contacts) {
 
 }  // namespace
 
+void label_triaxial_plots(plot::LinePlot& q, plot::LinePlot& eps_v, plot::LinePlot& phi) {
+  q.title("Deviator stress").x_label("axial strain", "%").y_label("q", "kPa");
+  eps_v.title("Volumetric strain (compression +)").x_label("axial strain", "%").y_label("volumetric strain", "%");
+  phi.title("Mobilised friction angle").x_label("axial strain", "%").y_label("φ_mob", "°");
+}
+
+void add_measured_markers(plot::LinePlot& q, plot::LinePlot& eps_v, const std::vector<MeasuredCurve>& measured) {
+  for (const MeasuredCurve& m : measured) {
+    q.add_markers(m.name, scaled(m.eps_a, 100.0), scaled(m.q, 1e-3));
+    eps_v.add_markers(m.name, scaled(m.eps_a, 100.0), scaled(m.eps_v, 100.0));
+  }
+}
+
 TriaxialOutputReport write_triaxial_outputs(const std::string& dir, const Simulation& sim,
                                             const std::vector<TriaxialRecord>& records, const TriaxialSummary& summary,
                                             const std::vector<MeasuredCurve>& measured,
@@ -87,11 +99,7 @@ TriaxialOutputReport write_triaxial_outputs(const std::string& dir, const Simula
     const std::string h5_tmp = dir + "/results.h5.tmp";
     {
       hdf5::File f = hdf5::File::create(h5_tmp);
-      f.set_attribute("program", "grainlab");
-      f.set_attribute("version", build_info::version);
-      f.set_attribute("protocol", "triaxial (cubical cell, strain-controlled axial walls, servo-controlled lateral walls)");
-      f.set_attribute("units", "SI");
-      f.set_attribute("sign_convention", "compression positive for stresses and strains");
+      hdf5::set_provenance(f, "triaxial (cubical cell, strain-controlled axial walls, servo-controlled lateral walls)");
       f.set_attribute("manifest", manifest_json);
       std::vector<SeriesColumn> columns;
       for (const RecordField& fl : fields) columns.push_back({fl.name, fl.unit});
@@ -145,15 +153,11 @@ TriaxialOutputReport write_triaxial_outputs(const std::string& dir, const Simula
   if (options.plots) {
     const std::vector<double> ea_pc = scaled(ea, 100.0);
     plot::LinePlot pq, pv, pf;
-    pq.title("Deviator stress").x_label("axial strain", "%").y_label("q", "kPa").add_line("grainlab", ea_pc, scaled(q, 1e-3));
-    pv.title("Volumetric strain (compression +)").x_label("axial strain", "%").y_label("volumetric strain", "%")
-        .add_line("grainlab", ea_pc, scaled(ev, 100.0));
-    pf.title("Mobilised friction angle").x_label("axial strain", "%").y_label("phi_mob", "deg")
-        .add_line("grainlab", ea_pc, column(records, &TriaxialRecord::phi_mob_deg, 1.0));
-    for (const MeasuredCurve& m : measured) {
-      pq.add_markers(m.name, scaled(m.eps_a, 100.0), scaled(m.q, 1e-3));
-      pv.add_markers(m.name, scaled(m.eps_a, 100.0), scaled(m.eps_v, 100.0));
-    }
+    label_triaxial_plots(pq, pv, pf);
+    pq.add_line("grainlab", ea_pc, scaled(q, 1e-3));
+    pv.add_line("grainlab", ea_pc, scaled(ev, 100.0));
+    pf.add_line("grainlab", ea_pc, column(records, &TriaxialRecord::phi_mob_deg, 1.0));
+    add_measured_markers(pq, pv, measured);
     pq.write_png(dir + "/q_axial_strain.png");
     pv.write_png(dir + "/volumetric_axial_strain.png");
     pf.write_png(dir + "/friction_axial_strain.png");

@@ -11,6 +11,15 @@
 
 namespace grainlab {
 
+namespace plot {
+class LinePlot;
+}
+
+/// Titles and axis labels of the three triaxial plots (q, ε_v and φ_mob against ε_a, in kPa, % and degrees).
+void label_triaxial_plots(plot::LinePlot& q, plot::LinePlot& eps_v, plot::LinePlot& phi);
+/// Measured curves as markers on the q and ε_v plots (same units as above).
+void add_measured_markers(plot::LinePlot& q, plot::LinePlot& eps_v, const std::vector<MeasuredCurve>& measured);
+
 struct TriaxialOutputOptions {
   bool hdf5 = true;       ///< results.h5
   bool plots = true;      ///< PNG plots + CSV copies

@@ -1,5 +1,7 @@
 #include "runtime/output/hdf5.hpp"
 
+#include "grainlab/build_info.hpp"
+
 #include <hdf5.h>
 
 #include <cmath>
@@ -572,6 +574,15 @@ Table create_series_table(Group& parent, const std::string& name, const std::vec
   t.set_attribute("columns", names);
   t.set_attribute("units", units);
   return t;
+}
+
+void set_provenance(Group& root, const std::string& protocol, const std::string& units,
+                    const std::string& sign_convention) {
+  root.set_attribute("program", "grainlab");
+  root.set_attribute("version", build_info::version);
+  root.set_attribute("protocol", protocol);
+  root.set_attribute("units", units);
+  root.set_attribute("sign_convention", sign_convention);
 }
 
 // ---- explicit instantiations ---------------------------------------------------------------------------------

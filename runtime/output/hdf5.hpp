@@ -191,6 +191,11 @@ class File : public Group {
   bool writable_ = false;
 };
 
+/// The root attributes every grainlab file carries (ARCHITECTURE.md, "Output files"): `program`, `version`,
+/// `protocol` (what wrote it), `units` and `sign_convention`.
+void set_provenance(Group& root, const std::string& protocol, const std::string& units = "SI",
+                    const std::string& sign_convention = "compression positive for stresses and strains");
+
 /// The run's time series as an HDF5 table (layout in ARCHITECTURE.md): an extendible float64 table `name`
 /// with one column per SeriesColumn and the string-array attributes `columns` and `units` (the names and
 /// SI units series.tsv carries in its header).
