@@ -54,6 +54,9 @@ const std::vector<RecordField>& triaxial_record_fields() {
       {"inertial_number", "-", &R::inertial_number},
       {"kinetic_energy", "J", &R::kinetic_energy},
       {"lateral_stress_error", "-", &R::lateral_stress_error},
+      {"secant_modulus", "Pa", &R::secant_modulus},
+      {"tangent_modulus", "Pa", &R::tangent_modulus},
+      {"dilatancy_angle", "deg", &R::dilatancy_angle_deg},
   };
   return fields;
 }
@@ -147,6 +150,15 @@ TriaxialRecord TriaxialTest::measure() const {
   double err = 0.0;
   for (const PlanarServo& s : servos_) err = std::max(err, std::fabs(s.stress(sim_) - s.target_stress()) / s.target_stress());
   r.lateral_stress_error = err;
+  r.secant_modulus = r.tangent_modulus = r.dilatancy_angle_deg = NAN;
+  if (state_.has_record) {
+    const double dea = r.eps_a - state_.last_record_eps_a, dev = r.eps_v - state_.last_record_eps_v;
+    if (r.eps_a > 0.0) r.secant_modulus = (r.q - state_.initial_q) / r.eps_a;
+    if (dea > 0.0) {
+      r.tangent_modulus = (r.q - state_.last_record_q) / dea;
+      r.dilatancy_angle_deg = std::asin(std::clamp(-dev / (2.0 * dea - dev), -1.0, 1.0)) * kDegree;
+    }
+  }
   return r;
 }
 
@@ -156,6 +168,10 @@ TriaxialRecord TriaxialTest::record() {
   state_.last_record_eps_a = r.eps_a;
   state_.last_record_eps_x = r.eps_x;
   state_.last_record_time = r.time;
+  state_.last_record_q = r.q;
+  state_.last_record_eps_v = r.eps_v;
+  if (!state_.has_record) state_.initial_q = r.q;
+  state_.has_record = true;
   return r;
 }
 

@@ -43,6 +43,9 @@ struct TriaxialRecord {
   double inertial_number = 0;   ///< I = γ̇ d50 / sqrt(p/ρ) with γ̇ = ε̇_1 − ε̇_3 over the last interval
   double kinetic_energy = 0;    ///< J
   double lateral_stress_error = 0;  ///< max |σ − σ_target|/σ_target of the two lateral wall pairs (what the symmetric servos control)
+  double secant_modulus = 0;   ///< (q − q_0)/ε_a, Pa (NaN at the first record)
+  double tangent_modulus = 0;  ///< Δq/Δε_a since the previous record, Pa (NaN at the first record)
+  double dilatancy_angle_deg = 0;  ///< ψ from the increments since the previous record, sin ψ = −Δε_v/(2Δε_a − Δε_v)
 };
 
 /// Names and SI units of the record fields, in TriaxialRecord's order (series columns, HDF5 attributes).
@@ -59,6 +62,8 @@ struct TriaxialState {
   double solid_volume = 0;             ///< m³
   double next_record_strain = 0;       ///< ε_a of the next record
   double last_record_eps_a = 0, last_record_eps_x = 0, last_record_time = 0;  ///< for the strain rate of I
+  double initial_q = 0, last_record_q = 0, last_record_eps_v = 0;  ///< for the moduli and ψ along the test
+  bool has_record = false;                                         ///< a record has been taken
   ServoState servo_x, servo_y;
 };
 

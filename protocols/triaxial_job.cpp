@@ -114,17 +114,18 @@ std::string shear_fingerprint(const std::string& specimen_fp, const TriaxialSpec
 
 std::string encode_state(const TriaxialState& st) {
   BlobWriter w;
-  w.put(std::uint32_t{1});
+  w.put(std::uint32_t{2});
   for (double v : st.initial_edge) w.put(v);
   w.put(st.solid_volume).put(st.next_record_strain).put(st.last_record_eps_a).put(st.last_record_eps_x)
-      .put(st.last_record_time);
+      .put(st.last_record_time).put(st.initial_q).put(st.last_record_q).put(st.last_record_eps_v)
+      .put(static_cast<int>(st.has_record));
   w.put_string(encode_servo_state(st.servo_x)).put_string(encode_servo_state(st.servo_y));
   return w.bytes();
 }
 
 TriaxialState decode_state(const std::string& bytes, const std::string& file) {
   BlobReader r(bytes, file + " triaxial.state");
-  if (r.get<std::uint32_t>() != 1) throw InputError(file + ": unknown triaxial state version");
+  if (r.get<std::uint32_t>() != 2) throw InputError(file + ": unknown triaxial state version (written by another grainlab)");
   TriaxialState st;
   for (double& v : st.initial_edge) v = r.get<double>();
   st.solid_volume = r.get<double>();
@@ -132,6 +133,10 @@ TriaxialState decode_state(const std::string& bytes, const std::string& file) {
   st.last_record_eps_a = r.get<double>();
   st.last_record_eps_x = r.get<double>();
   st.last_record_time = r.get<double>();
+  st.initial_q = r.get<double>();
+  st.last_record_q = r.get<double>();
+  st.last_record_eps_v = r.get<double>();
+  st.has_record = r.get<int>() != 0;
   st.servo_x = decode_servo_state(r.get_string(), file + " servo x");
   st.servo_y = decode_servo_state(r.get_string(), file + " servo y");
   return st;

@@ -122,7 +122,7 @@ TEST_CASE("triaxial: a dense specimen dilates, a loose one contracts first, and 
           "[triaxial][protocol]") {
   const SandAsset sand = load_sand_asset(std::string(GRAINLAB_SOURCE_DIR) + "/assets/cuxhaven_sand.toml");
   const double edge = 1.95e-3, s3 = 200e3;
-  double eps_v_end[2], eps_v_early[2], peak[2];
+  double eps_v_end[2], eps_v_early[2], peak[2], first_modulus[2];
   for (int loose = 0; loose < 2; ++loose) {
     CubeGenesisSpec spec;
     spec.diameters = sample_diameters(sand.gsd, solid_volume_at_void_ratio(edge * edge * edge, 0.6), 1.0,
@@ -165,6 +165,13 @@ TEST_CASE("triaxial: a dense specimen dilates, a loose one contracts first, and 
       CHECK(rec[i].sigma_yy == Approx(s3).epsilon(0.03));
       CHECK(rec[i].q > 0.0);
     }
+    // Along the test: both contract at first (ψ < 0 over the first increment), the dense one dilates at the end
+    // (ψ > 0); the first secant modulus is the first tangent modulus; moduli are undefined at the first record.
+    CHECK(std::isnan(rec[0].tangent_modulus));
+    CHECK(rec[1].dilatancy_angle_deg < 0.0);
+    CHECK(rec[1].secant_modulus == Approx(rec[1].tangent_modulus).epsilon(1e-9));
+    first_modulus[loose] = rec[1].tangent_modulus;
+    if (!loose) CHECK(rec[rec.size() - 2].dilatancy_angle_deg > 0.0);
     const TriaxialSummary s = summarize_triaxial(rec, 0.03, 0.01);
     eps_v_end[loose] = rec.back().eps_v;
     eps_v_early[loose] = rec[1].eps_v;  // ε_a = 0.2 %
@@ -178,6 +185,7 @@ TEST_CASE("triaxial: a dense specimen dilates, a loose one contracts first, and 
   CHECK(eps_v_end[1] > eps_v_end[0]);   // loose: less dilative
   CHECK(eps_v_end[1] > 0.0);            // loose: still contracted at 4 %
   CHECK(peak[0] > peak[1]);             // dense is stronger
+  CHECK(first_modulus[0] > first_modulus[1]);  // and stiffer
 }
 
 TEST_CASE("triaxial job: run directory outputs, no recompute, and a stopped run resumes to the same state",
