@@ -31,18 +31,15 @@ double plane_stress(const Simulation& sim, std::uint32_t w, double area) {
 
 PlanarServo::PlanarServo(const Simulation& sim, std::uint32_t wall, double target_stress, AreaFunction area,
                          const ServoSettings& settings)
-    : walls_{wall, wall}, pair_(false), area_(std::move(area)) {
-  state_.target_stress = target_stress;
-  state_.relaxation = settings.relaxation;
-  state_.max_speed = settings.max_speed;
-  state_.gain_interval = settings.gain_interval;
-  check_settings(target_stress, settings.relaxation, settings.max_speed, settings.gain_interval);
-  check_walls(sim);
-}
+    : PlanarServo(sim, wall, wall, false, target_stress, std::move(area), settings) {}
 
 PlanarServo::PlanarServo(const Simulation& sim, std::uint32_t wall_a, std::uint32_t wall_b, double target_stress,
                          AreaFunction area, const ServoSettings& settings)
-    : walls_{wall_a, wall_b}, pair_(true), area_(std::move(area)) {
+    : PlanarServo(sim, wall_a, wall_b, true, target_stress, std::move(area), settings) {}
+
+PlanarServo::PlanarServo(const Simulation& sim, std::uint32_t wall_a, std::uint32_t wall_b, bool pair,
+                         double target_stress, AreaFunction area, const ServoSettings& settings)
+    : walls_{wall_a, wall_b}, pair_(pair), area_(std::move(area)) {
   state_.target_stress = target_stress;
   state_.relaxation = settings.relaxation;
   state_.max_speed = settings.max_speed;

@@ -113,6 +113,9 @@ class PlanarServo : public ServoBase {
   std::uint32_t wall(std::uint32_t k) const { return walls_[k]; }
 
  private:
+  /// The one initialisation behind both public constructors.
+  PlanarServo(const Simulation& sim, std::uint32_t wall_a, std::uint32_t wall_b, bool pair, double target_stress,
+              AreaFunction area, const ServoSettings& settings);
   void check_walls(const Simulation& sim) const;
 
   std::uint32_t walls_[2] = {0, 0};
