@@ -47,6 +47,9 @@ if(GRAINLAB_SANITIZE_THREAD)
   endif()
   target_compile_options(grainlab_flags INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
   target_link_options(grainlab_flags INTERFACE -fsanitize=thread)
+  # Parallel phases on std::threads instead of oneTBB tasks (runtime/parallel.hpp): TSan sees thread start/join,
+  # not the hand-off inside Debian's uninstrumented libtbb.
+  target_compile_definitions(grainlab_flags INTERFACE GRAINLAB_STD_THREAD_BACKEND=1)
 endif()
 if(GRAINLAB_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")

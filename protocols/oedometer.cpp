@@ -192,13 +192,13 @@ void write_oedometer_outputs(const std::string& out_dir, const OedometerResult& 
   }
   write_csv(out_dir + "/stages.csv", columns, rows);
   {
-    hdf5::File f = hdf5::File::create(out_dir + "/results.h5");
+    // A pending file, committed once complete: a kill while writing never leaves a partial results.h5.
+    hdf5::File f = hdf5::File::create_pending(out_dir + "/results.h5");
     hdf5::set_provenance(f, "oedometer (rigid ring, fixed bottom plate, stress-controlled top plate)");
-    hdf5::Table t = hdf5::create_series_table(f, "stages", columns);
     std::vector<double> block;
     for (const auto& r : rows) block.insert(block.end(), r.begin(), r.end());
-    t.append_rows(block);
-    f.flush();
+    hdf5::create_series_table(f, "stages", columns).append_rows(block);
+    f.commit();
   }
   // Plots against log σ_a: the loading branch (seated state and loading stages) and the unloading branch.
   std::vector<double> s_load, ea_load, e_load, s_un, ea_un, e_un;

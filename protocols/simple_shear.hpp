@@ -168,6 +168,7 @@ struct ShearRecordField {
   const char* name;
   const char* unit;
   std::function<double(const ShearRecord&)> get;
+  double value(const ShearRecord& r) const { return get(r); }
 };
 /// Names, units and getters of the record columns (series.tsv and results.h5 share them).
 const std::vector<ShearRecordField>& shear_record_fields();

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "protocols/record_fields.hpp"
 #include "runtime/analysis/fabric.hpp"
 #include "runtime/analysis/force_chains.hpp"
 #include "runtime/analysis/zones.hpp"
@@ -156,75 +157,72 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
   const ParticleColumns columns = shear_columns(test, d50);
 
   if (options.hdf5) {
-    hdf5::File f = hdf5::File::create(dir + "/results.h5");
-    hdf5::set_provenance(f, "stacked-ring simple shear (physics.md 6.3)", "SI; angles in degrees",
-                         "compression positive; tau = sigma_xz = -F_x(bottom plate)/(pi R^2); angles from +z towards +x");
-    f.set_attribute("manifest", manifest_json);
-    std::vector<SeriesColumn> cols;
-    for (const ShearRecordField& fl : fields) cols.push_back({fl.name, fl.unit});
-    hdf5::Table series = hdf5::create_series_table(f, "series", cols);
-    std::vector<double> block;
-    for (const ShearRecord& r : records)
-      for (const ShearRecordField& fl : fields) block.push_back(fl.get(r));
-    series.append_rows(block);
-    hdf5::Group s = f.group("summary");
-    s.set_attribute("e0", summary.e0);
-    s.set_attribute("final_void_ratio", summary.final_void_ratio);
-    s.set_attribute("peak_stress_ratio", summary.peak_stress_ratio);
-    s.set_attribute("peak_gamma", summary.peak_gamma);
-    s.set_attribute("gamma_at", std::vector<double>(std::begin(kShearSummaryStrains), std::end(kShearSummaryStrains)));
-    s.set_attribute("tau_at_Pa", std::vector<double>(std::begin(summary.tau_at), std::end(summary.tau_at)));
-    s.set_attribute("non_coaxiality_at_deg",
-                    std::vector<double>(std::begin(summary.non_coaxiality_at), std::end(summary.non_coaxiality_at)));
-    s.set_attribute("Z0", summary.Z0);
-    s.set_attribute("Z_final", summary.Z_final);
-    s.set_attribute("mean_inertial_number", summary.mean_inertial_number);
-    for (const ShearSnapshot& snap : snapshots) {
-      hdf5::Group g = f.group("records/gamma_" + percent_tag(snap.gamma));
-      g.set_attribute("gamma", snap.gamma);
-      g.set_attribute("time", snap.time);
-      g.write("position", flatten(snap.grains.position), snap.grains.size(), 3).set_attribute("unit", "m (grain id order)");
-      g.write("radius", snap.grains.radius).set_attribute("unit", "m");
-      const std::size_t c = snap.contacts.ball_ball.size();
-      std::vector<std::int64_t> ids(2 * c);
-      std::vector<Vec3> point(c), normal(c), force(c);
-      for (std::size_t k = 0; k < c; ++k) {
-        const BallContact& b = snap.contacts.ball_ball[k];
-        ids[2 * k] = b.grain1, ids[2 * k + 1] = b.grain2;
-        point[k] = b.point, normal[k] = b.normal, force[k] = b.force;
-      }
-      g.write("contact_ids", ids, c, 2).set_attribute("unit", "- (grain ids)");
-      g.write("contact_point", flatten(point), c, 3).set_attribute("unit", "m");
-      g.write("contact_normal", flatten(normal), c, 3).set_attribute("unit", "- (grain 1 to grain 2)");
-      g.write("contact_force", flatten(force), c, 3).set_attribute("unit", "N (on grain 2)");
-      // zones at the snapshot (bottom to top): the cell height is the top of the grains' slab in the record
-      const ShearRecord* rec = &records.front();
-      for (const ShearRecord& r : records)
-        if (std::abs(r.gamma - snap.gamma) < std::abs(rec->gamma - snap.gamma)) rec = &r;
-      const ZoneProfile zp = zone_void_ratios(snap.grains, 0.0, rec->height, 6, R);
-      std::vector<double> ze, zn;
-      for (const ZoneVoidRatio& z : zp.zones) ze.push_back(z.void_ratio), zn.push_back(z.normalised_void_ratio);
-      g.write("zone_void_ratio", ze).set_attribute("unit", "- (bottom zone first)");
-      g.write("zone_void_ratio_normalised", zn).set_attribute("unit", "- (e_zone / e_tot)");
-      g.set_attribute("e_tot", zp.void_ratio);
-      const Fabric fab = fabric_tensor(snap.contacts);
-      g.write("fabric", std::vector<double>(fab.tensor.m.begin(), fab.tensor.m.end()), 3, 3).set_attribute("unit", "-");
-      const RoseHistogram rose = rose_histogram(snap.contacts, RosePlane::xz, 36);
-      std::vector<std::int64_t> counts(rose.counts.begin(), rose.counts.end());
-      g.write("rose_xz", counts).set_attribute("unit", "contacts per 5 deg bin from +x towards +z, [0, 180)");
-      for (std::uint32_t k = 0; k < columns.lines.size(); ++k) {
-        hdf5::Group cg = g.group("columns/" + std::to_string(k));
-        cg.set_attribute("line_x", columns.lines[k].x);
-        cg.write("position", flatten(column_positions(snap.grains, columns, k)), columns.grains[k].size(), 3)
-            .set_attribute("unit", "m");
-        const ColumnShape sh = column_shapes(test, columns, snap, d50)[k];
-        cg.set_attribute("shear_angle_deg", sh.shear_angle * 180.0 / kPi);
-        cg.set_attribute("max_deviation_m", sh.max_deviation);
-        cg.set_attribute("rms_deviation_m", sh.rms_deviation);
-        cg.set_attribute("max_local_shear", sh.max_local_shear);
+    // Written as a pending file and committed: a kill while writing never leaves a partial results.h5.
+    hdf5::File f = hdf5::File::create_pending(dir + "/results.h5");
+    {
+      hdf5::set_provenance(f, "stacked-ring simple shear (physics.md 6.3)", "SI; angles in degrees",
+                           "compression positive; tau = sigma_xz = -F_x(bottom plate)/(pi R^2); angles from +z towards +x");
+      f.set_attribute("manifest", manifest_json);
+      hdf5::create_series_table(f, "series", field_columns(fields)).append_rows(field_block(records, fields));
+      hdf5::Group s = f.group("summary");
+      s.set_attribute("e0", summary.e0);
+      s.set_attribute("final_void_ratio", summary.final_void_ratio);
+      s.set_attribute("peak_stress_ratio", summary.peak_stress_ratio);
+      s.set_attribute("peak_gamma", summary.peak_gamma);
+      s.set_attribute("gamma_at", std::vector<double>(std::begin(kShearSummaryStrains), std::end(kShearSummaryStrains)));
+      s.set_attribute("tau_at_Pa", std::vector<double>(std::begin(summary.tau_at), std::end(summary.tau_at)));
+      s.set_attribute("non_coaxiality_at_deg",
+                      std::vector<double>(std::begin(summary.non_coaxiality_at), std::end(summary.non_coaxiality_at)));
+      s.set_attribute("Z0", summary.Z0);
+      s.set_attribute("Z_final", summary.Z_final);
+      s.set_attribute("mean_inertial_number", summary.mean_inertial_number);
+      for (const ShearSnapshot& snap : snapshots) {
+        hdf5::Group g = f.group("records/gamma_" + percent_tag(snap.gamma));
+        g.set_attribute("gamma", snap.gamma);
+        g.set_attribute("time", snap.time);
+        g.write("position", flatten(snap.grains.position), snap.grains.size(), 3).set_attribute("unit", "m (grain id order)");
+        g.write("radius", snap.grains.radius).set_attribute("unit", "m");
+        const std::size_t c = snap.contacts.ball_ball.size();
+        std::vector<std::int64_t> ids(2 * c);
+        std::vector<Vec3> point(c), normal(c), force(c);
+        for (std::size_t k = 0; k < c; ++k) {
+          const BallContact& b = snap.contacts.ball_ball[k];
+          ids[2 * k] = b.grain1, ids[2 * k + 1] = b.grain2;
+          point[k] = b.point, normal[k] = b.normal, force[k] = b.force;
+        }
+        g.write("contact_ids", ids, c, 2).set_attribute("unit", "- (grain ids)");
+        g.write("contact_point", flatten(point), c, 3).set_attribute("unit", "m");
+        g.write("contact_normal", flatten(normal), c, 3).set_attribute("unit", "- (grain 1 to grain 2)");
+        g.write("contact_force", flatten(force), c, 3).set_attribute("unit", "N (on grain 2)");
+        // zones at the snapshot (bottom to top): the cell height is the top of the grains' slab in the record
+        const ShearRecord* rec = &records.front();
+        for (const ShearRecord& r : records)
+          if (std::abs(r.gamma - snap.gamma) < std::abs(rec->gamma - snap.gamma)) rec = &r;
+        const ZoneProfile zp = zone_void_ratios(snap.grains, 0.0, rec->height, 6, R);
+        std::vector<double> ze, zn;
+        for (const ZoneVoidRatio& z : zp.zones) ze.push_back(z.void_ratio), zn.push_back(z.normalised_void_ratio);
+        g.write("zone_void_ratio", ze).set_attribute("unit", "- (bottom zone first)");
+        g.write("zone_void_ratio_normalised", zn).set_attribute("unit", "- (e_zone / e_tot)");
+        g.set_attribute("e_tot", zp.void_ratio);
+        const Fabric fab = fabric_tensor(snap.contacts);
+        g.write("fabric", std::vector<double>(fab.tensor.m.begin(), fab.tensor.m.end()), 3, 3).set_attribute("unit", "-");
+        const RoseHistogram rose = rose_histogram(snap.contacts, RosePlane::xz, 36);
+        std::vector<std::int64_t> counts(rose.counts.begin(), rose.counts.end());
+        g.write("rose_xz", counts).set_attribute("unit", "contacts per 5 deg bin from +x towards +z, [0, 180)");
+        for (std::uint32_t k = 0; k < columns.lines.size(); ++k) {
+          hdf5::Group cg = g.group("columns/" + std::to_string(k));
+          cg.set_attribute("line_x", columns.lines[k].x);
+          cg.write("position", flatten(column_positions(snap.grains, columns, k)), columns.grains[k].size(), 3)
+              .set_attribute("unit", "m");
+          const ColumnShape sh = column_shapes(test, columns, snap, d50)[k];
+          cg.set_attribute("shear_angle_deg", sh.shear_angle * 180.0 / kPi);
+          cg.set_attribute("max_deviation_m", sh.max_deviation);
+          cg.set_attribute("rms_deviation_m", sh.rms_deviation);
+          cg.set_attribute("max_local_shear", sh.max_local_shear);
+        }
       }
     }
-    f.flush();
+    f.commit();
     files.push_back("results.h5");
   }
 

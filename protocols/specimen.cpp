@@ -200,9 +200,8 @@ void write_specimen(const std::string& path, const SpecimenBuild& b, const CubeG
   const std::string fingerprint = specimen_fingerprint(in);
   const std::string image =
       serialize_checkpoint(sim, {{kSpecimenRecord, encode_record(b, in.sand.name)}, {kSpecimenFingerprint, fingerprint}});
-  const std::string tmp = path + "." + std::to_string(::getpid()) + ".tmp";
+  hdf5::File f = hdf5::File::create_pending(path);  // appears at `path` only complete (commit below)
   {
-    hdf5::File f = hdf5::File::create(tmp);
     hdf5::set_provenance(f, "grainlab specimen (boundary contraction in a cube, physics.md §5)");
     f.set_attribute("fingerprint", fingerprint);
     f.set_attribute("sand", in.sand.name);
@@ -250,9 +249,8 @@ void write_specimen(const std::string& path, const SpecimenBuild& b, const CubeG
     hdf5::Dataset st = f.write("state/checkpoint", std::vector<std::uint8_t>(image.begin(), image.end()));
     st.set_attribute("format", "grainlab checkpoint (runtime/checkpoint.hpp), the exact state: restoring it and "
                                "stepping on is bitwise the same as never stopping");
-    f.flush();
   }
-  std::filesystem::rename(tmp, path);
+  f.commit();
 }
 
 SpecimenBuild read_specimen(const std::string& path, const std::string& expected_fingerprint) {

@@ -53,6 +53,7 @@ struct RecordField {
   const char* name;
   const char* unit;
   double TriaxialRecord::*member;
+  double value(const TriaxialRecord& r) const { return r.*member; }
 };
 const std::vector<RecordField>& triaxial_record_fields();
 

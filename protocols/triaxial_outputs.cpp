@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "protocols/record_fields.hpp"
 #include "runtime/analysis/measurement_sphere.hpp"
 #include "runtime/analysis/snapshot.hpp"
 #include "runtime/output/csv.hpp"
@@ -94,20 +95,13 @@ TriaxialOutputReport write_triaxial_outputs(const std::string& dir, const Simula
   const auto& fields = triaxial_record_fields();
 
   if (options.hdf5) {
-    // Written under a temporary name, then renamed: a run killed while writing never leaves a partial
+    // Written as a pending file and committed: a run killed while writing never leaves a partial
     // results.h5 where a complete one was (the rerun of an unfinished run writes it again).
-    const std::string h5_tmp = dir + "/results.h5.tmp";
+    hdf5::File f = hdf5::File::create_pending(dir + "/results.h5");
     {
-      hdf5::File f = hdf5::File::create(h5_tmp);
       hdf5::set_provenance(f, "triaxial (cubical cell, strain-controlled axial walls, servo-controlled lateral walls)");
       f.set_attribute("manifest", manifest_json);
-      std::vector<SeriesColumn> columns;
-      for (const RecordField& fl : fields) columns.push_back({fl.name, fl.unit});
-      hdf5::Table series = hdf5::create_series_table(f, "series", columns);
-      std::vector<double> block;
-      for (const TriaxialRecord& r : records)
-        for (const RecordField& fl : fields) block.push_back(r.*fl.member);
-      series.append_rows(block);
+      hdf5::create_series_table(f, "series", field_columns(fields)).append_rows(field_block(records, fields));
       hdf5::Group s = f.group("summary");
       s.set_attribute("e0", summary.e0);
       s.set_attribute("peak_q_Pa", summary.peak_q);
@@ -144,9 +138,8 @@ TriaxialOutputReport write_triaxial_outputs(const std::string& dir, const Simula
         const TriaxialRecord& last = records.back();
         t.set_attribute("wall_stress_xx_yy_zz", std::vector<double>{last.sigma_xx, last.sigma_yy, last.sigma_zz});
       }
-      f.flush();
     }
-    std::filesystem::rename(h5_tmp, dir + "/results.h5");
+    f.commit();
     report.files.push_back("results.h5");
   }
 

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "runtime/errors.hpp"
+#include "runtime/run_directory.hpp"
 
 namespace grainlab {
 
@@ -608,21 +609,8 @@ void write_file_durably(const std::string& path, const std::string& bytes) {
     p += w;
     left -= static_cast<std::size_t>(w);
   }
-  if (::fsync(fd) != 0) {
-    const auto e = fail(tmp + ": fsync failed");
-    ::close(fd);
-    throw e;
-  }
   if (::close(fd) != 0) throw fail(tmp + ": close failed");
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) throw fail(path + ": rename from " + tmp + " failed");
-  // Make the rename itself durable.
-  std::string dir = std::filesystem::path(path).parent_path().string();
-  if (dir.empty()) dir = ".";
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
+  commit_file_durably(tmp, path);
 }
 
 void write_checkpoint(const std::string& path, const Simulation& sim, const CheckpointBlobs& blobs) {

@@ -1,7 +1,5 @@
 #include "runtime/neighbor_search.hpp"
 
-#include <tbb/parallel_sort.h>
-
 #include <algorithm>
 #include <cmath>
 
@@ -65,7 +63,7 @@ void bin_particles(const ParticleView& p, double skin, CellGrid& g) {
   parallel_for_blocks(p.count, [&](std::size_t bb, std::size_t e) {
     for (std::size_t i = bb; i < e; ++i) g.keys[i] = (cell_of(gv, position(p, static_cast<std::uint32_t>(i))) << 32) | i;
   });
-  tbb::parallel_sort(g.keys.begin(), g.keys.end());
+  parallel_sort_keys(g.keys);
   const std::uint64_t cells = static_cast<std::uint64_t>(g.nx * g.ny * g.nz);
   g.cell_begin.assign(cells + 1, 0);
   g.cell_particles.resize(p.count);

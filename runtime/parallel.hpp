@@ -7,6 +7,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <execution>
+#include <functional>
 #include <iterator>
 #include <vector>
 
@@ -53,15 +54,39 @@ constexpr std::size_t kBlock = 256;
 /// Block size of reductions: fixed, so the summation tree never depends on the thread count.
 constexpr std::size_t kReduceBlock = 2048;
 
+#if GRAINLAB_STD_THREAD_BACKEND
+namespace detail {
+/// body(b) for every b in [0, blocks) on available_threads() std::threads (block b on thread b mod T), joined
+/// before returning. Only the ThreadSanitizer build uses it: Debian's oneTBB is not instrumented, so TSan cannot
+/// see TBB's task hand-off, while thread start and join are edges it knows — races in the kernels stay visible,
+/// false reports from TBB's scheduler go away.
+void run_blocks_on_threads(std::size_t blocks, const std::function<void(std::size_t)>& body);
+}  // namespace detail
+#endif
+
+/// body(b) for every block index b in [0, blocks), in parallel, in any order.
+template <class Body>
+void for_each_block(std::size_t blocks, Body&& body) {
+#if GRAINLAB_STD_THREAD_BACKEND
+  detail::run_blocks_on_threads(blocks, body);
+#else
+  std::for_each(std::execution::par, IndexIterator(0), IndexIterator(blocks), body);
+#endif
+}
+
 /// Run f(begin, end) over [0, n) in blocks of `block`, in parallel.
 template <class F>
 void parallel_for_blocks(std::size_t n, F&& f, std::size_t block = kBlock) {
   const std::size_t blocks = (n + block - 1) / block;
-  std::for_each(std::execution::par, IndexIterator(0), IndexIterator(blocks), [&](std::size_t b) {
+  for_each_block(blocks, [&](std::size_t b) {
     const std::size_t begin = b * block;
     f(begin, std::min(n, begin + block));
   });
 }
+
+/// Sort 64-bit keys ascending in parallel (oneTBB's parallel sort; keys are unique, so the result is the same
+/// whatever the thread count).
+void parallel_sort_keys(std::vector<std::uint64_t>& keys);
 
 /// Deterministic reduction: partial(begin, end) over fixed blocks, combined left to right in block order.
 template <class T, class Partial, class Combine>
@@ -69,7 +94,7 @@ T deterministic_reduce(std::size_t n, T identity, Partial&& partial, Combine&& c
                        std::size_t block = kReduceBlock) {
   const std::size_t blocks = (n + block - 1) / block;
   std::vector<T> parts(blocks, identity);
-  std::for_each(std::execution::par, IndexIterator(0), IndexIterator(blocks), [&](std::size_t b) {
+  for_each_block(blocks, [&](std::size_t b) {
     const std::size_t begin = b * block;
     parts[b] = partial(begin, std::min(n, begin + block));
   });

@@ -1,7 +1,11 @@
 #include "runtime/run_directory.hpp"
 
+#include <fcntl.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -23,6 +27,30 @@ void write_file_atomically(const std::string& path, const std::string& content) 
     if (!out) throw std::runtime_error(tmp + ": write failed");
   }
   std::filesystem::rename(tmp, path);
+}
+
+void commit_file_durably(const std::string& written, const std::string& path) {
+  auto fail = [](const std::string& what) {
+    const int err = errno;
+    return std::runtime_error(what + ": " + std::strerror(err));
+  };
+  const int fd = ::open(written.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw fail(written + ": cannot open to sync");
+  if (::fsync(fd) != 0) {
+    const auto e = fail(written + ": fsync failed");
+    ::close(fd);
+    throw e;
+  }
+  ::close(fd);
+  if (std::rename(written.c_str(), path.c_str()) != 0) throw fail(path + ": rename from " + written + " failed");
+  // Make the rename itself durable.
+  std::string dir = std::filesystem::path(path).parent_path().string();
+  if (dir.empty()) dir = ".";
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
+  }
 }
 
 namespace {

@@ -13,6 +13,11 @@ namespace grainlab {
 /// Write a file so that readers see either the old or the new content, never half of it.
 void write_file_atomically(const std::string& path, const std::string& content);
 
+/// Publish a completely written and closed file `written` under `path` durably: fsync it, rename it over
+/// `path`, fsync the folder. A kill or power cut at any moment leaves the old `path` or the new one. Throws
+/// std::runtime_error naming the file if the disk refuses.
+void commit_file_durably(const std::string& written, const std::string& path);
+
 /// Flat JSON object built key by key (numbers, strings, booleans), kept in insertion order.
 class JsonObject {
  public:

@@ -9,13 +9,15 @@
 #   sysctl -w vm.mmap_rnd_bits=28      (persist: echo vm.mmap_rnd_bits=28 > /etc/sysctl.d/90-tsan.conf)
 # This script refuses to run with more than 28 bits.
 #
-# Limitation (measured): Debian's oneTBB (libtbb.so) is not instrumented, so TSan does not see the
-# happens-before edges of TBB's task hand-off. A probe of runtime/parallel.hpp (parallel_for_blocks with
-# per-index writes, deterministic_reduce) gives ~99 reports without any race, some at the probe's own
-# per-index writes; suppressing TBB frames (race:oneapi/tbb/...) also hides a deliberate race, because
-# every worker stack passes through TBB. Reports from this script are therefore only leads; a clean result
-# needs a oneTBB built with -fsanitize=thread (not a Debian package). TSAN_OPTIONS below keeps going
-# (halt_on_error=0) and writes the reports to build/tsan/tsan.log.*.
+# Why the TSan build runs the parallel phases on std::threads (GRAINLAB_STD_THREAD_BACKEND, set by the preset):
+# Debian's oneTBB (libtbb.so) is not instrumented, so TSan cannot see the happens-before edges of TBB's task
+# hand-off; measured with the TBB backend, a probe of runtime/parallel.hpp without any race gave ~99 false
+# reports, and suppressing TBB frames also hid a deliberate race. With the std::thread backend the kernels'
+# loops, blocks and per-index writes are exactly those of the release build, only the scheduler differs
+# (thread start and join are edges TSan knows), so a report is a real race in grainlab's code.
+# The script first runs a hidden probe with a deliberate race ([tsan-probe]) and fails unless TSan reports it,
+# then runs the parallel tests and fails on any report. TSAN_OPTIONS keeps going (halt_on_error=0) and writes
+# the reports to build/tsan/tsan.log.*.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bits=$(sysctl -n vm.mmap_rnd_bits 2>/dev/null || echo unknown)
@@ -26,10 +28,23 @@ fi
 cmake --preset tsan
 cmake --build --preset tsan --target grainlab_tests
 export TSAN_OPTIONS="${TSAN_OPTIONS:-halt_on_error=0:exitcode=0:log_path=build/tsan/tsan.log}"
-spec="${1:-[determinism],[neighbor]}"
+spec="${1:-[determinism],[neighbor],[physics],[mesh_contact],[diagnostics],[servo]}"
+count_reports() { shopt -s nullglob; local logs=(build/tsan/tsan.log.*); cat /dev/null "${logs[@]}" | grep -c 'WARNING: ThreadSanitizer' || true; }
+
+rm -f build/tsan/tsan.log.*
+build/tsan/tests/grainlab_tests "[tsan-probe]" >/dev/null
+probe=$(count_reports)
+if [[ "$probe" -lt 1 ]]; then
+  echo "tsan.sh: FAIL: the deliberate race of [tsan-probe] was not reported; TSan is not watching the parallel phases" >&2
+  exit 1
+fi
+echo "tsan.sh: probe: the deliberate race was reported ($probe report(s)), as it must be"
+
 rm -f build/tsan/tsan.log.*
 build/tsan/tests/grainlab_tests "$spec"
-shopt -s nullglob
-logs=(build/tsan/tsan.log.*)
-echo "tsan.sh: ${#logs[@]} report file(s); $(cat /dev/null "${logs[@]}" | grep -c 'WARNING: ThreadSanitizer') report(s);" \
-  "$(cat /dev/null "${logs[@]}" | grep -A3 'WARNING: ThreadSanitizer' | grep -c 'grainlab::') with a grainlab frame at the top"
+reports=$(count_reports)
+echo "tsan.sh: $reports ThreadSanitizer report(s) for $spec"
+if [[ "$reports" -ne 0 ]]; then
+  echo "tsan.sh: FAIL: see build/tsan/tsan.log.*" >&2
+  exit 1
+fi

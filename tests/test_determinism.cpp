@@ -198,3 +198,15 @@ TEST_CASE("the neighbour skin does not change the physics beyond rounding", "[de
     }
   }
 }
+
+// Hidden: a deliberate data race through the parallel phases, run only by scripts/tsan.sh to prove that the
+// ThreadSanitizer build sees races inside grainlab's loops (a clean TSan run means something only if this
+// one is reported). Never part of the normal suite: the race is undefined behaviour on purpose.
+TEST_CASE("tsan probe: a deliberate race in parallel_for_blocks", "[.][tsan-probe]") {
+  const ThreadLimit limit(4);
+  std::vector<double> shared(1, 0.0);
+  parallel_for_blocks(64 * kBlock, [&](std::size_t b, std::size_t e) {
+    for (std::size_t i = b; i < e; ++i) shared[0] += 1.0;  // every block writes the same element
+  });
+  CHECK(shared[0] > 0.0);
+}

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <filesystem>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -232,6 +233,47 @@ TEST_CASE("hdf5: a writer that dies without closing leaves every flushed row rea
   }
   CHECK(a.values[40] == 100.0);
   CHECK(a.values[43] == 103.0);
+}
+
+TEST_CASE("hdf5: a pending file replaces the old one only when committed, and a killed writer leaves the old one",
+          "[hdf5]") {
+  TempDir dir("hdf5");
+  const std::string path = dir.file("results.h5");
+  auto write_version = [&](double v, bool commit) {
+    hdf5::File f = hdf5::File::create_pending(path);
+    f.write("value", std::vector<double>{v});
+    if (commit) f.commit();
+  };
+  write_version(1.0, true);
+  CHECK(hdf5::File::open_read_only(path).read<double>("value").values == std::vector<double>{1.0});
+  // A writer that gives up (an exception unwinding it) leaves the committed file and no temporary behind.
+  write_version(2.0, false);
+  CHECK(hdf5::File::open_read_only(path).read<double>("value").values == std::vector<double>{1.0});
+  auto entries = [&] {
+    std::vector<std::string> names;
+    for (const auto& e : std::filesystem::directory_iterator(dir.path())) names.push_back(e.path().filename().string());
+    return names;
+  };
+  CHECK(entries() == std::vector<std::string>{"results.h5"});
+  // A writer killed (no destructors) in the middle: the complete old file is still there, readable.
+  const pid_t child = ::fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    auto* f = new hdf5::File(hdf5::File::create_pending(path));  // leaked on purpose
+    f->write("value", std::vector<double>{3.0});
+    f->flush();
+    ::_exit(0);
+  }
+  int status = 0;
+  REQUIRE(::waitpid(child, &status, 0) == child);
+  CHECK(hdf5::File::open_read_only(path).read<double>("value").values == std::vector<double>{1.0});
+  write_version(4.0, true);
+  CHECK(hdf5::File::open_read_only(path).read<double>("value").values == std::vector<double>{4.0});
+  // commit() with a group still open would rename a file HDF5 still writes to: refused.
+  hdf5::File f = hdf5::File::create_pending(path);
+  hdf5::Group g = f.group("open");
+  CHECK_THROWS_AS(f.commit(), std::logic_error);
+  CHECK_THROWS_AS(hdf5::File::create(dir.file("plain.h5")).commit(), std::invalid_argument);
 }
 
 TEST_CASE("hdf5: errors name the file and the object", "[hdf5]") {

@@ -7,10 +7,8 @@
 namespace grainlab::batch {
 
 void write_collect_hdf5(const CollectTable& table, const std::string& path) {
-  namespace fs = std::filesystem;
-  const std::string tmp = path + ".tmp";
+  hdf5::File f = hdf5::File::create_pending(path);  // appears at `path` only complete (commit below)
   {
-    hdf5::File f = hdf5::File::create(tmp);
     f.set_attribute("rows", static_cast<std::int64_t>(table.rows));
     std::vector<std::string> names, text_names;
     std::vector<const CollectTable::Column*> numeric;
@@ -37,11 +35,8 @@ void write_collect_hdf5(const CollectTable& table, const std::string& path) {
         if (ch == '/') ch = '_';
       f.write("columns/" + n, c->numbers);
     }
-    f.flush();
   }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error("cannot rename " + tmp + " to " + path + ": " + ec.message());
+  f.commit();
 }
 
 }  // namespace grainlab::batch

@@ -3,12 +3,14 @@
 #include "grainlab/build_info.hpp"
 
 #include <hdf5.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
 #include <limits>
 #include <stdexcept>
 #include <type_traits>
+#include <utility>
 
 namespace grainlab::hdf5 {
 
@@ -547,6 +549,36 @@ File File::create(const std::string& path) {
   silence_hdf5();
   return File(owned(H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), "cannot create file", path, "/"),
               path, true);
+}
+
+File File::create_pending(const std::string& path) {
+  File f = create(path + "." + std::to_string(::getpid()) + ".tmp");
+  f.commit_path_ = path;
+  return f;
+}
+
+File::File(File&& o) noexcept
+    : Group(std::move(o)), writable_(o.writable_), commit_path_(std::exchange(o.commit_path_, std::string())) {}
+
+File::~File() {
+  if (commit_path_.empty()) return;
+  handle_.reset();  // an uncommitted pending file: close and drop the temporary
+  std::error_code ec;
+  std::filesystem::remove(file_, ec);
+}
+
+void File::commit() {
+  if (commit_path_.empty()) misuse("commit() of a file not made by create_pending()", file_, "/");
+  const ssize_t open_objects =
+      H5Fget_obj_count(id(), H5F_OBJ_DATASET | H5F_OBJ_GROUP | H5F_OBJ_DATATYPE | H5F_OBJ_ATTR | H5F_OBJ_LOCAL);
+  if (open_objects != 0)
+    throw std::logic_error("HDF5: commit() with " + std::to_string(open_objects) + " objects still open (file '" +
+                           file_ + "')");
+  flush();
+  handle_.reset();
+  commit_file_durably(file_, commit_path_);
+  file_ = std::exchange(commit_path_, std::string());
+  writable_ = false;
 }
 
 namespace {

@@ -179,6 +179,14 @@ class File : public Group {
  public:
   /// Create a new file, truncating any existing one.
   static File create(const std::string& path);
+  /// A new file that appears at `path` only when commit() returns: it is written as `path.<pid>.tmp`; commit()
+  /// closes it, fsyncs it and renames it over `path`, so a run killed at any moment (kill -9 included) leaves
+  /// the previous complete `path` or the new one, never part of one. Destroyed without commit() (an exception
+  /// while writing), the temporary file is removed and `path` is untouched.
+  static File create_pending(const std::string& path);
+  /// Publish a create_pending() file (see there). Every group, dataset and table opened from it must be closed
+  /// (out of scope) first: HDF5 would otherwise keep writing after the rename (std::logic_error).
+  void commit();
   static File open_read_only(const std::string& path);
   /// Open an existing file for appending (e.g. a resumed run).
   static File open_read_write(const std::string& path);
@@ -186,9 +194,14 @@ class File : public Group {
   void flush();
   bool writable() const { return writable_; }
 
+ File(File&& o) noexcept;
+  File& operator=(File&&) = delete;
+  ~File() override;
+
  private:
   File(Handle h, std::string file, bool writable) : Group(std::move(h), std::move(file), "/"), writable_(writable) {}
   bool writable_ = false;
+  std::string commit_path_;  ///< final name of a create_pending() file not yet committed ("" otherwise)
 };
 
 /// The root attributes every grainlab file carries (ARCHITECTURE.md, "Output files"): `program`, `version`,
