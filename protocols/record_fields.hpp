@@ -3,8 +3,10 @@
 /// @brief A protocol's record columns (a list of fields with `name`, `unit` and `value(record)`) turned into
 /// the series header and rows that series.tsv, curves.csv and results.h5 share, so every output of one run
 /// carries the same columns in the same order.
+#include <string>
 #include <vector>
 
+#include "runtime/output/hdf5.hpp"
 #include "runtime/run_directory.hpp"
 
 namespace grainlab {
@@ -35,6 +37,20 @@ std::vector<double> field_block(const std::vector<Record>& records, const std::v
   for (const Record& r : records)
     for (const Field& f : fields) block.push_back(f.value(r));
   return block;
+}
+
+/// A protocol run's results.h5, pending until the caller's commit() (a kill while writing leaves no partial
+/// file): the provenance attributes, the run's manifest and the record series (`/series`, one row per record).
+template <class Field, class Record>
+hdf5::File create_results_file(const std::string& dir, const std::string& protocol, const std::string& manifest_json,
+                               const std::vector<Field>& fields, const std::vector<Record>& records,
+                               const std::string& units = "SI",
+                               const std::string& sign_convention = hdf5::kCompressionPositive) {
+  hdf5::File f = hdf5::File::create_pending(dir + "/results.h5");
+  hdf5::set_provenance(f, protocol, units, sign_convention);
+  f.set_attribute("manifest", manifest_json);
+  hdf5::create_series_table(f, "series", field_columns(fields)).append_rows(field_block(records, fields));
+  return f;
 }
 
 }  // namespace grainlab

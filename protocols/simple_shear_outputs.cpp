@@ -157,13 +157,10 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
   const ParticleColumns columns = shear_columns(test, d50);
 
   if (options.hdf5) {
-    // Written as a pending file and committed: a kill while writing never leaves a partial results.h5.
-    hdf5::File f = hdf5::File::create_pending(dir + "/results.h5");
+    hdf5::File f = create_results_file(
+        dir, "stacked-ring simple shear (physics.md 6.3)", manifest_json, fields, records, "SI; angles in degrees",
+        "compression positive; tau = sigma_xz = -F_x(bottom plate)/(pi R^2); angles from +z towards +x");
     {
-      hdf5::set_provenance(f, "stacked-ring simple shear (physics.md 6.3)", "SI; angles in degrees",
-                           "compression positive; tau = sigma_xz = -F_x(bottom plate)/(pi R^2); angles from +z towards +x");
-      f.set_attribute("manifest", manifest_json);
-      hdf5::create_series_table(f, "series", field_columns(fields)).append_rows(field_block(records, fields));
       hdf5::Group s = f.group("summary");
       s.set_attribute("e0", summary.e0);
       s.set_attribute("final_void_ratio", summary.final_void_ratio);

@@ -95,13 +95,12 @@ TriaxialOutputReport write_triaxial_outputs(const std::string& dir, const Simula
   const auto& fields = triaxial_record_fields();
 
   if (options.hdf5) {
-    // Written as a pending file and committed: a run killed while writing never leaves a partial
-    // results.h5 where a complete one was (the rerun of an unfinished run writes it again).
-    hdf5::File f = hdf5::File::create_pending(dir + "/results.h5");
+    // Pending until commit(): a run killed while writing never leaves a partial results.h5 where a complete one
+    // was (the rerun of an unfinished run writes it again).
+    hdf5::File f = create_results_file(
+        dir, "triaxial (cubical cell, strain-controlled axial walls, servo-controlled lateral walls)", manifest_json,
+        fields, records);
     {
-      hdf5::set_provenance(f, "triaxial (cubical cell, strain-controlled axial walls, servo-controlled lateral walls)");
-      f.set_attribute("manifest", manifest_json);
-      hdf5::create_series_table(f, "series", field_columns(fields)).append_rows(field_block(records, fields));
       hdf5::Group s = f.group("summary");
       s.set_attribute("e0", summary.e0);
       s.set_attribute("peak_q_Pa", summary.peak_q);

@@ -9,13 +9,13 @@ namespace grainlab {
 
 namespace {
 
-// One clone per instruction set: the kernel is inlined into each and vectorised for it.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// One clone per instruction set: the kernel is inlined into each and vectorised for it. Not under ThreadSanitizer:
+// the clones' ifunc resolvers run during relocation, before the TSan runtime is up, and crash the binary at start.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_THREAD__)
 #define GRAINLAB_SIMD_CLONES __attribute__((target_clones("avx2", "default"), flatten))
 #else
 #define GRAINLAB_SIMD_CLONES __attribute__((flatten))
 #endif
-
 
 GRAINLAB_SIMD_CLONES void pass_single(const ParticleView& p, const PairListView& l, const MaterialTableView& m,
                                       const HistoryView& h, const PairResultView& r, double dt, std::uint32_t b,

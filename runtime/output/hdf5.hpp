@@ -206,8 +206,9 @@ class File : public Group {
 
 /// The root attributes every grainlab file carries (ARCHITECTURE.md, "Output files"): `program`, `version`,
 /// `protocol` (what wrote it), `units` and `sign_convention`.
+inline constexpr const char* kCompressionPositive = "compression positive for stresses and strains";
 void set_provenance(Group& root, const std::string& protocol, const std::string& units = "SI",
-                    const std::string& sign_convention = "compression positive for stresses and strains");
+                    const std::string& sign_convention = kCompressionPositive);
 
 /// The run's time series as an HDF5 table (layout in ARCHITECTURE.md): an extendible float64 table `name`
 /// with one column per SeriesColumn and the string-array attributes `columns` and `units` (the names and
