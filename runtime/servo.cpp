@@ -332,33 +332,44 @@ ServoStageReport run_servo_stage(Simulation& sim, std::vector<PlanarServo>& serv
   return run_servo_stage(sim, servos, none, criteria, progress);
 }
 
-ServoStageReport run_servo_stage(Simulation& sim, std::vector<PlanarServo>& servos, std::vector<RadialServo>& radial,
-                                 const ServoStageCriteria& criteria, const ServoProgressFunction& progress) {
+ServoStageRun::ServoStageRun(const ServoStageCriteria& criteria, std::uint64_t steps, const ServoStageProgress& last)
+    : criteria_(criteria), steps_(steps), last_(last) {
   if (!(criteria.stress_tolerance > 0.0)) throw std::invalid_argument("run_servo_stage: stress tolerance must be > 0");
   if (!(criteria.ratio_limit > 0.0)) throw std::invalid_argument("run_servo_stage: ratio limit must be > 0");
   if (criteria.check_interval == 0) throw std::invalid_argument("run_servo_stage: check interval must be >= 1 step");
   if (criteria.max_steps == 0) throw std::invalid_argument("run_servo_stage: max steps must be >= 1");
+  // A stage continued from its state has ended if its last check (taken at this step) held, or at the limit.
+  done_ = steps_ >= criteria_.max_steps ||
+          (steps_ > 0 && last_.steps == steps_ && last_.stresses_converged && last_.ratio_converged);
+}
 
+bool ServoStageRun::step(Simulation& sim, std::vector<PlanarServo>& servos, std::vector<RadialServo>& radial,
+                         const ServoProgressFunction& progress) {
+  if (done_) throw std::logic_error("ServoStageRun::step: the stage has ended");
+  const std::uint64_t s = ++steps_;
+  for (PlanarServo& servo : servos) servo.update(sim);
+  for (RadialServo& servo : radial) servo.update(sim);
+  sim.step();
+  if (s % criteria_.check_interval != 0 && s != criteria_.max_steps) return false;
+  ServoStageProgress p;
+  p.steps = s;
+  for (const PlanarServo& servo : servos) p.max_stress_error = std::max(p.max_stress_error, servo.relative_error(sim));
+  for (const RadialServo& servo : radial) p.max_stress_error = std::max(p.max_stress_error, servo.relative_error(sim));
+  p.stresses_converged = p.max_stress_error <= criteria_.stress_tolerance;
+  p.ratio_average = compute_diagnostics(sim).ratio_average;
+  p.ratio_converged = p.ratio_average <= criteria_.ratio_limit;
+  last_ = p;
+  if (progress) progress(p);
+  done_ = (p.stresses_converged && p.ratio_converged) || s == criteria_.max_steps;
+  return done_;
+}
+
+ServoStageReport ServoStageRun::report() const {
   ServoStageReport report;
-  for (std::uint64_t s = 1; s <= criteria.max_steps; ++s) {
-    for (PlanarServo& servo : servos) servo.update(sim);
-    for (RadialServo& servo : radial) servo.update(sim);
-    sim.step();
-    if (s % criteria.check_interval != 0 && s != criteria.max_steps) continue;
-    ServoStageProgress p;
-    p.steps = s;
-    for (const PlanarServo& servo : servos) p.max_stress_error = std::max(p.max_stress_error, servo.relative_error(sim));
-    for (const RadialServo& servo : radial) p.max_stress_error = std::max(p.max_stress_error, servo.relative_error(sim));
-    p.stresses_converged = p.max_stress_error <= criteria.stress_tolerance;
-    p.ratio_average = compute_diagnostics(sim).ratio_average;
-    p.ratio_converged = p.ratio_average <= criteria.ratio_limit;
-    report.last = p;
-    if (progress) progress(p);
-    if (p.stresses_converged && p.ratio_converged) {
-      report.status = ServoStageStatus::converged;
-      break;
-    }
-  }
+  report.last = last_;
+  report.status = last_.steps == steps_ && steps_ > 0 && last_.stresses_converged && last_.ratio_converged
+                      ? ServoStageStatus::converged
+                      : ServoStageStatus::step_limit;
   char line[320];
   const ServoStageProgress& p = report.last;
   if (report.converged()) {
@@ -366,17 +377,25 @@ ServoStageReport run_servo_stage(Simulation& sim, std::vector<PlanarServo>& serv
                   "servo stage converged after %llu steps: max stress error %.3g %% (tolerance %.3g %%), "
                   "ratio_average %.3g (limit %.3g)",
                   static_cast<unsigned long long>(p.steps), 100.0 * p.max_stress_error,
-                  100.0 * criteria.stress_tolerance, p.ratio_average, criteria.ratio_limit);
+                  100.0 * criteria_.stress_tolerance, p.ratio_average, criteria_.ratio_limit);
   } else {
     std::snprintf(line, sizeof line,
                   "servo stage failed: not converged within the step limit of %llu steps: max stress error "
                   "%.3g %% (tolerance %.3g %%)%s, ratio_average %.3g (limit %.3g)%s",
-                  static_cast<unsigned long long>(criteria.max_steps), 100.0 * p.max_stress_error,
-                  100.0 * criteria.stress_tolerance, p.stresses_converged ? "" : " not met", p.ratio_average,
-                  criteria.ratio_limit, p.ratio_converged ? "" : " not met");
+                  static_cast<unsigned long long>(criteria_.max_steps), 100.0 * p.max_stress_error,
+                  100.0 * criteria_.stress_tolerance, p.stresses_converged ? "" : " not met", p.ratio_average,
+                  criteria_.ratio_limit, p.ratio_converged ? "" : " not met");
   }
   report.message = line;
   return report;
+}
+
+ServoStageReport run_servo_stage(Simulation& sim, std::vector<PlanarServo>& servos, std::vector<RadialServo>& radial,
+                                 const ServoStageCriteria& criteria, const ServoProgressFunction& progress) {
+  ServoStageRun stage(criteria);
+  while (!stage.step(sim, servos, radial, progress)) {
+  }
+  return stage.report();
 }
 
 }  // namespace grainlab

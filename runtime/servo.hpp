@@ -226,6 +226,32 @@ struct ServoStageReport {
   bool converged() const { return status == ServoStageStatus::converged; }
 };
 
+/// A servo stage one step at a time (what `run_servo_stage` runs to its end), so that a protocol can stop
+/// between any two steps, e.g. for a checkpoint: `steps()` and `last()` are its whole state, and the second
+/// constructor form continues a stage from them.
+class ServoStageRun {
+ public:
+  /// Throws std::invalid_argument for a non-positive tolerance or limit, or a zero interval or step count.
+  explicit ServoStageRun(const ServoStageCriteria& criteria, std::uint64_t steps = 0,
+                         const ServoStageProgress& last = {});
+  /// One cycle (planar servos, radial servos, the step), then every `check_interval` steps and after the last
+  /// allowed step the check, which calls `progress`. Returns true when the stage has ended (the criterion
+  /// held at this check, or the step limit is reached); no further step is allowed then.
+  bool step(Simulation& sim, std::vector<PlanarServo>& planar, std::vector<RadialServo>& radial,
+            const ServoProgressFunction& progress = {});
+  bool done() const { return done_; }
+  std::uint64_t steps() const { return steps_; }
+  const ServoStageProgress& last() const { return last_; }
+  /// Status, final check and message (meaningful once done()).
+  ServoStageReport report() const;
+
+ private:
+  ServoStageCriteria criteria_;
+  std::uint64_t steps_ = 0;
+  ServoStageProgress last_;
+  bool done_ = false;
+};
+
 /// Run a servo stage: each step updates every servo, then steps the simulation; every `check_interval`
 /// steps (and after the last allowed step) evaluates the stop criterion and calls `progress` if given.
 /// Returns at the first check where it holds, or with status step_limit after `max_steps` steps — it never

@@ -356,6 +356,38 @@ TEST_CASE("an unreachable stop criterion ends with a failure status at the step 
   }
 }
 
+TEST_CASE("a servo stage run a step at a time and continued from its state ends as run_servo_stage",
+          "[servo][checkpoint]") {
+  const double targets[3] = {kP0, kP0, kP0};
+  Simulation ref = make_loose_box();
+  std::vector<PlanarServo> ref_servos = make_box_servos(ref, BoxWalls{}, targets, servo_settings());
+  const ServoStageReport a = run_servo_stage(ref, ref_servos, packing_criteria());
+  REQUIRE(a.converged());
+  REQUIRE(a.last.steps > 1000);
+
+  Simulation sim = make_loose_box();
+  std::vector<PlanarServo> servos = make_box_servos(sim, BoxWalls{}, targets, servo_settings());
+  std::vector<RadialServo> none;
+  ServoStageRun first(packing_criteria());
+  for (std::uint64_t k = 0; k < a.last.steps / 2 + 37; ++k) REQUIRE_FALSE(first.step(sim, servos, none));
+  // what a checkpoint keeps: the step count and the last check
+  ServoStageRun rest(packing_criteria(), first.steps(), first.last());
+  CHECK_FALSE(rest.done());
+  while (!rest.step(sim, servos, none)) {
+  }
+  const ServoStageReport b = rest.report();
+  CHECK(b.converged());
+  CHECK(b.last.steps == a.last.steps);
+  CHECK(b.last.ratio_average == a.last.ratio_average);
+  CHECK(b.message == a.message);
+  CHECK(sim.state_hash() == ref.state_hash());
+  // a stage continued from a state at its converged check has ended; one step more is refused
+  const ServoStageRun ended(packing_criteria(), rest.steps(), rest.last());
+  CHECK(ended.done());
+  CHECK(ended.report().converged());
+  CHECK_THROWS_AS(rest.step(sim, servos, none), std::logic_error);
+}
+
 TEST_CASE("servo state can be read and restored (checkpoint round trip)", "[servo]") {
   Simulation sim = make_loose_box();
   ServoSettings s = servo_settings();
