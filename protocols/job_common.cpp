@@ -5,11 +5,13 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <utility>
 
 #include <unistd.h>
 
 #include "grainlab/build_info.hpp"
 #include "runtime/checkpoint.hpp"
+#include "runtime/errors.hpp"
 
 namespace grainlab {
 
@@ -126,6 +128,114 @@ void ProgressReporter::report(const JobStatus& status) const {
   } catch (const std::exception& e) {
     std::fprintf(stderr, "[%s] warning: cannot write %s: %s\n", job_.c_str(), status_path_.c_str(), e.what());
   }
+}
+
+
+CheckpointSettings read_checkpoint_settings(ConfigReader& cfg) {
+  CheckpointSettings c;
+  c.seconds = cfg.number("output.checkpoint_seconds", 600.0, Range::non_negative(), "s (0: off)");
+  c.interval = static_cast<std::uint64_t>(cfg.integer("output.checkpoint_interval", 0, 0, 1000000000000));
+  c.stop_after_steps = static_cast<std::uint64_t>(cfg.integer("output.stop_after_steps", 0, 0, 1000000000000));
+  return c;
+}
+
+std::string trajectory_fingerprint(const ConfigReader& cfg, const std::vector<std::string>& files) {
+  toml::table t = cfg.resolved();
+  for (const char* table : {"output", "measured", "health"}) t.erase(table);
+  std::ostringstream s;
+  s << t;  // toml++ prints doubles with max_digits10: equal text, equal values
+  for (const std::string& f : files) {
+    std::ifstream in(f, std::ios::binary);
+    if (!in) throw InputError(f + ": cannot read (an input of " + cfg.source() + ")");
+    s << "\n# input file\n" << in.rdbuf();  // its bytes, not its path: the same run from another folder matches
+  }
+  const std::string text = s.str();
+  return hex64(fnv1a64(text.data(), text.size()));
+}
+
+JobCheckpoint::JobCheckpoint(std::string job, const std::string& dir, const CheckpointSettings& settings,
+                             std::string inputs)
+    : job_(std::move(job)), dir_(dir), path_(dir + "/checkpoint.bin"), settings_(settings), inputs_(std::move(inputs)),
+      last_(JobClock::now()) {}
+
+std::unique_ptr<Checkpoint> JobCheckpoint::read_previous(const std::string& config_source) const {
+  if (!fs::is_regular_file(path_)) return nullptr;
+  auto c = std::make_unique<Checkpoint>(read_checkpoint(path_));
+  if (blob(*c, job_ + ".inputs") != inputs_)
+    throw InputError(path_ + ": written for other inputs than " + config_source +
+                     " (a key other than output.*, measured.* or health.*, or an input file, differs); remove it or "
+                     "choose another --out to start afresh");
+  return c;
+}
+
+const std::string& JobCheckpoint::blob(const Checkpoint& checkpoint, const std::string& name) const {
+  const auto it = checkpoint.blobs.find(name);
+  if (it == checkpoint.blobs.end())
+    throw InputError(path_ + ": checkpoint lacks the " + job_ + " job's '" + name + "' record");
+  return it->second;
+}
+
+CheckpointDue JobCheckpoint::due(std::uint64_t step) const {
+  if (stop_requested() || (settings_.stop_after_steps > 0 && step == settings_.stop_after_steps))
+    return CheckpointDue::write_and_stop;
+  if ((settings_.interval > 0 && step % settings_.interval == 0) ||
+      (settings_.seconds > 0.0 && seconds_since(last_) >= settings_.seconds))
+    return CheckpointDue::write;
+  return CheckpointDue::no;
+}
+
+void JobCheckpoint::write(const Simulation& sim, CheckpointBlobs blobs) {
+  blobs[job_ + ".inputs"] = inputs_;
+  write_checkpoint(path_, sim, blobs);
+  last_ = JobClock::now();
+}
+
+int JobCheckpoint::stop(const Simulation& sim, JsonObject& manifest, ProgressReporter& reporter, JobStatus status,
+                        double wall_seconds) const {
+  manifest.set("status", "interrupted")
+      .set("exit_reason", stop_requested() ? "stop signal (SIGTERM/SIGINT); checkpoint written"
+                                           : "output.stop_after_steps reached; checkpoint written")
+      .set("checkpoint_step", static_cast<std::int64_t>(sim.step_count()))
+      .set("state_hash", hex64(sim.state_hash()))
+      .set("wall_seconds", wall_seconds)
+      .set("interrupted_utc", utc_timestamp());
+  write_file_atomically(dir_ + "/manifest.json", manifest.str());
+  status.state = "checkpointed";
+  status.step = sim.step_count();
+  reporter.report(status);
+  reporter.print("interrupted at step " + std::to_string(sim.step_count()) + ": checkpoint " + path_ +
+                 " written; rerun the same command to resume");
+  return kExitInterrupted;
+}
+
+void JobCheckpoint::remove() const {
+  std::error_code ec;
+  fs::remove(path_, ec);
+}
+
+std::string file_cursor(const std::string& path) {
+  return BlobWriter().put(static_cast<std::uint64_t>(fs::file_size(path))).bytes();
+}
+
+void truncate_to_cursor(const std::string& path, const std::string& cursor, const std::string& checkpoint_path) {
+  const auto bytes = BlobReader(cursor, checkpoint_path + " cursor of " + path).get<std::uint64_t>();
+  std::error_code ec;
+  const auto size = fs::file_size(path, ec);
+  if (ec || size < bytes)
+    throw InputError(path + ": shorter than the " + std::to_string(bytes) + " bytes recorded in " + checkpoint_path +
+                     " (lost or edited); cannot resume");
+  fs::resize_file(path, bytes);
+}
+
+int end_interrupted(const std::string& dir, JsonObject& manifest, ProgressReporter& reporter, JobStatus status,
+                    const StopRequested& stop, double wall_seconds) {
+  manifest.set("status", "interrupted").set("exit_reason", stop.what()).set("wall_seconds", wall_seconds);
+  write_file_atomically(dir + "/manifest.json", manifest.str());
+  status.state = "interrupted";
+  status.last_error = stop.what();
+  reporter.report(status);
+  reporter.print(std::string("interrupted: ") + stop.what());
+  return kExitInterrupted;
 }
 
 }  // namespace grainlab

@@ -2,13 +2,17 @@
 /// @file job_common.hpp
 /// @brief What every job does with its run directory (ecosystem.md §12): refuse to recompute a finished
 /// run, write the resolved config, start a manifest with the common fields, report progress on a
-/// wall-clock interval, and resolve paths given in a config relative to the config file.
+/// wall-clock interval, resolve paths given in a config relative to the config file, and keep a
+/// checkpoint that a rerun resumes from (ecosystem.md §5).
 #include <chrono>
 #include <cstdint>
+#include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "protocols/job.hpp"
+#include "runtime/checkpoint.hpp"
 #include "runtime/config.hpp"
 #include "runtime/health.hpp"
 #include "runtime/run_directory.hpp"
@@ -91,5 +95,73 @@ class ProgressReporter {
 
 /// `status.json` of a run directory as JSON text (what ProgressReporter::report writes).
 std::string status_json(const std::string& job, const JobStatus& status, double wall_seconds);
+
+// ---- checkpoint and resume (ecosystem.md §5, §6)
+
+/// Keys output.checkpoint_seconds, output.checkpoint_interval and output.stop_after_steps (docs/config.md).
+struct CheckpointSettings {
+  double seconds = 600.0;              ///< wall time between periodic checkpoints, s (0: off)
+  std::uint64_t interval = 0;          ///< simulation steps between periodic checkpoints (0: off)
+  std::uint64_t stop_after_steps = 0;  ///< test hook: after this step behave as on SIGTERM (0: off)
+};
+CheckpointSettings read_checkpoint_settings(ConfigReader& cfg);
+
+/// 16 hex digits over what fixes the trajectory of a run: every resolved key except output.*, measured.* and
+/// health.* (they change what is written or checked, not the states), and the bytes of `files` (e.g. the sand
+/// asset, whose values the config only names). A checkpoint resumes only a run with the same.
+std::string trajectory_fingerprint(const ConfigReader& cfg, const std::vector<std::string>& files = {});
+
+/// What the end of a step asks of a job's checkpoint.
+enum class CheckpointDue {
+  no,
+  write,           ///< a periodic checkpoint (wall time or step interval)
+  write_and_stop,  ///< a stop request (SIGTERM/SIGINT, or output.stop_after_steps): checkpoint, then exit 75
+};
+
+/// `<run dir>/checkpoint.bin` of a resumable job: the Simulation plus the job's named blobs, always with
+/// "<job>.inputs" (the inputs fingerprint), so that a rerun of the same command resumes bitwise and a rerun with
+/// other inputs is refused. Use: `read_previous` before the run directory is written; after every step
+/// `due(step)`, `write` when it says so, and `stop` for write_and_stop; `remove` once the run has finished.
+class JobCheckpoint {
+ public:
+  JobCheckpoint(std::string job, const std::string& dir, const CheckpointSettings& settings, std::string inputs);
+  const std::string& path() const { return path_; }
+
+  /// The checkpoint an earlier attempt of this run left, or null when there is none. Throws InputError when it
+  /// is damaged or was written for other inputs than those of `config_source`.
+  std::unique_ptr<Checkpoint> read_previous(const std::string& config_source) const;
+  /// Blob `name` of a checkpoint (InputError naming the file when it lacks it).
+  const std::string& blob(const Checkpoint& checkpoint, const std::string& name) const;
+
+  CheckpointDue due(std::uint64_t step) const;
+  /// Write crash-safely (runtime/checkpoint.hpp) with `blobs` and the inputs fingerprint; restarts the
+  /// wall-clock interval.
+  void write(const Simulation& sim, CheckpointBlobs blobs);
+  /// End the run after the checkpoint of a stop request: manifest `DIR/manifest.json` "interrupted" (exit
+  /// reason, checkpoint step, state hash), status.json "checkpointed" at `status`'s stage and progress, a line
+  /// on the reporter. Returns kExitInterrupted.
+  int stop(const Simulation& sim, JsonObject& manifest, ProgressReporter& reporter, JobStatus status,
+           double wall_seconds) const;
+  /// A finished run does not need it.
+  void remove() const;
+
+ private:
+  std::string job_, dir_, path_;
+  CheckpointSettings settings_;
+  std::string inputs_;
+  JobClock::time_point last_;
+};
+
+/// A file's size as a checkpoint blob: an output cursor, the bytes of the file that belong to the checkpointed
+/// state (flushed rows of a SeriesWriter).
+std::string file_cursor(const std::string& path);
+/// A resumed run's side: cut `path` back to `cursor` (rows written after the checkpoint go). Throws InputError
+/// when the file is shorter (lost or edited), naming `checkpoint_path`.
+void truncate_to_cursor(const std::string& path, const std::string& cursor, const std::string& checkpoint_path);
+
+/// End a run on StopRequested (a stop inside a specimen build, which keeps no checkpoint): manifest and
+/// status.json "interrupted" with the reason. Returns kExitInterrupted.
+int end_interrupted(const std::string& dir, JsonObject& manifest, ProgressReporter& reporter, JobStatus status,
+                    const StopRequested& stop, double wall_seconds);
 
 }  // namespace grainlab

@@ -38,9 +38,8 @@ struct TriaxialJobInputs {
   std::vector<std::string> measured;
   TriaxialOutputOptions outputs;
   HealthSettings health;
-  double progress_interval = 5.0, checkpoint_seconds = 600.0;
-  std::uint64_t stop_after_steps = 0;
-  std::uint64_t checkpoint_interval = 0;  ///< shear steps between periodic checkpoints (0: off)
+  double progress_interval = 5.0;
+  CheckpointSettings checkpoint;  ///< of the shearing stage
 };
 
 TriaxialJobInputs read_inputs(ConfigReader& cfg) {
@@ -84,9 +83,7 @@ TriaxialJobInputs read_inputs(ConfigReader& cfg) {
   in.outputs.particles = cfg.boolean("output.final_particles", true);
   in.health = read_health_settings(cfg);
   in.progress_interval = cfg.number("output.progress_interval", 5.0, Range::positive(), "s");
-  in.checkpoint_seconds = cfg.number("output.checkpoint_seconds", 600.0, Range::non_negative(), "s (0: off)");
-  in.stop_after_steps = static_cast<std::uint64_t>(cfg.integer("output.stop_after_steps", 0, 0, 1000000000000));
-  in.checkpoint_interval = static_cast<std::uint64_t>(cfg.integer("output.checkpoint_interval", 0, 0, 1000000000000));
+  in.checkpoint = read_checkpoint_settings(cfg);
   if (!in.specimen_file.empty() && !fs::is_regular_file(in.specimen_file))
     throw InputError(cfg.source() + ": key 'specimen.file': no such file '" + in.specimen_file + "'");
   return in;
@@ -161,12 +158,6 @@ std::vector<TriaxialRecord> decode_records(const std::string& bytes, const std::
   return out;
 }
 
-const std::string& blob(const CheckpointBlobs& blobs, const std::string& name, const std::string& file) {
-  const auto it = blobs.find(name);
-  if (it == blobs.end()) throw InputError(file + ": checkpoint lacks the triaxial job's '" + name + "' record");
-  return it->second;
-}
-
 /// Copy the run's specimen into the cache under a name no other process writes, then rename (atomic).
 void publish_to_cache(const std::string& specimen_path, const std::string& cache_path) {
   fs::create_directories(fs::path(cache_path).parent_path());
@@ -185,7 +176,6 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
 
   const std::string specimen_fp = specimen_fingerprint(in.genesis);
   const std::string run_specimen = opt.out_dir + "/specimen.h5";
-  const std::string checkpoint_path = opt.out_dir + "/checkpoint.bin";
   const std::string series_path = opt.out_dir + "/series.tsv";
   const std::string cache_path = in.cache_dir.empty() ? "" : in.cache_dir + "/specimen-" + specimen_fp + ".h5";
   // d50 and ρ of the grains fix the loading rate and the inertial number (physics.md §6.4).
@@ -195,6 +185,9 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
   if (!(spec.axial_strain_rate > 0.0))
     spec.axial_strain_rate = strain_rate_for_inertial_number(in.inertial_number, spec.confining_stress, density, d50);
   const std::string shear_fp = shear_fingerprint(specimen_fp, spec, in.test_ball_ball, in.test_ball_wall);  // before v_max = 0 (auto) is resolved
+  // An unfinished run directory with a checkpoint resumes from it (validated before anything is written).
+  JobCheckpoint checkpoint("triaxial", opt.out_dir, in.checkpoint, shear_fp);
+  std::unique_ptr<Checkpoint> resumed = checkpoint.read_previous(cfg.source());
 
   write_resolved_config(cfg, opt.out_dir);
   JsonObject manifest = start_manifest("triaxial", cfg, opt);
@@ -216,13 +209,6 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
   double preparation_seconds = 0.0;
   try {
     // ---- the specimen
-    std::unique_ptr<Checkpoint> resumed;
-    if (fs::is_regular_file(checkpoint_path)) {
-      resumed = std::make_unique<Checkpoint>(read_checkpoint(checkpoint_path));
-      if (blob(resumed->blobs, "triaxial.inputs", checkpoint_path) != shear_fp)
-        throw InputError(checkpoint_path + ": written for other inputs than " + cfg.source() +
-                         "; remove it or choose another --out to start afresh");
-    }
     SpecimenBuild specimen;
     std::string specimen_source;
     if (!in.specimen_file.empty()) {
@@ -307,21 +293,17 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
       spec.lateral_servo.max_speed = in.servo_speed_factor * 0.5 * spec.axial_strain_rate * specimen.specimen.edge[2];
     std::unique_ptr<SeriesWriter> series;
     if (resumed) {
-      const CheckpointBlobs& b = resumed->blobs;
-      const auto cursor = BlobReader(blob(b, "triaxial.series_bytes", checkpoint_path), checkpoint_path).get<std::uint64_t>();
-      std::error_code ec;
-      if (fs::file_size(series_path, ec) < cursor || ec)
-        throw InputError(series_path + ": shorter than recorded in " + checkpoint_path + "; cannot resume");
-      records = decode_records(blob(b, "triaxial.records", checkpoint_path), checkpoint_path);
-      const TriaxialState state = decode_state(blob(b, "triaxial.state", checkpoint_path), checkpoint_path);
+      const std::string& file = checkpoint.path();
+      records = decode_records(checkpoint.blob(*resumed, "triaxial.records"), file);
+      const TriaxialState state = decode_state(checkpoint.blob(*resumed, "triaxial.state"), file);
       health.set_previous_kinetic_energy(
-          BlobReader(blob(b, "health.previous_kinetic_energy", checkpoint_path), checkpoint_path).get<double>());
+          BlobReader(checkpoint.blob(*resumed, "health.previous_kinetic_energy"), file).get<double>());
+      truncate_to_cursor(series_path, checkpoint.blob(*resumed, "triaxial.series_bytes"), file);
       sim_owner = std::make_unique<Simulation>(std::move(resumed->simulation));
       test = std::make_unique<TriaxialTest>(*sim_owner, spec, d50, density, state);
-      fs::resize_file(series_path, cursor);
       series = std::make_unique<SeriesWriter>(SeriesWriter::append(series_path, columns.size()));
       manifest.set("resumed_from_step", static_cast<std::int64_t>(sim_owner->step_count()));
-      reporter.print("resuming shearing at step " + std::to_string(sim_owner->step_count()) + " from " + checkpoint_path);
+      reporter.print("resuming shearing at step " + std::to_string(sim_owner->step_count()) + " from " + file);
       resumed.reset();
     } else {
       sim_owner = std::move(specimen.specimen.simulation);
@@ -339,42 +321,27 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
       series->write_row(row);
     };
     auto save_checkpoint = [&]() {
-      health.check(sim, false);
+      health.check(sim, false);  // never store a state that fails the checks
       CheckpointBlobs b;
-      b["triaxial.inputs"] = shear_fp;
       b["triaxial.state"] = encode_state(test->state());
       b["triaxial.records"] = encode_records(records);
-      b["triaxial.series_bytes"] = BlobWriter().put(static_cast<std::uint64_t>(fs::file_size(series_path))).bytes();
+      b["triaxial.series_bytes"] = file_cursor(series_path);
       b["health.previous_kinetic_energy"] = BlobWriter().put(health.previous_kinetic_energy()).bytes();
-      write_checkpoint(checkpoint_path, sim, b);
+      checkpoint.write(sim, b);
     };
     if (records.empty()) write_record(test->record());
     const auto t_shear = JobClock::now();
     const std::uint64_t first_step = sim.step_count();
-    auto last_checkpoint = JobClock::now();
     while (!test->finished()) {
       test->step();
       health.after_step(sim);
       if (test->record_due()) write_record(test->record());
-      const bool stop = stop_requested() || (in.stop_after_steps > 0 && sim.step_count() == in.stop_after_steps);
-      const bool periodic = (in.checkpoint_seconds > 0.0 && seconds_since(last_checkpoint) >= in.checkpoint_seconds) ||
-                            (in.checkpoint_interval > 0 && sim.step_count() % in.checkpoint_interval == 0);
-      if (stop || periodic) {
-        save_checkpoint();
-        last_checkpoint = JobClock::now();
-      }
-      if (stop) {
-        manifest.set("status", "interrupted").set("exit_reason", "stop requested; checkpoint written")
-            .set("checkpoint_step", static_cast<std::int64_t>(sim.step_count())).set("wall_seconds", seconds_since(t0));
-        write_manifest();
-        status.state = "checkpointed";
-        status.step = sim.step_count();
+      const CheckpointDue due = checkpoint.due(sim.step_count());
+      if (due != CheckpointDue::no) save_checkpoint();
+      if (due == CheckpointDue::write_and_stop) {
         status.stage = "shear";
         status.progress = std::min(1.0, std::max(0.0, test->axial_strain() / spec.max_axial_strain));
-        reporter.report(status);
-        reporter.print("interrupted at step " + std::to_string(sim.step_count()) + ": checkpoint " + checkpoint_path +
-                       " written; rerun the same command to resume");
-        return kExitInterrupted;
+        return checkpoint.stop(sim, manifest, reporter, status, seconds_since(t0));
       }
       if (reporter.due()) {
         const double eps = test->axial_strain(), elapsed = seconds_since(t_shear);
@@ -428,21 +395,14 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
     status.progress = 1.0;
     status.step = sim.step_count();
     reporter.report(status);
-    std::error_code ec;
-    fs::remove(checkpoint_path, ec);  // the finished run does not need it
+    checkpoint.remove();
     std::fprintf(stderr, "[triaxial] finished: e0 %.3f  peak q %.1f kPa at eps_a %.1f %%  phi_peak %.1f deg  "
                          "phi_cs %.1f deg  psi_max %.1f deg  I %.1e  prep %s  shear %s  -> %s\n",
                  sum.e0, sum.peak_q / 1e3, 100.0 * sum.peak_axial_strain, sum.phi_peak_deg, sum.phi_cs_deg,
                  sum.dilatancy_angle_deg, sum.mean_inertial_number, format_duration(preparation_seconds).c_str(),
                  format_duration(shear_seconds).c_str(), opt.out_dir.c_str());
   } catch (const StopRequested& e) {  // during the specimen build: nothing to checkpoint, a rerun rebuilds
-    manifest.set("status", "interrupted").set("exit_reason", e.what()).set("wall_seconds", seconds_since(t0));
-    write_manifest();
-    status.state = "interrupted";
-    status.last_error = e.what();
-    reporter.report(status);
-    reporter.print(std::string("interrupted: ") + e.what());
-    return kExitInterrupted;
+    return end_interrupted(opt.out_dir, manifest, reporter, status, e, seconds_since(t0));
   } catch (const std::exception& e) {
     manifest.set("status", "failed").set("exit_reason", e.what()).set("wall_seconds", seconds_since(t0));
     write_manifest();
