@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 
 #include "runtime/output/csv.hpp"
 #include "runtime/output/hdf5.hpp"
@@ -48,16 +49,28 @@ void validate_oedometer_spec(const OedometerSpec& spec, const std::string& sourc
   if (!(spec.servo_max_speed >= 0.0)) fail("servo_max_speed", "must be >= 0 m/s");
 }
 
-OedometerResult run_oedometer(Simulation& sim, const CylinderCell& cell, double solid_volume,
-                              const OedometerSpec& spec, const OedometerSample& sample) {
+namespace {
+
+ServoStageCriteria stage_criteria(const OedometerSpec& spec) {
+  ServoStageCriteria c;
+  c.stress_tolerance = spec.stress_tolerance;
+  c.ratio_limit = spec.ratio_limit;
+  c.check_interval = spec.check_interval;
+  c.max_steps = spec.max_steps_per_stage;
+  return c;
+}
+
+}  // namespace
+
+OedometerTest::OedometerTest(Simulation& sim, const CylinderCell& cell, double solid_volume, const OedometerSpec& spec)
+    : sim_(sim), cell_(cell), spec_(spec), criteria_(stage_criteria(spec)), run_(criteria_) {
   validate_oedometer_spec(spec, "oedometer spec");
   if (!(solid_volume > 0.0)) throw InputError("oedometer: solid volume must be > 0 m^3");
-  const double h0 = cell.height(sim);
-  OedometerResult result;
-  result.initial = measure_oedometer(sim, cell, solid_volume, h0, -1);
-  result.initial.ratio_average = compute_diagnostics(sim).ratio_average;
-  if (sample) sample(result.initial);
-
+  state_.solid_volume = solid_volume;
+  state_.initial_height = cell.height(sim);
+  OedometerState& initial = state_.result.initial;
+  initial = measure_oedometer(sim, cell, solid_volume, state_.initial_height, -1);
+  initial.ratio_average = compute_diagnostics(sim).ratio_average;
   // Quasi-static plate speed (Q29): I = (v/H) d sqrt(ρ/σ) ≤ 1e-3 at the stage's target, d the mean diameter.
   const ParticleStore& p = sim.particles();
   double d_mean = 0.0, mass = 0.0, volume = 0.0;
@@ -66,63 +79,104 @@ OedometerResult run_oedometer(Simulation& sim, const CylinderCell& cell, double 
     mass += p.mass[i];
     volume += 4.0 / 3.0 * kPi * p.radius[i] * p.radius[i] * p.radius[i];
   }
-  d_mean /= static_cast<double>(p.size());
-  const double density = mass / volume;
-  auto plate_speed = [&](double target) {
-    return spec.servo_max_speed > 0.0 ? spec.servo_max_speed
-                                      : 1e-3 * cell.height(sim) * std::sqrt(target / density) / d_mean;
-  };
-
+  state_.mean_diameter = d_mean / static_cast<double>(p.size());
+  state_.grain_density = mass / volume;
   ServoSettings settings;
   settings.relaxation = spec.servo_relaxation;
   settings.max_speed = plate_speed(spec.stages[0]);
-  std::vector<PlanarServo> servos{PlanarServo(sim, cell.top, spec.stages[0], constant_area(cell.area()), settings)};
-  ServoStageCriteria criteria;
-  criteria.stress_tolerance = spec.stress_tolerance;
-  criteria.ratio_limit = spec.ratio_limit;
-  criteria.check_interval = spec.check_interval;
-  criteria.max_steps = spec.max_steps_per_stage;
+  servos_.emplace_back(sim, cell.top, spec.stages[0], constant_area(cell.area()), settings);
+  start_stage();
+}
 
-  OedometerState previous = result.initial;
-  double previous_target = result.initial.sigma_top;
-  for (std::size_t k = 0; k < spec.stages.size(); ++k) {
-    const int index = static_cast<int>(k);
-    const double target = spec.stages[k];
-    servos[0].set_target_stress(target);
-    servos[0].set_max_speed(plate_speed(target));
-    const ServoStageReport r = run_servo_stage(sim, servos, criteria, [&](const ServoStageProgress& pr) {
-      if (!sample) return;
-      OedometerState s = measure_oedometer(sim, cell, solid_volume, h0, index);
-      s.ratio_average = pr.ratio_average;
-      sample(s);
-    });
-    servos[0].stop(sim);
-    OedometerStage st;
-    st.target = target;
-    st.loading = target > previous_target;
-    st.end = measure_oedometer(sim, cell, solid_volume, h0, index);
-    st.end.ratio_average = r.last.ratio_average;
-    const double de = st.end.eps_a - previous.eps_a;
-    st.modulus = de != 0.0 ? (st.end.sigma_a - previous.sigma_a) / de : 0.0;
-    st.steps = r.last.steps;
-    st.converged = r.converged();
-    st.stress_met = r.last.stresses_converged;
-    st.ratio_met = r.last.ratio_converged;
-    char head[160];
-    std::snprintf(head, sizeof head, "oedometer stage %zu of %zu (sigma_a target %.6g Pa, %s): ", k + 1,
-                  spec.stages.size(), target, st.loading ? "loading" : "unloading");
-    st.message = head + r.message;
-    result.stages.push_back(st);
-    previous = st.end;
-    previous_target = target;
-    if (!st.converged) {
-      result.message = st.message;
-      return result;
-    }
+OedometerTest::OedometerTest(Simulation& sim, const CylinderCell& cell, const OedometerSpec& spec,
+                             const OedometerProgressState& state)
+    : sim_(sim), cell_(cell), spec_(spec), state_(state), criteria_(stage_criteria(spec)),
+      run_(criteria_, state.stage_steps, state.stage_last) {
+  validate_oedometer_spec(spec, "oedometer spec");
+  if (state.result.stages.size() > spec.stages.size())
+    throw InputError("oedometer: a saved state with more stages than the spec");
+  ServoSettings settings;
+  settings.relaxation = state.servo.relaxation;
+  settings.max_speed = state.servo.max_speed;
+  servos_.emplace_back(sim, cell.top, state.servo.target_stress, constant_area(cell.area()), settings);
+  servos_[0].restore(state.servo);
+}
+
+double OedometerTest::plate_speed(double target) const {
+  return spec_.servo_max_speed > 0.0
+             ? spec_.servo_max_speed
+             : 1e-3 * cell_.height(sim_) * std::sqrt(target / state_.grain_density) / state_.mean_diameter;
+}
+
+void OedometerTest::start_stage() {
+  const double target = spec_.stages[stage()];
+  servos_[0].set_target_stress(target);
+  servos_[0].set_max_speed(plate_speed(target));
+  run_ = ServoStageRun(criteria_);
+}
+
+bool OedometerTest::finished() const {
+  const std::vector<OedometerStage>& done = state_.result.stages;
+  return done.size() == spec_.stages.size() || (!done.empty() && !done.back().converged);
+}
+
+const OedometerProgressState& OedometerTest::state() const {
+  state_.stage_steps = run_.steps();
+  state_.stage_last = run_.last();
+  state_.servo = servos_[0].state();
+  return state_;
+}
+
+void OedometerTest::step(const OedometerSample& sample) {
+  if (finished()) throw std::logic_error("OedometerTest::step: every stage has ended");
+  const std::size_t k = stage();
+  const int index = static_cast<int>(k);
+  const bool ended = run_.step(sim_, servos_, none_, [&](const ServoStageProgress& pr) {
+    if (!sample) return;
+    OedometerState s = measure_oedometer(sim_, cell_, state_.solid_volume, state_.initial_height, index);
+    s.ratio_average = pr.ratio_average;
+    sample(s);
+  });
+  if (!ended) return;
+  servos_[0].stop(sim_);
+  OedometerResult& result = state_.result;
+  const ServoStageReport r = run_.report();
+  const OedometerState previous = result.stages.empty() ? result.initial : result.stages.back().end;
+  const double previous_target = result.stages.empty() ? result.initial.sigma_top : result.stages.back().target;
+  OedometerStage st;
+  st.target = spec_.stages[k];
+  st.loading = st.target > previous_target;
+  st.end = measure_oedometer(sim_, cell_, state_.solid_volume, state_.initial_height, index);
+  st.end.ratio_average = r.last.ratio_average;
+  const double de = st.end.eps_a - previous.eps_a;
+  st.modulus = de != 0.0 ? (st.end.sigma_a - previous.sigma_a) / de : 0.0;
+  st.steps = r.last.steps;
+  st.converged = r.converged();
+  st.stress_met = r.last.stresses_converged;
+  st.ratio_met = r.last.ratio_converged;
+  char head[160];
+  std::snprintf(head, sizeof head, "oedometer stage %zu of %zu (sigma_a target %.6g Pa, %s): ", k + 1,
+                spec_.stages.size(), st.target, st.loading ? "loading" : "unloading");
+  st.message = head + r.message;
+  result.stages.push_back(st);
+  if (!st.converged) {
+    result.message = st.message;
+    return;
   }
-  result.ok = true;
-  result.message = "every oedometer stage met both criteria (" + std::to_string(spec.stages.size()) + " stages)";
-  return result;
+  if (result.stages.size() == spec_.stages.size()) {
+    result.ok = true;
+    result.message = "every oedometer stage met both criteria (" + std::to_string(spec_.stages.size()) + " stages)";
+    return;
+  }
+  start_stage();
+}
+
+OedometerResult run_oedometer(Simulation& sim, const CylinderCell& cell, double solid_volume,
+                              const OedometerSpec& spec, const OedometerSample& sample) {
+  OedometerTest test(sim, cell, solid_volume, spec);
+  if (sample) sample(test.result().initial);
+  while (!test.finished()) test.step(sample);
+  return test.result();
 }
 
 std::vector<SeriesColumn> oedometer_series_columns() {

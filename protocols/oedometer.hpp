@@ -73,6 +73,54 @@ void validate_oedometer_spec(const OedometerSpec& spec, const std::string& sourc
 /// Called at every criterion check with the state then (for the series).
 using OedometerSample = std::function<void(const OedometerState&)>;
 
+/// Everything of a loading sequence between two steps that changes its future (a checkpoint stores it):
+/// the reference height, the plate speed rule's grain data, the stages done so far, the running stage's
+/// step count and last check, and the plate servo.
+struct OedometerProgressState {
+  double initial_height = 0.0;        ///< H0, m
+  double solid_volume = 0.0;          ///< V_s, m³
+  double mean_diameter = 0.0;         ///< d_mean of the plate speed rule, m
+  double grain_density = 0.0;         ///< ρ of the plate speed rule, kg/m³
+  OedometerResult result;             ///< seated state and the stages ended so far
+  std::uint64_t stage_steps = 0;      ///< steps of the running stage (index result.stages.size())
+  ServoStageProgress stage_last;      ///< its last criterion check
+  ServoState servo;                   ///< the top plate servo
+};
+
+/// The loading stages on a seated specimen (from build_cylinder_specimen), one step at a time so that a job
+/// can checkpoint between any two steps (physics.md §6.2; `run_oedometer` runs it to the end).
+class OedometerTest {
+ public:
+  /// Measure the seated state (stage −1) and start the first stage. `solid_volume` is V_s.
+  OedometerTest(Simulation& sim, const CylinderCell& cell, double solid_volume, const OedometerSpec& spec);
+  /// Continue from a state taken with `state()` (the simulation restored from the same checkpoint).
+  OedometerTest(Simulation& sim, const CylinderCell& cell, const OedometerSpec& spec,
+                const OedometerProgressState& state);
+
+  /// One step of the running stage; `sample` sees the state at every criterion check. A stage that ends
+  /// (both criteria, or its step limit) is recorded and the next one started at once.
+  void step(const OedometerSample& sample = {});
+  /// Every stage ran, or one failed.
+  bool finished() const;
+  const OedometerResult& result() const { return state_.result; }
+  /// 0-based index of the running stage (= stages ended so far).
+  std::size_t stage() const { return state_.result.stages.size(); }
+  const OedometerProgressState& state() const;
+
+ private:
+  double plate_speed(double target) const;
+  void start_stage();
+
+  Simulation& sim_;
+  CylinderCell cell_;
+  OedometerSpec spec_;
+  mutable OedometerProgressState state_;
+  std::vector<PlanarServo> servos_;
+  std::vector<RadialServo> none_;
+  ServoStageCriteria criteria_;
+  ServoStageRun run_;
+};
+
 /// Run the loading stages on a seated specimen (from build_cylinder_specimen). `solid_volume` is V_s.
 OedometerResult run_oedometer(Simulation& sim, const CylinderCell& cell, double solid_volume,
                               const OedometerSpec& spec, const OedometerSample& sample = {});

@@ -242,3 +242,62 @@ TEST_CASE("bad oedometer configurations exit with code 2 naming the key", "[oedo
     CHECK_FALSE(std::filesystem::exists(out));  // nothing is written
   }
 }
+
+TEST_CASE("oedometer job: a run stopped half-way through loading resumes bit for bit, and a checkpoint of other "
+          "inputs is refused",
+          "[oedometer][checkpoint]") {
+  TempDir dir("oedometer_checkpoint");
+  const std::string config = std::string(GRAINLAB_SOURCE_DIR) + "/assets/oedometer/small_test.toml";
+  // ~300 grains, a fast genesis servo and three stages: a few seconds a run
+  const std::string small = " --set oedometer.scale=16 --set oedometer.genesis_max_wall_speed=1.0"
+                            " --set " + quoted("oedometer.stages=[25e3,50e3,25e3]");
+  const std::string a = dir.file("a"), b = dir.file("b"), err = dir.file("err");
+  REQUIRE(run_grainlab("run " + quoted(config) + " --quiet --threads 1 --out " + quoted(a) + small, err) == 0);
+  const std::string ma = read_text(a + "/manifest.json");
+  REQUIRE(json_value(ma, "status") == "\"finished\"");
+  CHECK_FALSE(std::filesystem::exists(a + "/checkpoint.bin"));  // a finished run does not keep it
+  const auto series_a = table_rows(read_text(a + "/series.tsv"));
+  REQUIRE(series_a.size() > 10);
+  const auto first = static_cast<long long>(series_a.front()[0]);  // the seated state: loading starts here
+  const auto last = std::stoll(json_value(ma, "steps"));
+  const long long stop = first + (last - first) / 2;
+
+  // stopped half-way (as on SIGTERM): exit 75, the checkpoint and readable outputs up to there
+  REQUIRE(run_grainlab("run " + quoted(config) + " --quiet --threads 1 --out " + quoted(b) + small +
+                           " --set output.stop_after_steps=" + std::to_string(stop), err) == 75);
+  CHECK(std::filesystem::is_regular_file(b + "/checkpoint.bin"));
+  const std::string mb = read_text(b + "/manifest.json");
+  CHECK(json_value(mb, "status") == "\"interrupted\"");
+  CHECK(json_value(mb, "checkpoint_step") == std::to_string(stop));
+  CHECK(json_value(read_text(b + "/status.json"), "state") == "\"checkpointed\"");
+  const auto series_b = table_rows(read_text(b + "/series.tsv"));
+  REQUIRE(series_b.size() > 1);
+  REQUIRE(series_b.size() < series_a.size());
+  for (std::size_t k = 0; k < series_b.size(); ++k) REQUIRE(series_b[k] == series_a[k]);
+
+  // other trajectory-defining inputs: refused with exit 2, the stopped run left as it was
+  REQUIRE(run_grainlab("run " + quoted(config) + " --quiet --out " + quoted(b) + small +
+                           " --set oedometer.ratio_limit=2e-3", err) == 2);
+  CHECK(contains(read_text(err), "written for other inputs"));
+  CHECK(read_text(b + "/manifest.json") == mb);
+  CHECK(std::filesystem::is_regular_file(b + "/checkpoint.bin"));
+
+  // resumed with 2 threads (output.* may differ: periodic step checkpoints on the way): the same end, bit for bit,
+  // from the kept specimen (no second genesis)
+  REQUIRE(run_grainlab("run " + quoted(config) + " --quiet --threads 2 --out " + quoted(b) + small +
+                           " --set output.checkpoint_interval=300", err) == 0);
+  const std::string mr = read_text(b + "/manifest.json");
+  INFO(read_text(err));
+  CHECK(json_value(mr, "status") == "\"finished\"");
+  CHECK(json_value(mr, "resumed_from_step") == std::to_string(stop));
+  CHECK(json_value(mr, "genesis_seconds") == json_value(mb, "genesis_seconds"));
+  CHECK(!json_value(mr, "state_hash").empty());
+  CHECK(json_value(mr, "state_hash") == json_value(ma, "state_hash"));
+  CHECK(json_value(mr, "steps") == json_value(ma, "steps"));
+  CHECK(json_value(mr, "stage3_M") == json_value(ma, "stage3_M"));
+  for (const char* f : {"series.tsv", "stages.tsv", "stages.csv"}) {
+    INFO(f);
+    CHECK(read_text(b + "/" + f) == read_text(a + "/" + f));
+  }
+  CHECK_FALSE(std::filesystem::exists(b + "/checkpoint.bin"));
+}
