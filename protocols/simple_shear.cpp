@@ -240,16 +240,10 @@ double shear_velocity_for_inertial_number(double inertial_number, double stress,
 SimpleShearTest::SimpleShearTest(Simulation& sim, const ShearCell& cell, const SimpleShearSpec& spec, double d50,
                                  double density)
     : sim_(sim), cell_(cell), spec_(spec), d50_(d50), density_(density) {
-  if (!(spec.vertical_stress > 0.0)) throw InputError("simple shear: vertical stress must be > 0 Pa");
-  if (!(spec.shear_velocity > 0.0)) throw InputError("simple shear: shear velocity must be > 0 m/s");
-  if (!(spec.max_shear_strain > 0.0)) throw InputError("simple shear: maximum shear strain must be > 0");
-  if (!(spec.record_strain_increment > 0.0 && spec.record_strain_increment < spec.max_shear_strain))
-    throw InputError("simple shear: record strain increment must be in (0, max shear strain)");
-  if (!std::is_sorted(spec.full_records.begin(), spec.full_records.end()))
-    throw InputError("simple shear: full record strains must be ascending");
+  check_spec();
   const double H = plate_gap(sim, cell);
-  radius_ = shear_cell_radius(sim, cell);
-  if (!(spec.sphere_radius > 0.0 && spec.sphere_radius <= 0.5 * std::min(H, 2.0 * radius_)))
+  state_.radius = shear_cell_radius(sim, cell);
+  if (!(spec.sphere_radius > 0.0 && spec.sphere_radius <= 0.5 * std::min(H, 2.0 * state_.radius)))
     throw InputError("simple shear: measurement sphere radius " + std::to_string(spec.sphere_radius) +
                      " m must be in (0, H/2 = " + std::to_string(0.5 * H) + " m]");
   for (std::uint32_t w : cell.rings) {  // freeze the ring radius (Q24)
@@ -259,12 +253,36 @@ SimpleShearTest::SimpleShearTest(Simulation& sim, const ShearCell& cell, const S
   }
   set_laminar_shear(sim, cell, spec.shear_velocity);
   cap_.emplace_back(sim, cell.top, spec.vertical_stress, constant_area(area()), spec.cap_servo);
-  x0_bottom_ = sim.plane(cell.bottom).point.x;
-  initial_ = grain_state(sim);
-  last_time_ = sim.time();
+  state_.x0_bottom = sim.plane(cell.bottom).point.x;
+  state_.initial = grain_state(sim);
+  state_.last_time = sim.time();
 }
 
-double SimpleShearTest::area() const { return kPi * radius_ * radius_; }
+SimpleShearTest::SimpleShearTest(Simulation& sim, const ShearCell& cell, const SimpleShearSpec& spec, double d50,
+                                 double density, const SimpleShearState& state)
+    : sim_(sim), cell_(cell), spec_(spec), d50_(d50), density_(density), state_(state) {
+  check_spec();  // the walls' kinematics come with the simulation; only the cap servo is rebuilt
+  cap_.emplace_back(sim, cell.top, spec.vertical_stress, constant_area(area()), spec.cap_servo);
+  cap_[0].restore(state.cap);
+}
+
+void SimpleShearTest::check_spec() const {
+  const SimpleShearSpec& spec = spec_;
+  if (!(spec.vertical_stress > 0.0)) throw InputError("simple shear: vertical stress must be > 0 Pa");
+  if (!(spec.shear_velocity > 0.0)) throw InputError("simple shear: shear velocity must be > 0 m/s");
+  if (!(spec.max_shear_strain > 0.0)) throw InputError("simple shear: maximum shear strain must be > 0");
+  if (!(spec.record_strain_increment > 0.0 && spec.record_strain_increment < spec.max_shear_strain))
+    throw InputError("simple shear: record strain increment must be in (0, max shear strain)");
+  if (!std::is_sorted(spec.full_records.begin(), spec.full_records.end()))
+    throw InputError("simple shear: full record strains must be ascending");
+}
+
+const SimpleShearState& SimpleShearTest::state() const {
+  state_.cap = cap_[0].state();
+  return state_;
+}
+
+double SimpleShearTest::area() const { return kPi * state_.radius * state_.radius; }
 
 void SimpleShearTest::step() {
   for (PlanarServo& s : cap_) s.update(sim_);
@@ -272,12 +290,12 @@ void SimpleShearTest::step() {
 }
 
 double SimpleShearTest::shear_strain() const {
-  return (sim_.plane(cell_.bottom).point.x - x0_bottom_) / plate_gap(sim_, cell_);
+  return (sim_.plane(cell_.bottom).point.x - state_.x0_bottom) / plate_gap(sim_, cell_);
 }
 
 MeasurementSphere SimpleShearTest::sphere() const {
   const double H = plate_gap(sim_, cell_);
-  const double u = sim_.plane(cell_.bottom).point.x - x0_bottom_;
+  const double u = sim_.plane(cell_.bottom).point.x - state_.x0_bottom;
   return MeasurementSphere{{0.5 * u, 0.0, sim_.plane(cell_.bottom).point.z + 0.5 * H}, spec_.sphere_radius};
 }
 
@@ -287,7 +305,7 @@ ShearRecord SimpleShearTest::record() {
   r.step = static_cast<double>(sim_.step_count());
   r.time = sim_.time();
   r.height = H;
-  r.displacement = sim_.plane(cell_.bottom).point.x - x0_bottom_;
+  r.displacement = sim_.plane(cell_.bottom).point.x - state_.x0_bottom;
   r.gamma = r.displacement / H;
   r.tau = -sim_.wall_load(cell_.bottom).force.x / A;
   r.tau_cap = sim_.wall_load(cell_.top).force.x / A;
@@ -295,7 +313,7 @@ ShearRecord SimpleShearTest::record() {
   r.sigma_v_bottom = -dot(sim_.wall_load(cell_.bottom).force, sim_.plane(cell_.bottom).normal) / A;
   r.stress_ratio = r.sigma_v > 0.0 ? r.tau / r.sigma_v : NAN;
   for (std::uint32_t w : cell_.rings) r.ring_force_x += sim_.mesh_wall_load(w).force.x;
-  r.grains_outside = grains_outside_cell(sim_, cell_, radius_);
+  r.grains_outside = grains_outside_cell(sim_, cell_, state_.radius);
 
   const Diagnostics d = compute_diagnostics(sim_);
   r.Z = d.coordination;
@@ -324,8 +342,8 @@ ShearRecord SimpleShearTest::record() {
       vel.valid ? kDeg * non_coaxiality_xz(m.stress.contact, vel.strain_compression()) : NAN;
   r.theta_strain_increment = NAN;
   r.non_coaxiality = NAN;
-  if (have_previous_) {
-    const GradientFit inc = displacement_gradient(previous_, grains, s);
+  if (state_.have_previous) {
+    const GradientFit inc = displacement_gradient(state_.previous, grains, s);
     if (inc.valid) {
       r.theta_strain_increment = kDeg * major_principal_angle_xz(inc.strain_compression());
       r.non_coaxiality = kDeg * non_coaxiality_xz(m.stress.contact, inc.strain_compression());
@@ -335,17 +353,17 @@ ShearRecord SimpleShearTest::record() {
   r.fabric_angle = kDeg * major_principal_angle_xz(f.tensor);
   r.fabric_anisotropy = f.deviatoric_invariant;
   const double z0 = sim_.plane(cell_.bottom).point.z;
-  const ZoneProfile zones = zone_void_ratios(grains, z0, z0 + H, 6, radius_);
+  const ZoneProfile zones = zone_void_ratios(grains, z0, z0 + H, 6, state_.radius);
   for (int k = 0; k < 6; ++k) r.zone_e[k] = zones.zones[k].normalised_void_ratio;
-  const double dt = r.time - last_time_;
-  r.inertial_number = dt > 0.0 ? (r.gamma - last_gamma_) / dt * d50_ / std::sqrt(std::max(r.sigma_v, 1.0) / density_)
-                               : 0.0;
+  const double dt = r.time - state_.last_time;
+  r.inertial_number =
+      dt > 0.0 ? (r.gamma - state_.last_gamma) / dt * d50_ / std::sqrt(std::max(r.sigma_v, 1.0) / density_) : 0.0;
 
-  last_gamma_ = r.gamma;
-  last_time_ = r.time;
-  previous_ = grains;
-  have_previous_ = true;
-  while (next_record_ <= r.gamma) next_record_ += spec_.record_strain_increment;
+  state_.last_gamma = r.gamma;
+  state_.last_time = r.time;
+  state_.previous = grains;
+  state_.have_previous = true;
+  while (state_.next_record <= r.gamma) state_.next_record += spec_.record_strain_increment;
   return r;
 }
 
@@ -355,7 +373,8 @@ ShearSnapshot SimpleShearTest::full_record() {
   s.time = sim_.time();
   s.grains = grain_state(sim_);
   s.contacts = contact_list(sim_);
-  while (next_full_ < spec_.full_records.size() && spec_.full_records[next_full_] <= s.gamma) ++next_full_;
+  while (state_.next_full < spec_.full_records.size() && spec_.full_records[state_.next_full] <= s.gamma)
+    ++state_.next_full;
   return s;
 }
 

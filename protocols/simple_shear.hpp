@@ -179,16 +179,37 @@ struct ShearSnapshot {
   ContactList contacts;
 };
 
+/// Everything of a shear stage between two steps that changes its future or its records (a checkpoint
+/// stores it): the frozen radius and the bottom plate's start, the record schedule, the displacement window's
+/// start state, the state when shearing started (particle columns) and the cap servo.
+struct SimpleShearState {
+  double radius = 0.0;           ///< frozen inner ring radius R, m
+  double x0_bottom = 0.0;        ///< bottom plate x when shearing started, m
+  double next_record = 0.0;      ///< γ of the next record
+  std::uint64_t next_full = 0;   ///< index into spec.full_records of the next full record
+  double last_gamma = 0.0, last_time = 0.0;  ///< γ and time (s) of the last record
+  bool have_previous = false;    ///< `previous` holds the last record's grains
+  GrainState previous, initial;
+  ServoState cap;                ///< the cap servo
+};
+
 class SimpleShearTest {
  public:
   /// Start shearing the consolidated specimen: freezes the ring radius, sets the laminar kinematics and the
   /// cap servo, tags the particle columns. Throws InputError for a spec out of range.
   SimpleShearTest(Simulation& sim, const ShearCell& cell, const SimpleShearSpec& spec, double d50, double density);
+  /// Continue from a state taken with `state()` (the simulation, with its walls' kinematics, restored from the
+  /// same checkpoint).
+  SimpleShearTest(Simulation& sim, const ShearCell& cell, const SimpleShearSpec& spec, double d50, double density,
+                  const SimpleShearState& state);
+  const SimpleShearState& state() const;
 
   void step();  ///< cap servo update, then one simulation step
   double shear_strain() const;
-  bool record_due() const { return shear_strain() >= next_record_; }
-  bool full_record_due() const { return next_full_ < spec_.full_records.size() && shear_strain() >= spec_.full_records[next_full_]; }
+  bool record_due() const { return shear_strain() >= state_.next_record; }
+  bool full_record_due() const {
+    return state_.next_full < spec_.full_records.size() && shear_strain() >= spec_.full_records[state_.next_full];
+  }
   bool finished() const { return shear_strain() >= spec_.max_shear_strain; }
   /// Measure now (schedules the next record; the displacement window starts here).
   ShearRecord record();
@@ -197,22 +218,20 @@ class SimpleShearTest {
 
   const SimpleShearSpec& spec() const { return spec_; }
   const ShearCell& cell() const { return cell_; }
-  double radius() const { return radius_; }
+  double radius() const { return state_.radius; }
   double area() const;
-  const GrainState& initial_state() const { return initial_; }
+  const GrainState& initial_state() const { return state_.initial; }
   /// Measurement sphere now: centre on the axis at mid-height, moved by the affine displacement u_x/2.
   MeasurementSphere sphere() const;
 
  private:
+  void check_spec() const;
+
   Simulation& sim_;
   ShearCell cell_;
   SimpleShearSpec spec_;
-  double d50_, density_, radius_ = 0.0, x0_bottom_ = 0.0;
-  double next_record_ = 0.0;
-  std::size_t next_full_ = 0;
-  double last_gamma_ = 0.0, last_time_ = 0.0;
-  bool have_previous_ = false;
-  GrainState previous_, initial_;
+  double d50_, density_;
+  mutable SimpleShearState state_;
   std::vector<PlanarServo> cap_;
 };
 

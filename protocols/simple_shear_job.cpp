@@ -1,13 +1,20 @@
 /// The simple shear job (job.kind = "simple_shear"): specimen preparation in the stacked-ring cell
 /// (protocols/simple_shear.hpp) → laminar shear to the target strain with full records → summary, series,
-/// outputs (protocols/simple_shear_outputs.hpp). Not resumable yet (no checkpoint): SIGTERM ends it.
+/// outputs (protocols/simple_shear_outputs.hpp). Resumable: a checkpoint is written as soon as the specimen is
+/// consolidated (so a rerun never prepares it again), then periodically while shearing and on SIGTERM/SIGINT
+/// (exit code 75); a stop during the preparation ends without one.
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <memory>
+#include <type_traits>
 
 #include "protocols/job.hpp"
 #include "protocols/job_common.hpp"
 #include "protocols/simple_shear.hpp"
 #include "protocols/simple_shear_outputs.hpp"
+#include "protocols/specimen.hpp"
+#include "runtime/checkpoint.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/engine_config.hpp"
 #include "runtime/errors.hpp"
@@ -28,6 +35,7 @@ struct ShearJobInputs {
   HealthSettings health;
   double progress_interval = 5.0;
   double wall_time_limit = 0.0;  ///< s of shearing, 0: none
+  CheckpointSettings checkpoint;  ///< of the shear stage
 };
 
 MaterialPair wall_pair(ConfigReader& cfg, const std::string& name, double emod, double friction) {
@@ -99,6 +107,7 @@ ShearJobInputs read_inputs(ConfigReader& cfg) {
   in.health = read_health_settings(cfg);
   in.progress_interval = cfg.number("output.progress_interval", 5.0, Range::positive(), "s");
   in.wall_time_limit = cfg.number("output.wall_time_limit", 0.0, Range::non_negative(), "s (0: none)");
+  in.checkpoint = read_checkpoint_settings(cfg);
   if (s.sphere_radius > 0.5 * c.height)
     throw InputError(cfg.source() + ": key 'shear.sphere_radius' (" + std::to_string(s.sphere_radius) +
                      " m): must be at most half of shear.height (" + std::to_string(0.5 * c.height) + " m)");
@@ -110,6 +119,213 @@ std::string stage_line(const RingStage& s) {
          s.message + ")";
 }
 
+/// What the job keeps of the preparation: the cell the shear needs and the record the manifest shows (a resumed
+/// run has the checkpoint, not the RingSpecimen).
+struct PreparedSpecimen {
+  ShearCell cell;
+  std::string stages;  ///< the preparation stages, one line each, "; " between
+  double seconds = 0.0, void_ratio = 0.0, height = 0.0, radius = 0.0;  ///< s, -, m, m
+  double vertical_stress = 0.0, radial_stress = 0.0;                   ///< Pa
+  std::uint64_t shear_start_step = 0;  ///< step count when shearing started
+};
+
+void put_vec3(BlobWriter& w, const Vec3& v) { w.put(v.x).put(v.y).put(v.z); }
+Vec3 get_vec3(BlobReader& r) {
+  Vec3 v;
+  v.x = r.get<double>();
+  v.y = r.get<double>();
+  v.z = r.get<double>();
+  return v;
+}
+void put_bool(BlobWriter& w, bool b) { w.put(static_cast<std::uint8_t>(b)); }
+bool get_bool(BlobReader& r) { return r.get<std::uint8_t>() != 0; }
+
+void put_vec3s(BlobWriter& w, const std::vector<Vec3>& v) {
+  w.put(static_cast<std::uint64_t>(v.size()));
+  for (const Vec3& x : v) put_vec3(w, x);
+}
+std::vector<Vec3> get_vec3s(BlobReader& r) {
+  std::vector<Vec3> v(r.get<std::uint64_t>());
+  for (Vec3& x : v) x = get_vec3(r);
+  return v;
+}
+
+void put_grains(BlobWriter& w, const GrainState& g) {
+  put_vec3s(w, g.position);
+  put_vec3s(w, g.velocity);
+  w.put(static_cast<std::uint64_t>(g.radius.size()));
+  for (double r : g.radius) w.put(r);
+}
+GrainState get_grains(BlobReader& r) {
+  GrainState g;
+  g.position = get_vec3s(r);
+  g.velocity = get_vec3s(r);
+  g.radius.resize(r.get<std::uint64_t>());
+  for (double& x : g.radius) x = r.get<double>();
+  return g;
+}
+
+std::string encode_specimen(const PreparedSpecimen& p) {
+  BlobWriter w;
+  w.put(std::uint32_t{1});
+  w.put(static_cast<std::uint64_t>(p.cell.rings.size()));
+  for (std::uint32_t ring : p.cell.rings) w.put(ring);
+  w.put(p.cell.bottom).put(p.cell.top).put(p.cell.radius).put(p.cell.stack_height).put(p.cell.ring_height)
+      .put(p.cell.headroom);
+  w.put_string(p.stages).put(p.seconds).put(p.void_ratio).put(p.height).put(p.radius).put(p.vertical_stress)
+      .put(p.radial_stress).put(p.shear_start_step);
+  return w.bytes();
+}
+
+PreparedSpecimen decode_specimen(const std::string& bytes, const std::string& file) {
+  BlobReader r(bytes, file + " simple_shear.specimen");
+  if (r.get<std::uint32_t>() != 1)
+    throw InputError(file + ": unknown simple shear specimen record (written by another grainlab)");
+  PreparedSpecimen p;
+  p.cell.rings.resize(r.get<std::uint64_t>());
+  for (std::uint32_t& ring : p.cell.rings) ring = r.get<std::uint32_t>();
+  p.cell.bottom = r.get<std::uint32_t>();
+  p.cell.top = r.get<std::uint32_t>();
+  for (double* v : {&p.cell.radius, &p.cell.stack_height, &p.cell.ring_height, &p.cell.headroom}) *v = r.get<double>();
+  p.stages = r.get_string();
+  for (double* v : {&p.seconds, &p.void_ratio, &p.height, &p.radius, &p.vertical_stress, &p.radial_stress})
+    *v = r.get<double>();
+  p.shear_start_step = r.get<std::uint64_t>();
+  return p;
+}
+
+std::string encode_state(const SimpleShearState& s) {
+  BlobWriter w;
+  w.put(std::uint32_t{1});
+  w.put(s.radius).put(s.x0_bottom).put(s.next_record).put(s.next_full).put(s.last_gamma).put(s.last_time);
+  put_bool(w, s.have_previous);
+  put_grains(w, s.previous);
+  put_grains(w, s.initial);
+  w.put_string(encode_servo_state(s.cap));
+  return w.bytes();
+}
+
+SimpleShearState decode_state(const std::string& bytes, const std::string& file) {
+  BlobReader r(bytes, file + " simple_shear.state");
+  if (r.get<std::uint32_t>() != 1)
+    throw InputError(file + ": unknown simple shear state version (written by another grainlab)");
+  SimpleShearState s;
+  s.radius = r.get<double>();
+  s.x0_bottom = r.get<double>();
+  s.next_record = r.get<double>();
+  s.next_full = r.get<std::uint64_t>();
+  s.last_gamma = r.get<double>();
+  s.last_time = r.get<double>();
+  s.have_previous = get_bool(r);
+  s.previous = get_grains(r);
+  s.initial = get_grains(r);
+  s.cap = decode_servo_state(r.get_string(), file + " simple shear cap servo");
+  return s;
+}
+
+// A record is a plain block of doubles (ShearRecord has no other member): stored as such, with its length as the
+// layout check.
+static_assert(std::is_trivially_copyable<ShearRecord>::value && sizeof(ShearRecord) % sizeof(double) == 0,
+              "ShearRecord must stay a block of doubles (checkpoint layout)");
+constexpr std::size_t kRecordDoubles = sizeof(ShearRecord) / sizeof(double);
+
+std::string encode_records(const std::vector<ShearRecord>& records) {
+  BlobWriter w;
+  w.put(static_cast<std::uint64_t>(kRecordDoubles)).put(static_cast<std::uint64_t>(records.size()));
+  for (const ShearRecord& rec : records) {
+    double v[kRecordDoubles];
+    std::memcpy(v, &rec, sizeof rec);
+    for (double x : v) w.put(x);
+  }
+  return w.bytes();
+}
+
+std::vector<ShearRecord> decode_records(const std::string& bytes, const std::string& file) {
+  BlobReader r(bytes, file + " simple_shear.records");
+  if (r.get<std::uint64_t>() != kRecordDoubles) throw InputError(file + ": simple shear records of another layout");
+  std::vector<ShearRecord> out(r.get<std::uint64_t>());
+  for (ShearRecord& rec : out) {
+    double v[kRecordDoubles];
+    for (double& x : v) x = r.get<double>();
+    std::memcpy(&rec, v, sizeof rec);
+  }
+  return out;
+}
+
+std::string encode_snapshots(const std::vector<ShearSnapshot>& snapshots) {
+  BlobWriter w;
+  w.put(std::uint32_t{1}).put(static_cast<std::uint64_t>(snapshots.size()));
+  for (const ShearSnapshot& s : snapshots) {
+    w.put(s.gamma).put(s.time);
+    put_grains(w, s.grains);
+    w.put(static_cast<std::uint64_t>(s.contacts.ball_ball.size()));
+    for (const BallContact& c : s.contacts.ball_ball) {
+      w.put(c.grain1).put(c.grain2);
+      put_vec3(w, c.point);
+      put_vec3(w, c.normal);
+      put_vec3(w, c.force);
+      w.put(c.overlap);
+    }
+    w.put(static_cast<std::uint64_t>(s.contacts.ball_wall.size()));
+    for (const WallContact& c : s.contacts.ball_wall) {
+      w.put(c.grain).put(c.wall);
+      put_bool(w, c.mesh);
+      put_vec3(w, c.point);
+      put_vec3(w, c.force);
+      w.put(c.overlap);
+    }
+  }
+  return w.bytes();
+}
+
+std::vector<ShearSnapshot> decode_snapshots(const std::string& bytes, const std::string& file) {
+  BlobReader r(bytes, file + " simple_shear.snapshots");
+  if (r.get<std::uint32_t>() != 1) throw InputError(file + ": simple shear full records of another layout");
+  std::vector<ShearSnapshot> out(r.get<std::uint64_t>());
+  for (ShearSnapshot& s : out) {
+    s.gamma = r.get<double>();
+    s.time = r.get<double>();
+    s.grains = get_grains(r);
+    s.contacts.ball_ball.resize(r.get<std::uint64_t>());
+    for (BallContact& c : s.contacts.ball_ball) {
+      c.grain1 = r.get<std::uint32_t>();
+      c.grain2 = r.get<std::uint32_t>();
+      c.point = get_vec3(r);
+      c.normal = get_vec3(r);
+      c.force = get_vec3(r);
+      c.overlap = r.get<double>();
+    }
+    s.contacts.ball_wall.resize(r.get<std::uint64_t>());
+    for (WallContact& c : s.contacts.ball_wall) {
+      c.grain = r.get<std::uint32_t>();
+      c.wall = r.get<std::uint32_t>();
+      c.mesh = get_bool(r);
+      c.point = get_vec3(r);
+      c.force = get_vec3(r);
+      c.overlap = r.get<double>();
+    }
+  }
+  return out;
+}
+
+std::string encode_pvd(const std::vector<vtk::PvdEntry>& entries) {
+  BlobWriter w;
+  w.put(static_cast<std::uint64_t>(entries.size()));
+  for (const vtk::PvdEntry& e : entries) w.put(e.time).put_string(e.file).put(e.part);
+  return w.bytes();
+}
+
+std::vector<vtk::PvdEntry> decode_pvd(const std::string& bytes, const std::string& file) {
+  BlobReader r(bytes, file + " simple_shear.pvd");
+  std::vector<vtk::PvdEntry> out(r.get<std::uint64_t>());
+  for (vtk::PvdEntry& e : out) {
+    e.time = r.get<double>();
+    e.file = r.get_string();
+    e.part = r.get<int>();
+  }
+  return out;
+}
+
 }  // namespace
 
 int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
@@ -117,6 +333,9 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
   cfg.reject_unknown_keys();
   if (opt.check_only) return 0;  // `grainlab run --check`: every input read and valid, nothing written
   if (report_if_finished(opt.out_dir)) return 0;
+  // An unfinished run directory with a checkpoint resumes from it (validated before anything is written).
+  JobCheckpoint checkpoint("simple_shear", opt.out_dir, in.checkpoint, trajectory_fingerprint(cfg, {in.sand_file}));
+  std::unique_ptr<Checkpoint> resumed = checkpoint.read_previous(cfg.source());
   const double d50 = sample_gradation(in.genesis.diameters).d50;
   const double density = in.genesis.density;
   write_resolved_config(cfg, opt.out_dir);
@@ -131,74 +350,130 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
   write_manifest();
   const auto t0 = JobClock::now();
   ProgressReporter reporter("simple_shear", opt.progress, in.progress_interval);
+  reporter.set_status_file(opt.out_dir + "/status.json");
+  JobStatus status;
+  status.stage = "specimen";
+  reporter.report(status);
+  const std::string series_path = opt.out_dir + "/series.tsv";
   try {
-    reporter.print("preparing the specimen: " + std::to_string(in.genesis.diameters.size()) + " grains in " +
-                   std::to_string(in.genesis.cell.rings) + " rings");
-    RingSpecimen sp = build_ring_specimen(in.genesis, [&](const std::string& stage, std::uint64_t steps, double err,
-                                                          double ratio) {
-      if (!reporter.due()) return;
-      char b[160];
-      std::snprintf(b, sizeof b, "%s: %llu steps, criterion %.3g, R_avg %.2e, %s", stage.c_str(),
-                    static_cast<unsigned long long>(steps), err, ratio, format_duration(seconds_since(t0)).c_str());
-      reporter.print(b);
-    });
-    const double preparation_seconds = seconds_since(t0);
-    std::vector<std::string> stages;
-    for (const RingStage& s : sp.stages) {
-      stages.push_back(stage_line(s));
-      reporter.print(stages.back());
-    }
-    std::string joined;
-    for (const std::string& l : stages) joined += (joined.empty() ? "" : "; ") + l;
-    manifest.set("preparation_stages", joined).set("preparation_seconds", preparation_seconds)
-        .set("consolidated_void_ratio", sp.void_ratio).set("consolidated_height", sp.height)
-        .set("consolidated_radius", sp.radius).set("consolidated_vertical_stress", sp.vertical_stress)
-        .set("consolidated_radial_stress", sp.radial_stress);
-    if (!sp.ok) {
-      manifest.set("status", "failed").set("exit_reason", "specimen preparation: " + sp.stages.back().message)
-          .set("wall_seconds", seconds_since(t0));
-      write_manifest();
-      std::fprintf(stderr, "[simple_shear] specimen preparation did not meet its criteria: %s\n",
-                   sp.stages.back().message.c_str());
-      return 4;
-    }
-    Simulation& sim = *sp.simulation;
+    PreparedSpecimen prepared;
+    std::unique_ptr<Simulation> sim_owner;
     SimpleShearSpec& spec = in.shear;
-    if (!(spec.shear_velocity > 0.0))
-      spec.shear_velocity = shear_velocity_for_inertial_number(in.inertial_number, spec.vertical_stress, density, d50,
-                                                               sp.height);
-    spec.cap_servo.max_speed = in.servo_speed_factor * spec.shear_velocity;
-    SimpleShearTest test(sim, sp.cell, spec, d50, density);
-    manifest.set("shear_velocity", spec.shear_velocity).set("target_inertial_number", in.inertial_number)
-        .set("timestep", sim.timestep()).set("sphere_radius", spec.sphere_radius);
-    write_manifest();
-
     const auto& fields = shear_record_fields();
     std::vector<SeriesColumn> columns;
     for (const ShearRecordField& f : fields) columns.push_back({f.name, f.unit});
-    SeriesWriter series(opt.out_dir + "/series.tsv", columns);
+    std::unique_ptr<SimpleShearTest> test_owner;
+    std::unique_ptr<SeriesWriter> series;
     std::vector<ShearRecord> records;
     std::vector<ShearSnapshot> snapshots;
     std::vector<vtk::PvdEntry> pvd;
     HealthMonitor health(in.health, "simple_shear");
+    auto shear_speeds = [&]() {  // from the consolidated height: the same on a resumed run
+      if (!(spec.shear_velocity > 0.0))
+        spec.shear_velocity = shear_velocity_for_inertial_number(in.inertial_number, spec.vertical_stress, density,
+                                                                 d50, prepared.height);
+      spec.cap_servo.max_speed = in.servo_speed_factor * spec.shear_velocity;
+    };
+    auto record_prepared = [&]() {
+      manifest.set("preparation_stages", prepared.stages).set("preparation_seconds", prepared.seconds)
+          .set("consolidated_void_ratio", prepared.void_ratio).set("consolidated_height", prepared.height)
+          .set("consolidated_radius", prepared.radius).set("consolidated_vertical_stress", prepared.vertical_stress)
+          .set("consolidated_radial_stress", prepared.radial_stress);
+    };
+    const bool resuming = static_cast<bool>(resumed);
+    if (resuming) {
+      const std::string& file = checkpoint.path();
+      prepared = decode_specimen(checkpoint.blob(*resumed, "simple_shear.specimen"), file);
+      const SimpleShearState state = decode_state(checkpoint.blob(*resumed, "simple_shear.state"), file);
+      records = decode_records(checkpoint.blob(*resumed, "simple_shear.records"), file);
+      snapshots = decode_snapshots(checkpoint.blob(*resumed, "simple_shear.snapshots"), file);
+      pvd = decode_pvd(checkpoint.blob(*resumed, "simple_shear.pvd"), file);
+      health.set_previous_kinetic_energy(
+          BlobReader(checkpoint.blob(*resumed, "health.previous_kinetic_energy"), file).get<double>());
+      if (records.empty()) throw InputError(file + ": simple shear checkpoint without records");
+      truncate_to_cursor(series_path, checkpoint.blob(*resumed, "simple_shear.series_bytes"), file);
+      sim_owner = std::make_unique<Simulation>(std::move(resumed->simulation));
+      resumed.reset();
+      shear_speeds();
+      test_owner = std::make_unique<SimpleShearTest>(*sim_owner, prepared.cell, spec, d50, density, state);
+      series = std::make_unique<SeriesWriter>(SeriesWriter::append(series_path, columns.size()));
+      record_prepared();
+      manifest.set("resumed_from_step", static_cast<std::int64_t>(sim_owner->step_count()));
+      reporter.print("resuming shearing at step " + std::to_string(sim_owner->step_count()) + " from " + file);
+    } else {
+      reporter.print("preparing the specimen: " + std::to_string(in.genesis.diameters.size()) + " grains in " +
+                     std::to_string(in.genesis.cell.rings) + " rings");
+      RingSpecimen sp = build_ring_specimen(in.genesis, genesis_progress_reporter(reporter, t0));
+      prepared.cell = sp.cell;
+      prepared.seconds = seconds_since(t0);
+      for (const RingStage& st : sp.stages) {
+        prepared.stages += (prepared.stages.empty() ? "" : "; ") + stage_line(st);
+        reporter.print(stage_line(st));
+      }
+      prepared.void_ratio = sp.void_ratio;
+      prepared.height = sp.height;
+      prepared.radius = sp.radius;
+      prepared.vertical_stress = sp.vertical_stress;
+      prepared.radial_stress = sp.radial_stress;
+      record_prepared();
+      if (!sp.ok) {
+        manifest.set("status", "failed").set("exit_reason", "specimen preparation: " + sp.stages.back().message)
+            .set("wall_seconds", seconds_since(t0));
+        write_manifest();
+        status.state = "failed";
+        status.last_error = sp.stages.back().message;
+        reporter.report(status);
+        std::fprintf(stderr, "[simple_shear] specimen preparation did not meet its criteria: %s\n",
+                     sp.stages.back().message.c_str());
+        return 4;
+      }
+      sim_owner = std::move(sp.simulation);
+      prepared.shear_start_step = sim_owner->step_count();
+      shear_speeds();
+      test_owner = std::make_unique<SimpleShearTest>(*sim_owner, prepared.cell, spec, d50, density);
+      series = std::make_unique<SeriesWriter>(series_path, columns);
+    }
+    Simulation& sim = *sim_owner;
+    SimpleShearTest& test = *test_owner;
+    manifest.set("shear_velocity", spec.shear_velocity).set("target_inertial_number", in.inertial_number)
+        .set("timestep", sim.timestep()).set("sphere_radius", spec.sphere_radius);
+    write_manifest();
+
     auto write_record = [&]() {
       records.push_back(test.record());
       std::vector<double> row;
       for (const ShearRecordField& f : fields) row.push_back(f.get(records.back()));
-      series.write_row(row);
+      series->write_row(row);
     };
     auto full_record = [&]() {
       snapshots.push_back(test.full_record());
       if (in.outputs.vtk) write_shear_frame(opt.out_dir, sim, snapshots.back(), static_cast<int>(snapshots.size() - 1), pvd);
     };
-    write_record();
-    if (test.full_record_due()) full_record();
+    auto save_checkpoint = [&]() {
+      health.check(sim, false);  // never store a state that fails the checks
+      CheckpointBlobs b;
+      b["simple_shear.specimen"] = encode_specimen(prepared);
+      b["simple_shear.state"] = encode_state(test.state());
+      b["simple_shear.records"] = encode_records(records);
+      b["simple_shear.snapshots"] = encode_snapshots(snapshots);
+      b["simple_shear.pvd"] = encode_pvd(pvd);
+      b["simple_shear.series_bytes"] = file_cursor(series_path);
+      b["health.previous_kinetic_energy"] = BlobWriter().put(health.previous_kinetic_energy()).bytes();
+      checkpoint.write(sim, b);
+    };
+    if (!resuming) {
+      write_record();
+      if (test.full_record_due()) full_record();
+      save_checkpoint();  // the consolidated specimen: a rerun resumes here instead of preparing it again
+    }
+    status.stage = "shear";
     const auto t_shear = JobClock::now();
     const std::uint64_t first_step = sim.step_count();
     bool out_of_time = false;
     while (!test.finished()) {
       if (in.wall_time_limit > 0.0 && sim.step_count() % 100 == 0 && seconds_since(t_shear) > in.wall_time_limit) {
         out_of_time = true;
+        save_checkpoint();  // before the closing record: a rerun continues the shear from here
         break;
       }
       test.step();
@@ -206,9 +481,19 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
       const bool full = test.full_record_due();
       if (test.record_due() || full) write_record();
       if (full) full_record();
+      const CheckpointDue due = checkpoint.due(sim.step_count());
+      if (due != CheckpointDue::no) save_checkpoint();
+      if (due == CheckpointDue::write_and_stop) {
+        status.progress = std::min(1.0, std::max(0.0, test.shear_strain() / spec.max_shear_strain));
+        return checkpoint.stop(sim, manifest, reporter, status, seconds_since(t0));
+      }
       if (reporter.due()) {
         const double g = test.shear_strain(), el = seconds_since(t_shear);
-        const double left = g > 0.0 ? (spec.max_shear_strain - g) * el / g : NAN;
+        const double g0 = records.front().gamma;
+        const double left = g > g0 ? (spec.max_shear_strain - g) * el / (g - g0) : NAN;
+        status.step = sim.step_count();
+        status.progress = std::min(1.0, std::max(0.0, g / spec.max_shear_strain));
+        reporter.report(status);
         char b[200];
         std::snprintf(b, sizeof b, "shear: gamma %.2f %% of %.0f %%  tau %.1f kPa  sigma_v %.1f kPa  e %.4f  "
                       "%.0f steps/s  time left %s", 100.0 * g, 100.0 * spec.max_shear_strain, records.back().tau / 1e3,
@@ -242,7 +527,7 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
           return static_cast<std::int64_t>(m);
         }())
         .set("steps", static_cast<std::int64_t>(sim.step_count()))
-        .set("shear_steps", static_cast<std::int64_t>(sim.step_count() - first_step))
+        .set("shear_steps", static_cast<std::int64_t>(sim.step_count() - prepared.shear_start_step))
         .set("shear_seconds", shear_seconds).set("records", static_cast<std::int64_t>(records.size()))
         .set("full_records", static_cast<std::int64_t>(snapshots.size())).set("files", [&] {
           std::string j;
@@ -278,18 +563,28 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
       }
     }
     write_manifest();
+    status.state = out_of_time ? "incomplete" : "finished";
+    status.step = sim.step_count();
+    status.progress = std::min(1.0, std::max(0.0, test.shear_strain() / spec.max_shear_strain));
+    reporter.report(status);
+    if (!out_of_time) checkpoint.remove();  // the finished run does not need it
     std::fprintf(stderr, "[simple_shear] finished: %zu grains  e0 %.3f  e_end %.3f  max tau/sigma_v %.3f at gamma %.1f %%  "
                          "I %.1e  prep %s  shear %s  -> %s\n",
                  in.genesis.diameters.size(), sum.e0, sum.final_void_ratio, sum.peak_stress_ratio,
-                 100.0 * sum.peak_gamma, sum.mean_inertial_number, format_duration(preparation_seconds).c_str(),
+                 100.0 * sum.peak_gamma, sum.mean_inertial_number, format_duration(prepared.seconds).c_str(),
                  format_duration(shear_seconds).c_str(), opt.out_dir.c_str());
     if (out_of_time) {
       std::fprintf(stderr, "[simple_shear] %s\n", reason);
       return 4;
     }
+  } catch (const StopRequested& e) {  // during the preparation: nothing to checkpoint, a rerun prepares again
+    return end_interrupted(opt.out_dir, manifest, reporter, status, e, seconds_since(t0));
   } catch (const std::exception& e) {
     manifest.set("status", "failed").set("exit_reason", e.what()).set("wall_seconds", seconds_since(t0));
     write_manifest();
+    status.state = "failed";
+    status.last_error = e.what();
+    reporter.report(status);
     throw;
   }
   return 0;

@@ -263,3 +263,67 @@ TEST_CASE("simple shear: the summary interpolates the curve and finds the peak s
   CHECK(lines[0].x == Approx(-0.015));
   CHECK(lines[2].x == Approx(0.005));
 }
+
+TEST_CASE("simple shear job: a run stopped half-way through the shear resumes bit for bit, a checkpoint of other "
+          "inputs is refused, and a wall-time stop continues on a rerun",
+          "[shear][cli][checkpoint]") {
+  TempDir dir("simple_shear_checkpoint");
+  const std::string cfg = std::string(GRAINLAB_SOURCE_DIR) + "/assets/simple_shear/tiny.toml";
+  const std::string a = dir.file("a"), b = dir.file("b"), c = dir.file("c"), err = dir.file("err.txt");
+  const std::string lean = " --quiet --set output.plots=false";  // the PNGs are not what is compared here
+  REQUIRE(run_grainlab("run " + quoted(cfg) + lean + " --threads 1 --out " + quoted(a), err) == 0);
+  const std::string ma = read_text(a + "/manifest.json");
+  REQUIRE(json_value(ma, "status") == "\"finished\"");
+  CHECK_FALSE(std::filesystem::exists(a + "/checkpoint.bin"));
+  const auto steps = std::stoll(json_value(ma, "steps")), shear_steps = std::stoll(json_value(ma, "shear_steps"));
+  REQUIRE(shear_steps > 100);
+  const long long stop = steps - shear_steps / 2;
+
+  // stopped half-way (as on SIGTERM): exit 75, the checkpoint and readable outputs up to there
+  REQUIRE(run_grainlab("run " + quoted(cfg) + lean + " --threads 1 --out " + quoted(b) +
+                           " --set output.stop_after_steps=" + std::to_string(stop), err) == 75);
+  CHECK(std::filesystem::is_regular_file(b + "/checkpoint.bin"));
+  const std::string mb = read_text(b + "/manifest.json");
+  CHECK(json_value(mb, "status") == "\"interrupted\"");
+  CHECK(json_value(read_text(b + "/status.json"), "state") == "\"checkpointed\"");
+  const auto rows_a = table_rows(read_text(a + "/series.tsv")), rows_b = table_rows(read_text(b + "/series.tsv"));
+  REQUIRE(rows_b.size() >= 2);
+  REQUIRE(rows_b.size() < rows_a.size());
+  for (std::size_t k = 0; k < rows_b.size(); ++k) REQUIRE(rows_b[k] == rows_a[k]);
+  CHECK(std::filesystem::is_regular_file(b + "/shear.pvd"));
+
+  // other trajectory-defining inputs: refused with exit 2, the stopped run left as it was
+  REQUIRE(run_grainlab("run " + quoted(cfg) + lean + " --out " + quoted(b) + " --set shear.servo_relaxation=0.4",
+                       err) == 2);
+  CHECK(contains(read_text(err), "written for other inputs"));
+  CHECK(read_text(b + "/manifest.json") == mb);
+
+  // resumed with 2 threads: the same end state, series, curves and full-record frames, bit for bit
+  REQUIRE(run_grainlab("run " + quoted(cfg) + lean + " --threads 2 --out " + quoted(b), err) == 0);
+  const std::string mr = read_text(b + "/manifest.json");
+  INFO(read_text(err));
+  CHECK(json_value(mr, "status") == "\"finished\"");
+  CHECK(json_value(mr, "resumed_from_step") == std::to_string(stop));
+  CHECK(json_value(mr, "preparation_seconds") == json_value(mb, "preparation_seconds"));  // not prepared again
+  CHECK(!json_value(mr, "state_hash").empty());
+  CHECK(json_value(mr, "state_hash") == json_value(ma, "state_hash"));
+  for (const char* key : {"steps", "shear_steps", "records", "full_records", "peak_stress_ratio", "e0", "Z_final",
+                          "tau_at_5_percent", "zone_e_norm_at_004", "column_max_deviation_m_at_004"}) {
+    INFO(key);
+    CHECK(json_value(mr, key) == json_value(ma, key));
+  }
+  for (const char* f : {"series.tsv", "shear.pvd", "vtk/particles_0000_gamma000.vtp", "vtk/contacts_0003_gamma004.vtp",
+                        "vtk/rings_0003_gamma004.vtp"}) {
+    INFO(f);
+    CHECK(read_text(b + "/" + f) == read_text(a + "/" + f));
+  }
+  CHECK_FALSE(std::filesystem::exists(b + "/checkpoint.bin"));
+
+  // a wall-time stop (exit 4, "incomplete") keeps a checkpoint: the rerun without the limit finishes the same test
+  REQUIRE(run_grainlab("run " + quoted(cfg) + lean + " --out " + quoted(c) + " --set output.wall_time_limit=1e-9",
+                       err) == 4);
+  CHECK(json_value(read_text(c + "/manifest.json"), "status") == "\"incomplete\"");
+  REQUIRE(run_grainlab("run " + quoted(cfg) + lean + " --threads 2 --out " + quoted(c), err) == 0);
+  CHECK(json_value(read_text(c + "/manifest.json"), "state_hash") == json_value(ma, "state_hash"));
+  CHECK(read_text(c + "/series.tsv") == read_text(a + "/series.tsv"));
+}
