@@ -19,10 +19,9 @@ namespace fs = std::filesystem;
 
 int run_job(ConfigReader& cfg, const JobOptions& opt) {
   const std::string kind = cfg.string("job.kind", "box", {"box", "genesis", "triaxial", "oedometer", "simple_shear"});
-  // Box, genesis and triaxial jobs poll a stop flag: SIGTERM/SIGINT end box and triaxial runs with a checkpoint, a
-  // genesis build (and a triaxial run's specimen build) without one; all exit with code 75. The oedometer and the
-  // simple shear do not poll it yet and keep the default action (the process ends at once).
-  if (kind == "box" || kind == "genesis" || kind == "triaxial") install_stop_signal_handlers();
+  // Every job polls a stop flag: SIGTERM/SIGINT end a run with a checkpoint, a specimen build (genesis job, or the
+  // specimen phase of a lab test) without one; all exit with code 75.
+  install_stop_signal_handlers();
   if (kind == "genesis") return run_genesis_job(cfg, opt);
   if (kind == "triaxial") return run_triaxial_job(cfg, opt);
   if (kind == "oedometer") return run_oedometer_job(cfg, opt);

@@ -2,7 +2,8 @@
 // directory (manifest.json and status.json parse, series.tsv holds only complete rows, the checkpoint reads)
 // and resume to bitwise the state of a run never stopped; status.json follows the run; a genesis build
 // stops cleanly on SIGTERM (exit code 75) and a rerun rebuilds the same specimen; a triaxial shear killed with
-// SIGKILL after periodic step checkpoints resumes bitwise.
+// SIGKILL after periodic step checkpoints resumes bitwise; the specimen phases of the oedometer and simple shear
+// jobs stop on SIGTERM the same way.
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -369,4 +370,34 @@ TEST_CASE("genesis job: SIGTERM stops the build with exit code 75, a rerun rebui
   CHECK(json_value(b, "state_hash") == json_value(a, "state_hash"));
   CHECK(json_value(b, "peak_q") == json_value(a, "peak_q"));
   CHECK(read_text(trun + "/series.tsv") == read_text(tref + "/series.tsv"));
+}
+
+TEST_CASE("oedometer and simple shear jobs: SIGTERM during the specimen build ends with exit code 75, no checkpoint",
+          "[crash][oedometer][shear][checkpoint]") {
+  TempDir dir("specimen_sigterm");
+  const std::string err = dir.file("err.txt");
+  const std::string src = GRAINLAB_SOURCE_DIR;
+  for (const std::string& preset :
+       {src + "/assets/oedometer/small_test.toml", src + "/assets/simple_shear/tiny.toml"}) {
+    INFO(preset);
+    const std::string run = dir.file(fs::path(preset).stem().string());
+    const pid_t pid = spawn_grainlab({"run", preset, "--quiet", "--threads", "1", "--out", run}, err);
+    // status.json appears when the build starts; both builds take a second or more, so the stop lands inside
+    const auto t0 = std::chrono::steady_clock::now();
+    while (!fs::exists(run + "/status.json") && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20))
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    REQUIRE(::kill(pid, SIGTERM) == 0);
+    const int rc = wait_for(pid);
+    INFO("stderr: " << read_text(err));
+    REQUIRE(rc == 75);
+    const std::string m = read_text(run + "/manifest.json");
+    CHECK(json_parses(m));
+    CHECK(json_value(m, "status") == "\"interrupted\"");
+    CHECK(contains(m, "a rerun restarts it"));
+    const std::string st = read_text(run + "/status.json");
+    CHECK(json_parses(st));
+    CHECK(json_value(st, "state") == "\"interrupted\"");
+    CHECK_FALSE(fs::exists(run + "/checkpoint.bin"));
+  }
 }
