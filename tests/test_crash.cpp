@@ -299,18 +299,12 @@ TEST_CASE("status.json: running, checkpointed and finished states of a box run",
   CHECK(contains(st, "exceeds the stability limit"));  // last_error (json_value stops at commas)
 }
 
-TEST_CASE("genesis job: SIGTERM stops the build with exit code 75, a rerun rebuilds the same specimen, and a "
-          "triaxial shear of it killed with SIGKILL after step checkpoints resumes bitwise",
-          "[crash][genesis][triaxial]") {
-  TempDir dir("genesis_sigterm");
-  const std::string preset = std::string(GRAINLAB_SOURCE_DIR) + "/assets/genesis/table2_mu0.23.toml";
-  const std::string run = dir.file("run"), ref = dir.file("ref"), err = dir.file("err.txt");
-  auto genesis_args = [&](const std::string& out) {
-    return std::vector<std::string>{"run", preset, "--quiet", "--threads", "1", "--out", out, "--set",
-                                    "genesis.final_edge=1.5e-3", "--set", "genesis.confining_stress=100e3"};
-  };
-  const pid_t pid = spawn_grainlab(genesis_args(run), err);
-  // Wait until the build runs (status.json is written when it starts), then ask it to stop.
+namespace {
+
+/// Start `args`, send SIGTERM once the build is under way (status.json is written when it starts), and check that
+/// the run ends with exit code 75 and an "interrupted" manifest and status.json that say a rerun restarts it.
+void check_sigterm_during_build(const std::vector<std::string>& args, const std::string& run, const std::string& err) {
+  const pid_t pid = spawn_grainlab(args, err);
   const auto t0 = std::chrono::steady_clock::now();
   while (!fs::exists(run + "/status.json") && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20))
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
@@ -323,7 +317,24 @@ TEST_CASE("genesis job: SIGTERM stops the build with exit code 75, a rerun rebui
   CHECK(json_parses(m));
   CHECK(json_value(m, "status") == "\"interrupted\"");
   CHECK(contains(m, "a rerun restarts it"));
-  CHECK(json_value(read_text(run + "/status.json"), "state") == "\"interrupted\"");
+  const std::string st = read_text(run + "/status.json");
+  CHECK(json_parses(st));
+  CHECK(json_value(st, "state") == "\"interrupted\"");
+}
+
+}  // namespace
+
+TEST_CASE("genesis job: SIGTERM stops the build with exit code 75, a rerun rebuilds the same specimen, and a "
+          "triaxial shear of it killed with SIGKILL after step checkpoints resumes bitwise",
+          "[crash][genesis][triaxial]") {
+  TempDir dir("genesis_sigterm");
+  const std::string preset = std::string(GRAINLAB_SOURCE_DIR) + "/assets/genesis/table2_mu0.23.toml";
+  const std::string run = dir.file("run"), ref = dir.file("ref"), err = dir.file("err.txt");
+  auto genesis_args = [&](const std::string& out) {
+    return std::vector<std::string>{"run", preset, "--quiet", "--threads", "1", "--out", out, "--set",
+                                    "genesis.final_edge=1.5e-3", "--set", "genesis.confining_stress=100e3"};
+  };
+  check_sigterm_during_build(genesis_args(run), run, err);
   CHECK_FALSE(fs::exists(run + "/specimen.h5"));
   // The rerun builds the specimen from the start: the same as a build never stopped.
   REQUIRE(wait_for(spawn_grainlab(genesis_args(run), err)) == 0);
@@ -381,23 +392,8 @@ TEST_CASE("oedometer and simple shear jobs: SIGTERM during the specimen build en
        {src + "/assets/oedometer/small_test.toml", src + "/assets/simple_shear/tiny.toml"}) {
     INFO(preset);
     const std::string run = dir.file(fs::path(preset).stem().string());
-    const pid_t pid = spawn_grainlab({"run", preset, "--quiet", "--threads", "1", "--out", run}, err);
-    // status.json appears when the build starts; both builds take a second or more, so the stop lands inside
-    const auto t0 = std::chrono::steady_clock::now();
-    while (!fs::exists(run + "/status.json") && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20))
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    REQUIRE(::kill(pid, SIGTERM) == 0);
-    const int rc = wait_for(pid);
-    INFO("stderr: " << read_text(err));
-    REQUIRE(rc == 75);
-    const std::string m = read_text(run + "/manifest.json");
-    CHECK(json_parses(m));
-    CHECK(json_value(m, "status") == "\"interrupted\"");
-    CHECK(contains(m, "a rerun restarts it"));
-    const std::string st = read_text(run + "/status.json");
-    CHECK(json_parses(st));
-    CHECK(json_value(st, "state") == "\"interrupted\"");
+    // both builds take a second or more, so the stop lands inside them
+    check_sigterm_during_build({"run", preset, "--quiet", "--threads", "1", "--out", run}, run, err);
     CHECK_FALSE(fs::exists(run + "/checkpoint.bin"));
   }
 }
