@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <iterator>
 #include <limits>
 #include <sstream>
 
@@ -77,7 +78,8 @@ Plan read_plan(const std::string& path) {
   plan.overrides = cfg.strings("calibration.set");
   for (const auto& s : plan.overrides)
     if (s.find('=') == std::string::npos || s.front() == '=') throw fail("calibration.set", "'" + s + "': expected \"key=value\"");
-  plan.eps_v_weight = cfg.number("calibration.eps_v_weight", 1.0, Range::non_negative(), "-");
+  plan.weights.eps_v = cfg.number("calibration.eps_v_weight", 1.0, Range::non_negative(), "-");
+  plan.weights.stiffness = cfg.number("calibration.stiffness_weight", 1.0, Range::non_negative(), "-");
   plan.jobs = static_cast<int>(cfg.integer("calibration.jobs", 1, 1, 4096));
   plan.threads = static_cast<int>(cfg.integer("calibration.threads", 1, 1, 4096));
   plan.batch = static_cast<int>(cfg.integer("calibration.batch", 0, 0, 4096));
@@ -154,12 +156,81 @@ double unit_derivative(const Parameter& p, double u) {
 
 // ---- misfit and model
 
+double strain_at_deviator(const std::vector<double>& ea, const std::vector<double>& q, double level) {
+  const std::size_t n = std::min(ea.size(), q.size());
+  if (n == 0) return kNaN;
+  double e0 = 0.0, q0 = 0.0;  // the start of shearing, where the curve starts later
+  std::size_t k = 0;
+  if (!(ea[0] > 0.0)) e0 = ea[0], q0 = q[0], k = 1;
+  if (q0 >= level) return e0;
+  for (; k < n; ++k) {
+    if (q[k] >= level) return e0 + (level - q0) / (q[k] - q0) * (ea[k] - e0);
+    e0 = ea[k], q0 = q[k];
+  }
+  return ea[n - 1];
+}
+
+CurveTerms curve_terms(const std::vector<double>& out, const Curve& curve, const MisfitWeights& w) {
+  const MeasuredCurve& m = curve.measured;
+  const std::size_t n = m.eps_a.size();
+  const MisfitScales scale = misfit_scales(m);
+  CurveTerms t;
+  std::vector<std::size_t> used;
+  std::vector<double> ea, q;  // the simulated points used, for the stiffness target
+  for (std::size_t i = 0; i < n; ++i)
+    if (std::isfinite(out[i]) && std::isfinite(out[n + i])) {
+      used.push_back(i);
+      ea.push_back(m.eps_a[i]);
+      q.push_back(out[i]);
+    }
+  if (used.empty()) {
+    t.misfit = CurveMisfit{kNaN, kNaN, 0};
+    t.stiffness_error = kNaN;
+    return t;
+  }
+  // Per point (x − x_measured) / (scale √points): their squares sum to the normalised mean squares.
+  const double per_point = 1.0 / std::sqrt(static_cast<double>(used.size()));
+  double sq = 0.0, sv = 0.0;
+  std::vector<double> dv;
+  for (std::size_t i : used) {
+    const double dq = (out[i] - m.q[i]) / scale.q;
+    dv.push_back((out[n + i] - m.eps_v[i]) / scale.eps_v);
+    t.residuals.push_back(dq * per_point);
+    sq += dq * dq;
+  }
+  for (double v : dv) {
+    t.residuals.push_back(std::sqrt(w.eps_v) * v * per_point);
+    sv += v * v;
+  }
+  t.misfit = CurveMisfit{std::sqrt(sq) * per_point, std::sqrt(sv) * per_point, used.size()};
+  // Secant moduli at fixed fractions of the measured peak: the strain to reach the same deviator, in log, so the
+  // residual is the relative stiffness error and does not depend on the unit or size of q.
+  const double q_peak = *std::max_element(m.q.begin(), m.q.end());
+  const double level_weight = std::sqrt(w.stiffness / static_cast<double>(std::size(kStiffnessLevels)));
+  double se = 0.0;
+  for (double f : kStiffnessLevels) {
+    double r = 0.0;
+    if (q_peak > 0.0) {
+      const double em = strain_at_deviator(m.eps_a, m.q, f * q_peak), es = strain_at_deviator(ea, q, f * q_peak);
+      if (em > 0.0 && es > 0.0) r = std::log(em / es);
+    }
+    se += r * r;
+    t.residuals.push_back(level_weight * r);
+  }
+  t.stiffness_error = std::sqrt(se / static_cast<double>(std::size(kStiffnessLevels)));
+  return t;
+}
+
 Misfit total_misfit(const std::vector<std::vector<double>>& eps_a, const std::vector<std::vector<double>>& q,
-                    const std::vector<std::vector<double>>& eps_v, const std::vector<Curve>& curves, double w) {
+                    const std::vector<std::vector<double>>& eps_v, const std::vector<Curve>& curves, const MisfitWeights& w) {
   Misfit m;
   for (std::size_t c = 0; c < curves.size(); ++c) {
-    m.curves.push_back(curve_misfit(eps_a[c], q[c], eps_v[c], curves[c].measured));
-    m.total += m.curves.back().q_nrmse * m.curves.back().q_nrmse + w * m.curves.back().eps_v_nrmse * m.curves.back().eps_v_nrmse;
+    const CurveTerms t = curve_terms(curve_outputs(eps_a[c], q[c], eps_v[c], curves[c].measured), curves[c], w);
+    m.curves.push_back(t.misfit);
+    m.stiffness_error.push_back(t.stiffness_error);
+    if (t.residuals.empty()) m.total = kNaN;
+    m.residuals += t.residuals.size();
+    for (double r : t.residuals) m.total += r * r;
   }
   return m;
 }
@@ -171,14 +242,13 @@ std::vector<double> curve_outputs(const std::vector<double>& ea, const std::vect
   for (std::size_t i = 0; i < n; ++i) {
     const double x = measured.eps_a[i];
     if (ea.empty() || x < ea.front() || x > ea.back()) continue;
-    std::size_t k = static_cast<std::size_t>(std::upper_bound(ea.begin(), ea.end(), x) - ea.begin());
-    if (k >= ea.size()) k = ea.size() - 1;
-    if (k == 0) k = 1;
-    if (ea.size() == 1) {
-      out[i] = q[0], out[n + i] = ev[0];
+    // At a simulated strain itself the value is taken as it is (no rounding), so identical curves give 0 misfit.
+    const auto k = static_cast<std::size_t>(std::lower_bound(ea.begin(), ea.end(), x) - ea.begin());
+    if (ea[k] == x || k == 0) {
+      out[i] = q[k], out[n + i] = ev[k];
       continue;
     }
-    const double t = ea[k] > ea[k - 1] ? (x - ea[k - 1]) / (ea[k] - ea[k - 1]) : 0.0;
+    const double t = (x - ea[k - 1]) / (ea[k] - ea[k - 1]);
     out[i] = q[k - 1] + t * (q[k] - q[k - 1]);
     out[n + i] = ev[k - 1] + t * (ev[k] - ev[k - 1]);
   }
@@ -232,74 +302,122 @@ CurveModel fit_model(const std::vector<Sample>& samples, const std::vector<doubl
   return m;
 }
 
-double model_misfit(const CurveModel& m, const std::vector<double>& u, const std::vector<Curve>& curves, double w) {
-  std::vector<std::vector<double>> ea, q, ev;
+std::vector<double> model_residuals(const CurveModel& m, const std::vector<double>& u, const std::vector<Curve>& curves,
+                                    const MisfitWeights& w) {
+  std::vector<double> r;
   for (std::size_t c = 0; c < curves.size(); ++c) {
-    const std::size_t n = curves[c].measured.eps_a.size();
-    ea.push_back(curves[c].measured.eps_a);
-    q.emplace_back(n);
-    ev.emplace_back(n);
-    for (std::size_t o = 0; o < 2 * n; ++o) {
-      double v = m.a[c][o];
-      for (std::size_t j = 0; j < u.size(); ++j) v += m.slope[c][o][j] * (u[j] - m.centre[j]);
-      (o < n ? q[c][o] : ev[c][o - n]) = v;
+    std::vector<double> out(m.a[c].size());
+    for (std::size_t o = 0; o < out.size(); ++o) {
+      out[o] = m.a[c][o];
+      for (std::size_t j = 0; j < u.size(); ++j) out[o] += m.slope[c][o][j] * (u[j] - m.centre[j]);
     }
+    const CurveTerms t = curve_terms(out, curves[c], w);
+    r.insert(r.end(), t.residuals.begin(), t.residuals.end());
   }
-  return total_misfit(ea, q, ev, curves, w).total;
+  return r;
 }
 
-void model_quadratic(const CurveModel& m, const std::vector<Curve>& curves, double w, std::vector<double>& g,
-                     std::vector<std::vector<double>>& h, double& value) {
-  const std::size_t d = model_dims(m);
-  const auto f = [&](std::size_t j, double sj, std::size_t k, double sk) {
-    std::vector<double> u = m.centre;
-    if (j < d) u[j] += sj;
-    if (k < d) u[k] += sk;
-    return model_misfit(m, u, curves, w);
-  };
-  value = f(d, 0, d, 0);
+double model_misfit(const CurveModel& m, const std::vector<double>& u, const std::vector<Curve>& curves, const MisfitWeights& w) {
+  double f = 0.0;
+  for (double r : model_residuals(m, u, curves, w)) f += r * r;
+  return f;
+}
+
+namespace {
+
+/// Residuals r and Jacobian J = dr/du at u (central differences; exact up to rounding for the residuals that are
+/// linear in u, a local derivative for the stiffness residuals).
+void residual_jacobian(const CurveModel& m, const std::vector<double>& u, const std::vector<Curve>& curves,
+                       const MisfitWeights& w, std::vector<double>& r, std::vector<std::vector<double>>& jac) {
+  constexpr double h = 1e-6;  // normalised units: far below any trust radius, far above rounding
+  r = model_residuals(m, u, curves, w);
+  jac.assign(u.size(), {});
+  for (std::size_t j = 0; j < u.size(); ++j) {
+    std::vector<double> up = u, um = u;
+    up[j] += h;
+    um[j] -= h;
+    const auto rp = model_residuals(m, up, curves, w), rm = model_residuals(m, um, curves, w);
+    jac[j].resize(r.size());
+    for (std::size_t i = 0; i < r.size(); ++i) jac[j][i] = (rp[i] - rm[i]) / (2.0 * h);
+  }
+}
+
+/// Gauss–Newton gradient 2Jᵀr and Hessian 2JᵀJ from residuals and Jacobian (jac[j] = dr/du_j).
+void gauss_newton(const std::vector<double>& r, const std::vector<std::vector<double>>& jac, std::vector<double>& g,
+                  std::vector<std::vector<double>>& h) {
+  const std::size_t d = jac.size();
   g.assign(d, 0.0);
   h.assign(d, std::vector<double>(d, 0.0));
   for (std::size_t j = 0; j < d; ++j) {
-    const double fp = f(j, 1.0, d, 0), fm = f(j, -1.0, d, 0);
-    g[j] = 0.5 * (fp - fm);
-    h[j][j] = fp - 2.0 * value + fm;
+    for (std::size_t i = 0; i < r.size(); ++i) g[j] += 2.0 * jac[j][i] * r[i];
+    for (std::size_t k = 0; k < d; ++k)
+      for (std::size_t i = 0; i < r.size(); ++i) h[j][k] += 2.0 * jac[j][i] * jac[k][i];
   }
-  for (std::size_t j = 0; j < d; ++j)
-    for (std::size_t k = j + 1; k < d; ++k)
-      h[j][k] = h[k][j] = f(j, 1.0, k, 1.0) - f(j, 1.0, d, 0) - f(k, 1.0, d, 0) + value;
 }
 
-std::vector<double> minimise_model(const CurveModel& m, const std::vector<Curve>& curves, double w, double radius) {
-  std::vector<double> g;
-  std::vector<std::vector<double>> h;
-  double f0 = 0;
-  model_quadratic(m, curves, w, g, h, f0);
-  const std::size_t d = model_dims(m);
-  std::vector<double> lo(d), hi(d), x = m.centre, s(d, 0.0);  // s = x − centre
-  for (std::size_t j = 0; j < d; ++j) {
-    lo[j] = std::max(0.0, m.centre[j] - radius) - m.centre[j];
-    hi[j] = std::min(1.0, m.centre[j] + radius) - m.centre[j];
-  }
-  // Projected coordinate descent on ½ sᵀHs + gᵀs (H is positive semi-definite: a sum of squares of linear terms).
+/// Minimise gᵀs + ½ sᵀHs over lo ≤ s ≤ hi by projected coordinate descent (H positive semi-definite: JᵀJ).
+std::vector<double> box_quadratic_minimum(const std::vector<double>& g, const std::vector<std::vector<double>>& h,
+                                          const std::vector<double>& lo, const std::vector<double>& hi) {
+  const std::size_t d = g.size();
+  std::vector<double> s(d, 0.0);
+  for (std::size_t j = 0; j < d; ++j) s[j] = std::clamp(0.0, lo[j], hi[j]);
   for (int sweep = 0; sweep < 500; ++sweep) {
     double change = 0.0;
     for (std::size_t j = 0; j < d; ++j) {
-      if (!(h[j][j] > 0.0)) {
-        const double t = g[j] > 0 ? lo[j] : g[j] < 0 ? hi[j] : s[j];
-        change = std::max(change, std::fabs(t - s[j]));
-        s[j] = t;
-        continue;
-      }
       double r = g[j];
       for (std::size_t k = 0; k < d; ++k) r += h[j][k] * s[k];
-      const double t = std::clamp(s[j] - r / h[j][j], lo[j], hi[j]);
+      // a parameter the model does not see goes to the bound its gradient points to
+      const double t = h[j][j] > 0.0 ? std::clamp(s[j] - r / h[j][j], lo[j], hi[j]) : r > 0 ? lo[j] : r < 0 ? hi[j] : s[j];
       change = std::max(change, std::fabs(t - s[j]));
       s[j] = t;
     }
     if (change < 1e-12) break;
   }
-  for (std::size_t j = 0; j < d; ++j) x[j] = m.centre[j] + s[j];
+  return s;
+}
+
+}  // namespace
+
+void model_quadratic(const CurveModel& m, const std::vector<Curve>& curves, const MisfitWeights& w, std::vector<double>& g,
+                     std::vector<std::vector<double>>& h, double& value) {
+  std::vector<double> r;
+  std::vector<std::vector<double>> jac;
+  residual_jacobian(m, m.centre, curves, w, r, jac);
+  gauss_newton(r, jac, g, h);
+  value = 0.0;
+  for (double x : r) value += x * x;
+}
+
+std::vector<double> minimise_model(const CurveModel& m, const std::vector<Curve>& curves, const MisfitWeights& w, double radius) {
+  const std::size_t d = model_dims(m);
+  std::vector<double> lo(d), hi(d), x = m.centre;
+  for (std::size_t j = 0; j < d; ++j) {
+    lo[j] = std::max(0.0, m.centre[j] - radius);
+    hi[j] = std::min(1.0, m.centre[j] + radius);
+  }
+  double f = model_misfit(m, x, curves, w);
+  // With only the (quadratic) q and ε_v terms the first step is the exact minimiser; the stiffness residuals are
+  // not linear in u, hence the repeated linearisation and the step halving on the model's own misfit.
+  for (int iteration = 0; iteration < 30; ++iteration) {
+    std::vector<double> r, g, lo_s(d), hi_s(d);
+    std::vector<std::vector<double>> jac, h;
+    residual_jacobian(m, x, curves, w, r, jac);
+    gauss_newton(r, jac, g, h);
+    for (std::size_t j = 0; j < d; ++j) lo_s[j] = lo[j] - x[j], hi_s[j] = hi[j] - x[j];
+    const std::vector<double> s = box_quadratic_minimum(g, h, lo_s, hi_s);
+    double t = 1.0, step = 0.0;
+    for (int halving = 0; halving < 30; ++halving, t *= 0.5) {
+      std::vector<double> y = x;
+      for (std::size_t j = 0; j < d; ++j) y[j] = std::clamp(x[j] + t * s[j], lo[j], hi[j]);
+      const double fy = model_misfit(m, y, curves, w);
+      if (fy < f) {
+        for (std::size_t j = 0; j < d; ++j) step = std::max(step, std::fabs(y[j] - x[j]));
+        x = y, f = fy;
+        break;
+      }
+    }
+    if (step < 1e-10) break;
+  }
   return x;
 }
 
@@ -351,8 +469,9 @@ void evaluate(Point& p, const Plan& plan) {
     p.misfit = Misfit{};
     p.misfit.total = kNaN;
     p.misfit.curves.assign(nc, CurveMisfit{kNaN, kNaN, 0});
+    p.misfit.stiffness_error.assign(nc, kNaN);
   } else {
-    p.misfit = total_misfit(p.ea, p.q, p.ev, plan.curves, plan.eps_v_weight);
+    p.misfit = total_misfit(p.ea, p.q, p.ev, plan.curves, plan.weights);
   }
 }
 
@@ -361,13 +480,15 @@ std::string format_table(const Plan& plan, const std::vector<Point>& pts) {
   s << "set\titeration\trole\tstatus";
   for (const auto& p : plan.parameters) s << "\t" << p.name;
   s << "\tmisfit";
-  for (const auto& c : plan.curves) s << "\tq_nrmse_" << c.name << "\teps_v_nrmse_" << c.name;
+  for (const auto& c : plan.curves) s << "\tq_nrmse_" << c.name << "\teps_v_nrmse_" << c.name << "\tstiffness_error_" << c.name;
   s << "\n";
   for (const auto& p : pts) {
     s << set_name(p.id) << "\t" << p.iteration << "\t" << p.role << "\t" << p.status;
     for (double v : p.values) s << "\t" << num(v);
     s << "\t" << num(p.misfit.total);
-    for (const auto& m : p.misfit.curves) s << "\t" << num(m.q_nrmse) << "\t" << num(m.eps_v_nrmse);
+    for (std::size_t c = 0; c < p.misfit.curves.size(); ++c)
+      s << "\t" << num(p.misfit.curves[c].q_nrmse) << "\t" << num(p.misfit.curves[c].eps_v_nrmse) << "\t"
+        << num(p.misfit.stiffness_error[c]);
     s << "\n";
   }
   return s.str();
@@ -397,6 +518,13 @@ void write_fit_plots(const Plan& plan, const Point& best, std::vector<std::strin
     fig.write_png(file);
     files.push_back(file);
   }
+}
+
+std::string misfit_definition(const MisfitWeights& w) {
+  std::string levels;
+  for (double f : kStiffnessLevels) levels += (levels.empty() ? "" : ", ") + num(f);
+  return "sum over curves of q_nrmse^2 + " + num(w.eps_v) + " * eps_v_nrmse^2 + " + num(w.stiffness) +
+         " * mean over f in {" + levels + "} of ln^2(E_f,sim / E_f,measured), E_f the secant modulus at f * measured peak q";
 }
 
 int positive_int(const std::string& option, const std::string& v) {
@@ -535,8 +663,8 @@ int calibrate_command(const std::vector<std::string>& args) {
       break;
     }
     const double best_f = pts[b].misfit.total;
-    const std::vector<double> step = minimise_model(model, plan.curves, plan.eps_v_weight, radius);
-    const double predicted = model_misfit(model, step, plan.curves, plan.eps_v_weight);
+    const std::vector<double> step = minimise_model(model, plan.curves, plan.weights, radius);
+    const double predicted = model_misfit(model, step, plan.curves, plan.weights);
     double step_len = 0.0;
     for (std::size_t j = 0; j < d; ++j) step_len = std::max(step_len, std::fabs(step[j] - pts[b].u[j]));
     std::vector<Point> sets;
@@ -578,8 +706,7 @@ int calibrate_command(const std::vector<std::string>& args) {
   // Uncertainty: Gauss–Newton covariance of the model at the best set, σ² (JᵀJ)⁻¹ = σ² 2 H⁻¹ with
   // σ² = F_min / (residuals − parameters).
   std::vector<double> sd(d, kNaN);
-  std::size_t residuals = 0;
-  for (const auto& m : best.misfit.curves) residuals += 2 * m.points;
+  const std::size_t residuals = best.misfit.residuals;
   std::vector<std::vector<double>> hess;
   try {
     std::vector<Sample> samples;
@@ -588,7 +715,7 @@ int calibrate_command(const std::vector<std::string>& args) {
     const CurveModel model = fit_model(samples, best.u, std::max(radius, plan.min_radius));
     std::vector<double> g;
     double f0 = 0;
-    model_quadratic(model, plan.curves, plan.eps_v_weight, g, hess, f0);
+    model_quadratic(model, plan.curves, plan.weights, g, hess, f0);
     Eigen::MatrixXd h(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(d));
     for (std::size_t j = 0; j < d; ++j)
       for (std::size_t k = 0; k < d; ++k) h(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(k)) = hess[j][k];
@@ -604,7 +731,7 @@ int calibrate_command(const std::vector<std::string>& args) {
   }
   std::ostringstream js;
   js << "{\n  \"best_set\": \"" << set_name(best.id) << "\",\n  \"misfit\": " << json_num(best.misfit.total)
-     << ",\n  \"misfit_definition\": \"sum over curves of q_nrmse^2 + " << num(plan.eps_v_weight) << " * eps_v_nrmse^2\",\n"
+     << ",\n  \"misfit_definition\": \"" << misfit_definition(plan.weights) << "\",\n"
      << "  \"parameters\": {";
   for (std::size_t j = 0; j < d; ++j)
     js << (j ? ", " : "") << "\"" << plan.parameters[j].name << "\": " << json_num(best.values[j]);
@@ -616,7 +743,8 @@ int calibrate_command(const std::vector<std::string>& args) {
         "sigma^2 * 2 H^-1, sigma^2 = misfit / (residuals - parameters)\",\n  \"curves\": {";
   for (std::size_t c = 0; c < nc; ++c)
     js << (c ? ", " : "") << "\"" << plan.curves[c].name << "\": {\"q_nrmse\": " << json_num(best.misfit.curves[c].q_nrmse)
-       << ", \"eps_v_nrmse\": " << json_num(best.misfit.curves[c].eps_v_nrmse) << ", \"points\": " << best.misfit.curves[c].points
+       << ", \"eps_v_nrmse\": " << json_num(best.misfit.curves[c].eps_v_nrmse)
+       << ", \"stiffness_error\": " << json_num(best.misfit.stiffness_error[c]) << ", \"points\": " << best.misfit.curves[c].points
        << "}";
   js << "},\n  \"parameter_sets\": " << pts.size() << ",\n  \"runs\": " << runs_used << ",\n  \"iterations\": " << iteration
      << ",\n  \"final_radius\": " << json_num(radius) << ",\n  \"stop_reason\": \"" << stop_reason << "\"\n}\n";

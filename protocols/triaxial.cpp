@@ -282,16 +282,20 @@ MeasuredCurve read_measured_curve(const std::string& path) {
   return c;
 }
 
-CurveMisfit curve_misfit(const std::vector<double>& sim_eps_a, const std::vector<double>& sim_q,
-                         const std::vector<double>& sim_eps_v, const MeasuredCurve& m) {
-  CurveMisfit out;
-  double q_scale = 0.0, ev_min = INFINITY, ev_max = -INFINITY;
+MisfitScales misfit_scales(const MeasuredCurve& m) {
+  double q_max = 0.0, ev_min = INFINITY, ev_max = -INFINITY;
   for (std::size_t k = 0; k < m.eps_a.size(); ++k) {
-    q_scale = std::max(q_scale, std::fabs(m.q[k]));
+    q_max = std::max(q_max, std::fabs(m.q[k]));
     ev_min = std::min(ev_min, m.eps_v[k]);
     ev_max = std::max(ev_max, m.eps_v[k]);
   }
-  const double ev_scale = std::max(ev_max - ev_min, 1e-3);
+  return {q_max > 0.0 ? q_max : 1.0, std::max(ev_max - ev_min, 1e-3)};
+}
+
+CurveMisfit curve_misfit(const std::vector<double>& sim_eps_a, const std::vector<double>& sim_q,
+                         const std::vector<double>& sim_eps_v, const MeasuredCurve& m) {
+  CurveMisfit out;
+  const MisfitScales scale = misfit_scales(m);
   double sq = 0.0, sv = 0.0;
   for (std::size_t k = 0; k < m.eps_a.size(); ++k) {
     const double q = interpolate(sim_eps_a, sim_q, m.eps_a[k]);
@@ -303,8 +307,8 @@ CurveMisfit curve_misfit(const std::vector<double>& sim_eps_a, const std::vector
   }
   if (out.points == 0) return {NAN, NAN, 0};
   const double np = static_cast<double>(out.points);
-  out.q_nrmse = std::sqrt(sq / np) / (q_scale > 0.0 ? q_scale : 1.0);
-  out.eps_v_nrmse = std::sqrt(sv / np) / ev_scale;
+  out.q_nrmse = std::sqrt(sq / np) / scale.q;
+  out.eps_v_nrmse = std::sqrt(sv / np) / scale.eps_v;
   return out;
 }
 

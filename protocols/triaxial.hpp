@@ -131,9 +131,16 @@ struct MeasuredCurve {
 /// and line for a malformed row, and for strains that look like percent (|ε| > 1) or a non-increasing ε_a.
 MeasuredCurve read_measured_curve(const std::string& path);
 
+/// Normalisation of the misfit of a measured curve: q by max |q_measured| (1 Pa if all zero), ε_v by max(range of
+/// measured ε_v, 1e-3) (a floor so a nearly constant ε_v does not dominate).
+struct MisfitScales {
+  double q = 1.0, eps_v = 1e-3;
+};
+MisfitScales misfit_scales(const MeasuredCurve& measured);
+
 /// Misfit of simulated against measured: each measured point inside the simulated ε_a range is compared with the
-/// simulated curve interpolated linearly at its ε_a. q: RMS error / max |q_measured|; ε_v: RMS error / max(range of
-/// measured ε_v, 1e-3). `points` counts the points used.
+/// simulated curve interpolated linearly at its ε_a. q: RMS error / MisfitScales::q; ε_v: RMS error /
+/// MisfitScales::eps_v. `points` counts the points used.
 struct CurveMisfit {
   double q_nrmse = 0, eps_v_nrmse = 0;
   std::size_t points = 0;
