@@ -81,7 +81,7 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
   cfg.reject_unknown_keys();
   if (opt.check_only) return 0;
 
-  if (report_if_finished(opt.out_dir)) return 0;
+  if (report_if_finished(opt.out_dir, cfg)) return 0;
   // An unfinished run directory with a checkpoint resumes from it (validated before anything is written).
   const std::string checkpoint_path = opt.out_dir + "/checkpoint.bin";
   const std::string series_path = opt.out_dir + "/series.tsv";

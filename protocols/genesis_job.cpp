@@ -60,7 +60,7 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
   const CubeGenesisInputs in = read_cube_genesis_inputs(cfg, 300e3);
   cfg.reject_unknown_keys();
   if (opt.check_only) return 0;
-  if (report_if_finished(opt.out_dir)) return 0;
+  if (report_if_finished(opt.out_dir, cfg)) return 0;
 
   write_resolved_config(cfg, opt.out_dir);
   JsonObject manifest = start_manifest("genesis", cfg, opt);

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <utility>
 
@@ -43,8 +44,41 @@ bool run_directory_finished(const std::string& dir) {
   return s.str().find("\"status\": \"finished\"") != std::string::npos;
 }
 
-bool report_if_finished(const std::string& dir) {
+namespace {
+/// "table.key" → printed value of every leaf of a resolved config, except the tables that do not change states.
+void flatten_trajectory_keys(const toml::table& t, const std::string& prefix, std::map<std::string, std::string>& out) {
+  for (auto&& [k, v] : t) {
+    const std::string key = prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
+    if (prefix.empty() && (key == "output" || key == "measured" || key == "health")) continue;
+    if (const toml::table* sub = v.as_table()) {
+      flatten_trajectory_keys(*sub, key, out);
+      continue;
+    }
+    std::ostringstream s;
+    v.visit([&](auto&& x) { s << x; });
+    out[key] = s.str();
+  }
+}
+}  // namespace
+
+bool report_if_finished(const std::string& dir, const ConfigReader& cfg) {
   if (!run_directory_finished(dir)) return false;
+  const std::string previous_path = dir + "/config.resolved.toml";
+  std::map<std::string, std::string> previous, now;
+  try {
+    flatten_trajectory_keys(toml::parse_file(previous_path), "", previous);
+  } catch (const std::exception& e) {
+    throw InputError(previous_path + ": cannot read the finished run's configuration (" + e.what() +
+                     "); remove the run directory or choose another --out");
+  }
+  flatten_trajectory_keys(cfg.resolved(), "", now);
+  for (const auto& [key, value] : now) {
+    const auto it = previous.find(key);
+    if (it != previous.end() && it->second != value)
+      throw InputError(dir + " holds a finished run of other inputs: key '" + key + "' is " + it->second +
+                       " there and " + value + " in " + cfg.source() +
+                       "; remove the run directory or choose another --out");
+  }
   std::fprintf(stderr, "grainlab: %s holds a finished run; not recomputed (remove it or choose --out to run again)\n",
                dir.c_str());
   return true;

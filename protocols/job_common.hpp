@@ -31,8 +31,12 @@ std::string hex64(std::uint64_t v);
 /// True if `dir/manifest.json` says the run finished.
 bool run_directory_finished(const std::string& dir);
 
-/// If the run directory holds a finished run, say so on stderr and return true (the job then returns 0).
-bool report_if_finished(const std::string& dir);
+/// If the run directory holds a finished run of the same inputs, say so on stderr and return true (the job then
+/// returns 0). A finished run whose config.resolved.toml gives another value to a key that `cfg` also has (other
+/// than output.*, measured.*, health.*) is refused with an InputError naming the key: a rerun of a changed sweep
+/// or calibration must not report a result made with other parameters as its own. Keys only one side has
+/// (defaults added by a later grainlab) do not count.
+bool report_if_finished(const std::string& dir, const ConfigReader& cfg);
 
 /// A path from the config: absolute as given, relative ones against the config file's folder.
 std::string config_relative_path(const ConfigReader& cfg, const std::string& path);

@@ -230,7 +230,7 @@ int run_oedometer_job(ConfigReader& cfg, const JobOptions& opt) {
   const CheckpointSettings checkpoint_settings = read_checkpoint_settings(cfg);
   cfg.reject_unknown_keys();
   if (opt.check_only) return 0;  // `grainlab run --check`: every input read and valid, nothing written
-  if (report_if_finished(opt.out_dir)) return 0;
+  if (report_if_finished(opt.out_dir, cfg)) return 0;
   // An unfinished run directory with a checkpoint resumes from it (validated before anything is written).
   JobCheckpoint checkpoint("oedometer", opt.out_dir, checkpoint_settings, trajectory_fingerprint(cfg, {sand_file}));
   std::unique_ptr<Checkpoint> resumed = checkpoint.read_previous(cfg.source());

@@ -332,7 +332,7 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
   ShearJobInputs in = read_inputs(cfg);
   cfg.reject_unknown_keys();
   if (opt.check_only) return 0;  // `grainlab run --check`: every input read and valid, nothing written
-  if (report_if_finished(opt.out_dir)) return 0;
+  if (report_if_finished(opt.out_dir, cfg)) return 0;
   // An unfinished run directory with a checkpoint resumes from it (validated before anything is written).
   JobCheckpoint checkpoint("simple_shear", opt.out_dir, in.checkpoint, trajectory_fingerprint(cfg, {in.sand_file}));
   std::unique_ptr<Checkpoint> resumed = checkpoint.read_previous(cfg.source());

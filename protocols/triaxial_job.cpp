@@ -172,7 +172,7 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
   TriaxialJobInputs in = read_inputs(cfg);
   cfg.reject_unknown_keys();
   if (opt.check_only) return 0;
-  if (report_if_finished(opt.out_dir)) return 0;
+  if (report_if_finished(opt.out_dir, cfg)) return 0;
 
   const std::string specimen_fp = specimen_fingerprint(in.genesis);
   const std::string run_specimen = opt.out_dir + "/specimen.h5";

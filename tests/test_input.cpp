@@ -397,6 +397,18 @@ TEST_CASE("CLI: a run writes manifest and series and a rerun is a no-op", "[inpu
   CHECK(contains(err2, "not recomputed"));
   CHECK(read_text(out + "/manifest.json") == manifest);
   CHECK(read_text(out + "/series.tsv") == series_before);
+  // Other output settings are still the same run; another value of a key that fixes the states is refused
+  // (a changed sweep must not take this result for its own), naming the key and both values, and nothing changes.
+  REQUIRE(run_grainlab(args + " --set output.series_interval=5", err) == 0);
+  CHECK(contains(read_text(err), "not recomputed"));
+  CHECK(run_grainlab(args + " --set contact.ball_ball.friction=0.5", err) == 2);
+  const std::string err3 = read_text(err);
+  INFO("changed-input stderr: " << err3);
+  CHECK(contains(err3, "finished run of other inputs"));
+  CHECK(contains(err3, "'contact.ball_ball.friction' is 0.4"));  // 0.42 printed to max_digits10
+  CHECK(contains(err3, "there and 0.5 in"));
+  CHECK(read_text(out + "/manifest.json") == manifest);
+  CHECK(read_text(out + "/series.tsv") == series_before);
 }
 
 TEST_CASE("CLI: bad input exits with code 2 and writes no run directory", "[input]") {
