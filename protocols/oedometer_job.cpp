@@ -219,11 +219,11 @@ int run_oedometer_job(ConfigReader& cfg, const JobOptions& opt) {
   spec.servo_max_speed = cfg.number("oedometer.servo_max_speed", 0.0, Range::non_negative(), "m/s (0: from I = 1e-3)");
   validate_oedometer_spec(spec, cfg.source());  // names the key, e.g. a stage ≤ 0 Pa
   // Test contact set: the sand's calibrated set; ring and plates linear, E*_w 700 MPa, κ 5, μ_w 0 (Q11).
-  gen.ball_ball = cfg.has("contact.ball_ball") ? read_material_pair(cfg, "contact.ball_ball", "rrlinear") : sand.ball_ball;
+  gen.ball_ball = cfg.has("contact.ball_ball") ? read_material_pair(cfg, "contact.ball_ball", "rrlinear", sand.ball_ball) : sand.ball_ball;
   MaterialPair wall_default;
   wall_default.emod = 700e6;
   wall_default.kratio = 5.0;
-  gen.ball_wall = cfg.has("contact.ball_wall") ? read_material_pair(cfg, "contact.ball_wall", "linear") : wall_default;
+  gen.ball_wall = cfg.has("contact.ball_wall") ? read_material_pair(cfg, "contact.ball_wall", "linear", wall_default) : wall_default;
   std::vector<MeasuredCompression> measured;
   for (const std::string& f : cfg.strings("measured.files"))
     measured.push_back(read_measured_compression(config_relative_path(cfg, f)));

@@ -76,7 +76,7 @@ ShearJobInputs read_inputs(ConfigReader& cfg) {
   g.max_wall_speed = cfg.number("shear.max_wall_speed", 0.0, Range::non_negative(), "m/s (0: from I = 1e-3)");
   g.local_damping = cfg.number("damping.local", 0.7, Range::half_open(0.0, 1.0), "-");
   g.max_steps_per_stage = static_cast<std::uint64_t>(cfg.integer("shear.max_steps_per_stage", 2000000, 1, INT64_MAX));
-  g.ball_ball = cfg.has("contact.ball_ball") ? read_material_pair(cfg, "contact.ball_ball", "rrlinear") : in.sand.ball_ball;
+  g.ball_ball = cfg.has("contact.ball_ball") ? read_material_pair(cfg, "contact.ball_ball", "rrlinear", in.sand.ball_ball) : in.sand.ball_ball;
   g.ball_ring = wall_pair(cfg, "ring", 1.5e9, 0.1);
   g.ball_cap = wall_pair(cfg, "cap", 1.5e9, 0.42);
   g.diameters = sample_diameters(in.sand.gsd, ring_cell_solid_volume(c, in.cloud_void_ratio), in.scale, in.truncate_low,

@@ -54,12 +54,13 @@ CubeGenesisInputs read_cube_genesis_inputs(ConfigReader& cfg, double default_con
       throw InputError(cfg.source() +
                        ": key 'genesis.target_friction_low': must be smaller than genesis.target_friction_high");
   }
-  // Test contact set: the sand's calibrated set unless given; walls frictionless, E*_w 700 MPa (Q11).
-  spec.ball_ball = cfg.has("contact.ball_ball") ? read_material_pair(cfg, "contact.ball_ball", "rrlinear") : sand.ball_ball;
+  // Test contact set: the sand's calibrated set, with any contact.ball_ball key given replacing its value; walls
+  // frictionless, E*_w 700 MPa (Q11).
+  spec.ball_ball = cfg.has("contact.ball_ball") ? read_material_pair(cfg, "contact.ball_ball", "rrlinear", sand.ball_ball) : sand.ball_ball;
   MaterialPair wall_default;
   wall_default.emod = 700e6;
   wall_default.kratio = 5.0;
-  spec.ball_wall = cfg.has("contact.ball_wall") ? read_material_pair(cfg, "contact.ball_wall", "linear") : wall_default;
+  spec.ball_wall = cfg.has("contact.ball_wall") ? read_material_pair(cfg, "contact.ball_wall", "linear", wall_default) : wall_default;
   const double edge = in.final_edge;
   const double solid = solid_volume_at_void_ratio(edge * edge * edge, in.expected_void_ratio);
   const auto g = [](double v) {

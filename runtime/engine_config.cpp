@@ -3,26 +3,44 @@
 namespace grainlab {
 
 MaterialPair read_material_pair(ConfigReader& cfg, const std::string& prefix, const std::string& default_model) {
-  MaterialPair m;
-  const std::string model = cfg.string(prefix + ".model", default_model, {"linear", "rrlinear"});
+  // Deformability method (physics.md §1.3); the generic defaults are the paper's calibrated stiffness (Table 3, Q11).
+  MaterialPair generic;
+  generic.emod = 700e6;
+  generic.kratio = 5.0;
+  return read_material_pair(cfg, prefix, default_model, generic);
+}
+
+MaterialPair read_material_pair(ConfigReader& cfg, const std::string& prefix, const std::string& default_model,
+                                const MaterialPair& base) {
+  MaterialPair m = base;
+  const std::string model =
+      cfg.string(prefix + ".model", base.rolling_friction > 0.0 ? "rrlinear" : default_model, {"linear", "rrlinear"});
   const bool direct = cfg.has(prefix + ".kn") || cfg.has(prefix + ".ks");
   const bool deformability = cfg.has(prefix + ".emod") || cfg.has(prefix + ".kratio");
   if (direct && deformability)
     throw InputError(cfg.source() + ": [" + prefix + "]: give either kn and ks (N/m) or emod (Pa) and kratio, not both");
-  if (direct) {
-    m.kn = cfg.required_number(prefix + ".kn", Range::positive(), "N/m");
-    m.ks = cfg.required_number(prefix + ".ks", Range::non_negative(), "N/m");
+  const bool base_deformability = base.emod > 0.0;
+  // A stiffness form the base does not have needs both of its values; the base's form keeps its values as defaults.
+  const bool fixed = direct || (!deformability && !base_deformability);
+  if (fixed) {
+    m.emod = 0.0;
+    m.kn = base_deformability ? cfg.required_number(prefix + ".kn", Range::positive(), "N/m")
+                              : cfg.number(prefix + ".kn", base.kn, Range::positive(), "N/m");
+    m.ks = base_deformability ? cfg.required_number(prefix + ".ks", Range::non_negative(), "N/m")
+                              : cfg.number(prefix + ".ks", base.ks, Range::non_negative(), "N/m");
   } else {
-    // Deformability method (physics.md §1.3); defaults are the paper's calibrated set (Table 3, Q11).
-    m.emod = cfg.number(prefix + ".emod", 700e6, Range::positive(), "Pa");
-    m.kratio = cfg.number(prefix + ".kratio", 5.0, Range::positive(), "-");
+    m.kn = m.ks = 0.0;
+    m.emod = base_deformability ? cfg.number(prefix + ".emod", base.emod, Range::positive(), "Pa")
+                                : cfg.required_number(prefix + ".emod", Range::positive(), "Pa");
+    m.kratio = base_deformability ? cfg.number(prefix + ".kratio", base.kratio, Range::positive(), "-")
+                                  : cfg.required_number(prefix + ".kratio", Range::positive(), "-");
   }
-  m.friction = cfg.number(prefix + ".friction", 0.0, Range::non_negative(), "-");
-  if (model == "rrlinear")
-    m.rolling_friction = cfg.number(prefix + ".rolling_friction", 0.0, Range::non_negative(), "-");
-  m.normal_damping_ratio = cfg.number(prefix + ".normal_damping_ratio", 0.0, Range::non_negative(), "-");
-  m.shear_damping_ratio = cfg.number(prefix + ".shear_damping_ratio", 0.0, Range::non_negative(), "-");
-  m.dashpot_mode = static_cast<int>(cfg.integer(prefix + ".dashpot_mode", 0, 0, 3));
+  m.friction = cfg.number(prefix + ".friction", base.friction, Range::non_negative(), "-");
+  m.rolling_friction =
+      model == "rrlinear" ? cfg.number(prefix + ".rolling_friction", base.rolling_friction, Range::non_negative(), "-") : 0.0;
+  m.normal_damping_ratio = cfg.number(prefix + ".normal_damping_ratio", base.normal_damping_ratio, Range::non_negative(), "-");
+  m.shear_damping_ratio = cfg.number(prefix + ".shear_damping_ratio", base.shear_damping_ratio, Range::non_negative(), "-");
+  m.dashpot_mode = static_cast<int>(cfg.integer(prefix + ".dashpot_mode", base.dashpot_mode, 0, 3));
   return m;
 }
 

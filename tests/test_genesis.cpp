@@ -1,8 +1,16 @@
 // Specimen genesis by boundary contraction (physics.md §5) at small size: criteria met on every stage,
 // final wall stresses within tolerance, e grows with the packing friction, same result for 1 and 2 threads.
+#include <unistd.h>
+
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "protocols/genesis.hpp"
+#include "protocols/specimen.hpp"
+#include "runtime/errors.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/parallel.hpp"
 #include "runtime/grain_size.hpp"
@@ -67,13 +75,6 @@ TEST_CASE("genesis gives the same specimen for 1 and 2 threads", "[genesis]") {
   REQUIRE(hash[0] == hash[1]);
 }
 
-#include <unistd.h>
-
-#include <cstdlib>
-#include <filesystem>
-#include <fstream>
-#include <sstream>
-
 TEST_CASE("the genesis job writes the specimen's void ratio, densities, stress and grain count", "[genesis]") {
   namespace fs = std::filesystem;
   const fs::path dir = fs::temp_directory_path() / ("grainlab_genesis_job_" + std::to_string(::getpid()));
@@ -109,4 +110,37 @@ TEST_CASE("target-void-ratio mode finds the packing friction that gives the requ
   for (std::size_t a = 0; a < s.tried.size(); ++a)
     for (std::size_t b = 0; b < s.tried.size(); ++b)
       if (s.tried[a].first < s.tried[b].first - 0.02) CHECK(s.tried[a].second < s.tried[b].second);
+}
+
+TEST_CASE("a partial contact set keeps the sand's calibrated values for the keys it does not give", "[genesis][input]") {
+  const std::string sand = std::string(GRAINLAB_SOURCE_DIR) + "/assets/cuxhaven_sand.toml";
+  auto inputs = [&](const std::string& contact) {
+    ConfigReader cfg(toml::parse("[sand]\nfile = \"" + sand + "\"\n[genesis]\nfinal_edge = 2e-3\n" + contact), "t.toml");
+    return read_cube_genesis_inputs(cfg, 100e3);
+  };
+  const MaterialPair calibrated = inputs("").sand.ball_ball;
+  REQUIRE(calibrated.emod == 700e6);
+  REQUIRE(calibrated.rolling_friction == Approx(0.36));
+  // Only μ given: E*, κ* and μr stay the sand's (they used to drop to E* 700 MPa, κ 5, μr 0 silently).
+  const MaterialPair mu = inputs("[contact.ball_ball]\nfriction = 0.5\n").spec.ball_ball;
+  CHECK(mu.friction == 0.5);
+  CHECK(mu.rolling_friction == calibrated.rolling_friction);
+  CHECK(mu.emod == calibrated.emod);
+  CHECK(mu.kratio == calibrated.kratio);
+  const MaterialPair stiff = inputs("[contact.ball_ball]\nemod = 1.4e9\n").spec.ball_ball;
+  CHECK(stiff.emod == 1.4e9);
+  CHECK(stiff.friction == calibrated.friction);
+  CHECK(stiff.rolling_friction == calibrated.rolling_friction);
+  // The linear model has no rolling resistance; another stiffness form needs both of its values.
+  CHECK(inputs("[contact.ball_ball]\nmodel = \"linear\"\n").spec.ball_ball.rolling_friction == 0.0);
+  const MaterialPair direct = inputs("[contact.ball_ball]\nkn = 1e5\nks = 2e4\n").spec.ball_ball;
+  CHECK(direct.emod == 0.0);
+  CHECK(direct.kn == 1e5);
+  CHECK(direct.friction == calibrated.friction);
+  try {
+    inputs("[contact.ball_ball]\nkn = 1e5\n");
+    FAIL("kn without ks over the sand's E* must be refused");
+  } catch (const InputError& e) {
+    CHECK(std::string(e.what()).find("contact.ball_ball.ks") != std::string::npos);
+  }
 }
