@@ -263,16 +263,12 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
                  n_particles * timed_steps / timed_seconds, d.coordination,
                  opt.out_dir.c_str());
   } catch (const std::exception& e) {
-    manifest.set("status", "failed").set("exit_reason", e.what()).set("wall_seconds", seconds_since(t_start));
     if (have_checkpoint) {
       manifest.set("checkpoint_step", static_cast<std::int64_t>(last_checkpoint_step));
       std::fprintf(stderr, "[box] the last good checkpoint (step %llu) is kept in %s\n",
                    static_cast<unsigned long long>(last_checkpoint_step), checkpoint_path.c_str());
     }
-    write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
-    status.state = "failed";
-    status.last_error = e.what();
-    reporter.report(status);
+    record_failure(opt.out_dir, manifest, reporter, status, e, seconds_since(t_start));
     throw;
   }
   return 0;

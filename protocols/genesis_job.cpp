@@ -89,11 +89,7 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
     std::fprintf(stderr, "[genesis] interrupted: %s (exit code %d)\n", e.what(), kExitInterrupted);
     return kExitInterrupted;
   } catch (const std::exception& e) {
-    manifest.set("status", "failed").set("exit_reason", e.what()).set("wall_seconds", seconds_since(t0));
-    write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
-    status.state = "failed";
-    status.last_error = e.what();
-    reporter.report(status);
+    record_failure(opt.out_dir, manifest, reporter, status, e, seconds_since(t0));
     throw;
   }
   for (const auto& [mu, e] : b.tried)

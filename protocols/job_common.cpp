@@ -260,6 +260,15 @@ void truncate_to_cursor(const std::string& path, const std::string& cursor, cons
   fs::resize_file(path, bytes);
 }
 
+void record_failure(const std::string& dir, JsonObject& manifest, ProgressReporter& reporter, JobStatus status,
+                    const std::exception& error, double wall_seconds) {
+  manifest.set("status", "failed").set("exit_reason", error.what()).set("wall_seconds", wall_seconds);
+  write_file_atomically(dir + "/manifest.json", manifest.str());
+  status.state = "failed";
+  status.last_error = error.what();
+  reporter.report(status);
+}
+
 int end_interrupted(const std::string& dir, JsonObject& manifest, ProgressReporter& reporter, JobStatus status,
                     const StopRequested& stop, double wall_seconds) {
   manifest.set("status", "interrupted").set("exit_reason", stop.what()).set("wall_seconds", wall_seconds);

@@ -163,6 +163,11 @@ std::string file_cursor(const std::string& path);
 /// when the file is shorter (lost or edited), naming `checkpoint_path`.
 void truncate_to_cursor(const std::string& path, const std::string& cursor, const std::string& checkpoint_path);
 
+/// Record a run that ends on an exception: manifest `DIR/manifest.json` "failed" with the message as exit reason and
+/// the wall time, status.json "failed" with it as last_error. The caller rethrows (the CLI maps it to an exit code).
+void record_failure(const std::string& dir, JsonObject& manifest, ProgressReporter& reporter, JobStatus status,
+                    const std::exception& error, double wall_seconds);
+
 /// End a run on StopRequested (a stop inside a specimen build, which keeps no checkpoint): manifest and
 /// status.json "interrupted" with the reason. Returns kExitInterrupted.
 int end_interrupted(const std::string& dir, JsonObject& manifest, ProgressReporter& reporter, JobStatus status,

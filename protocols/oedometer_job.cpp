@@ -401,11 +401,7 @@ int run_oedometer_job(ConfigReader& cfg, const JobOptions& opt) {
   } catch (const StopRequested& e) {  // during genesis: nothing to checkpoint, a rerun rebuilds (same seed)
     return end_interrupted(opt.out_dir, manifest, reporter, status, e, seconds());
   } catch (const std::exception& e) {
-    manifest.set("status", "failed").set("exit_reason", e.what()).set("wall_seconds", seconds());
-    write_manifest();
-    status.state = "failed";
-    status.last_error = e.what();
-    reporter.report(status);
+    record_failure(opt.out_dir, manifest, reporter, status, e, seconds());
     throw;
   }
   return 0;

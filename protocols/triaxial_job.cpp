@@ -404,11 +404,7 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
   } catch (const StopRequested& e) {  // during the specimen build: nothing to checkpoint, a rerun rebuilds
     return end_interrupted(opt.out_dir, manifest, reporter, status, e, seconds_since(t0));
   } catch (const std::exception& e) {
-    manifest.set("status", "failed").set("exit_reason", e.what()).set("wall_seconds", seconds_since(t0));
-    write_manifest();
-    status.state = "failed";
-    status.last_error = e.what();
-    reporter.report(status);
+    record_failure(opt.out_dir, manifest, reporter, status, e, seconds_since(t0));
     throw;
   }
   return 0;
