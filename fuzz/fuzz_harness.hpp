@@ -81,40 +81,31 @@ inline bool config_text(const std::string& text, const std::string& dir) {
   }
 }
 
-/// A packing file text (`# N L` then `x y z r` rows).
-inline bool packing_text(const std::string& text, const std::string& dir) {
-  const std::string path = dir + "/fuzz_packing.txt";
+/// Write `text` to `path` and hand it to `read`: true if the reader accepts it, false on a clean InputError.
+template <class Reader>
+bool file_accepted(const std::string& text, const std::string& path, Reader read) {
   write_file(path, text);
   try {
-    read_packing_text(path);
+    read(path);
     return true;
   } catch (const InputError&) {
     return false;
   }
+}
+
+/// A packing file text (`# N L` then `x y z r` rows).
+inline bool packing_text(const std::string& text, const std::string& dir) {
+  return file_accepted(text, dir + "/fuzz_packing.txt", [](const std::string& p) { read_packing_text(p); });
 }
 
 /// A sand asset text (assets/cuxhaven_sand.toml layout), read as `load_sand_asset` does.
 inline bool sand_asset_text(const std::string& text, const std::string& dir) {
-  const std::string path = dir + "/fuzz_sand.toml";
-  write_file(path, text);
-  try {
-    load_sand_asset(path);
-    return true;
-  } catch (const InputError&) {
-    return false;
-  }
+  return file_accepted(text, dir + "/fuzz_sand.toml", [](const std::string& p) { load_sand_asset(p); });
 }
 
 /// A measured triaxial curve text (`eps_a q eps_v` rows).
 inline bool measured_curve_text(const std::string& text, const std::string& dir) {
-  const std::string path = dir + "/fuzz_curve.tsv";
-  write_file(path, text);
-  try {
-    read_measured_curve(path);
-    return true;
-  } catch (const InputError&) {
-    return false;
-  }
+  return file_accepted(text, dir + "/fuzz_curve.tsv", [](const std::string& p) { read_measured_curve(p); });
 }
 
 }  // namespace grainlab::fuzz

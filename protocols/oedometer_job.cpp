@@ -46,15 +46,13 @@ struct SeatedSpecimen {
   std::vector<std::pair<std::string, std::uint64_t>> stage_steps;
 };
 
-void put_bool(BlobWriter& w, bool b) { w.put(static_cast<std::uint8_t>(b)); }
-bool get_bool(BlobReader& r) { return r.get<std::uint8_t>() != 0; }
 
 std::string encode_specimen(const SeatedSpecimen& s) {
   BlobWriter w;
   w.put(std::uint32_t{1});
   w.put(s.cell.bottom).put(s.cell.top).put(s.cell.side).put(s.cell.radius).put(s.cell.facets_around);
   w.put(s.solid_volume).put(s.height).put(s.void_ratio).put(s.seconds);
-  put_bool(w, s.ok);
+  w.put_bool(s.ok);
   w.put_string(s.builds).put(static_cast<std::uint64_t>(s.stage_steps.size()));
   for (const auto& [name, steps] : s.stage_steps) w.put_string(name).put(steps);
   return w.bytes();
@@ -74,7 +72,7 @@ SeatedSpecimen decode_specimen(const std::string& bytes, const std::string& file
   s.height = r.get<double>();
   s.void_ratio = r.get<double>();
   s.seconds = r.get<double>();
-  s.ok = get_bool(r);
+  s.ok = r.get_bool();
   s.builds = r.get_string();
   s.stage_steps.resize(r.get<std::uint64_t>());
   for (auto& [name, steps] : s.stage_steps) {
@@ -108,20 +106,20 @@ std::string encode_progress(const OedometerProgressState& st) {
   w.put(static_cast<std::uint64_t>(st.result.stages.size()));
   for (const OedometerStage& s : st.result.stages) {
     w.put(s.target);
-    put_bool(w, s.loading);
+    w.put_bool(s.loading);
     put_state(w, s.end);
     w.put(s.modulus).put(s.steps);
-    put_bool(w, s.converged);
-    put_bool(w, s.stress_met);
-    put_bool(w, s.ratio_met);
+    w.put_bool(s.converged);
+    w.put_bool(s.stress_met);
+    w.put_bool(s.ratio_met);
     w.put_string(s.message);
   }
-  put_bool(w, st.result.ok);
+  w.put_bool(st.result.ok);
   w.put_string(st.result.message);
   const ServoStageProgress& p = st.stage_last;
   w.put(st.stage_steps).put(p.steps).put(p.max_stress_error).put(p.ratio_average);
-  put_bool(w, p.stresses_converged);
-  put_bool(w, p.ratio_converged);
+  w.put_bool(p.stresses_converged);
+  w.put_bool(p.ratio_converged);
   w.put_string(encode_servo_state(st.servo));
   return w.bytes();
 }
@@ -139,24 +137,24 @@ OedometerProgressState decode_progress(const std::string& bytes, const std::stri
   st.result.stages.resize(r.get<std::uint64_t>());
   for (OedometerStage& s : st.result.stages) {
     s.target = r.get<double>();
-    s.loading = get_bool(r);
+    s.loading = r.get_bool();
     s.end = get_state(r);
     s.modulus = r.get<double>();
     s.steps = r.get<std::uint64_t>();
-    s.converged = get_bool(r);
-    s.stress_met = get_bool(r);
-    s.ratio_met = get_bool(r);
+    s.converged = r.get_bool();
+    s.stress_met = r.get_bool();
+    s.ratio_met = r.get_bool();
     s.message = r.get_string();
   }
-  st.result.ok = get_bool(r);
+  st.result.ok = r.get_bool();
   st.result.message = r.get_string();
   ServoStageProgress& p = st.stage_last;
   st.stage_steps = r.get<std::uint64_t>();
   p.steps = r.get<std::uint64_t>();
   p.max_stress_error = r.get<double>();
   p.ratio_average = r.get<double>();
-  p.stresses_converged = get_bool(r);
-  p.ratio_converged = get_bool(r);
+  p.stresses_converged = r.get_bool();
+  p.ratio_converged = r.get_bool();
   st.servo = decode_servo_state(r.get_string(), file + " oedometer plate servo");
   return st;
 }

@@ -137,8 +137,6 @@ Vec3 get_vec3(BlobReader& r) {
   v.z = r.get<double>();
   return v;
 }
-void put_bool(BlobWriter& w, bool b) { w.put(static_cast<std::uint8_t>(b)); }
-bool get_bool(BlobReader& r) { return r.get<std::uint8_t>() != 0; }
 
 void put_vec3s(BlobWriter& w, const std::vector<Vec3>& v) {
   w.put(static_cast<std::uint64_t>(v.size()));
@@ -198,7 +196,7 @@ std::string encode_state(const SimpleShearState& s) {
   BlobWriter w;
   w.put(std::uint32_t{1});
   w.put(s.radius).put(s.x0_bottom).put(s.next_record).put(s.next_full).put(s.last_gamma).put(s.last_time);
-  put_bool(w, s.have_previous);
+  w.put_bool(s.have_previous);
   put_grains(w, s.previous);
   put_grains(w, s.initial);
   w.put_string(encode_servo_state(s.cap));
@@ -216,7 +214,7 @@ SimpleShearState decode_state(const std::string& bytes, const std::string& file)
   s.next_full = r.get<std::uint64_t>();
   s.last_gamma = r.get<double>();
   s.last_time = r.get<double>();
-  s.have_previous = get_bool(r);
+  s.have_previous = r.get_bool();
   s.previous = get_grains(r);
   s.initial = get_grains(r);
   s.cap = decode_servo_state(r.get_string(), file + " simple shear cap servo");
@@ -269,7 +267,7 @@ std::string encode_snapshots(const std::vector<ShearSnapshot>& snapshots) {
     w.put(static_cast<std::uint64_t>(s.contacts.ball_wall.size()));
     for (const WallContact& c : s.contacts.ball_wall) {
       w.put(c.grain).put(c.wall);
-      put_bool(w, c.mesh);
+      w.put_bool(c.mesh);
       put_vec3(w, c.point);
       put_vec3(w, c.force);
       w.put(c.overlap);
@@ -299,7 +297,7 @@ std::vector<ShearSnapshot> decode_snapshots(const std::string& bytes, const std:
     for (WallContact& c : s.contacts.ball_wall) {
       c.grain = r.get<std::uint32_t>();
       c.wall = r.get<std::uint32_t>();
-      c.mesh = get_bool(r);
+      c.mesh = r.get_bool();
       c.point = get_vec3(r);
       c.force = get_vec3(r);
       c.overlap = r.get<double>();

@@ -645,7 +645,7 @@ std::string encode_servo_state(const ServoState& s) {
   BlobWriter w;
   w.put(std::uint32_t{1});  // blob layout version
   w.put(s.target_stress).put(s.relaxation).put(s.max_speed).put(s.gain_interval).put(s.gain);
-  w.put(s.cycles_since_gain).put(s.updates).put(static_cast<std::uint8_t>(s.measured)).put(s.stress);
+  w.put(s.cycles_since_gain).put(s.updates).put_bool(s.measured).put(s.stress);
   w.put(s.wall_stress[0]).put(s.wall_stress[1]).put(s.area).put(s.normal_stiffness).put(s.contacts);
   w.put(s.outward_speed);
   return w.bytes();
@@ -662,7 +662,7 @@ ServoState decode_servo_state(const std::string& bytes, const std::string& what)
   s.gain = r.get<double>();
   s.cycles_since_gain = r.get<std::uint32_t>();
   s.updates = r.get<std::uint64_t>();
-  s.measured = r.get<std::uint8_t>() != 0;
+  s.measured = r.get_bool();
   s.stress = r.get<double>();
   s.wall_stress[0] = r.get<double>();
   s.wall_stress[1] = r.get<double>();

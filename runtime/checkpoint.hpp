@@ -84,6 +84,7 @@ class BlobWriter {
     bytes_.append(reinterpret_cast<const char*>(&v), sizeof v);
     return *this;
   }
+  BlobWriter& put_bool(bool b) { return put(static_cast<std::uint8_t>(b)); }  ///< one byte, 0 or 1
   BlobWriter& put_string(const std::string& s) {
     put(static_cast<std::uint64_t>(s.size()));
     bytes_ += s;
@@ -108,6 +109,7 @@ class BlobReader {
     at_ += sizeof v;
     return v;
   }
+  bool get_bool() { return get<std::uint8_t>() != 0; }
   std::string get_string();
   bool done() const { return at_ == bytes_.size(); }
 
