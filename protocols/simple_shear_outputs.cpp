@@ -206,12 +206,13 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
         const RoseHistogram rose = rose_histogram(snap.contacts, RosePlane::xz, 36);
         std::vector<std::int64_t> counts(rose.counts.begin(), rose.counts.end());
         g.write("rose_xz", counts).set_attribute("unit", "contacts per 5 deg bin from +x towards +z, [0, 180)");
+        const std::vector<ColumnShape> shapes = column_shapes(test, columns, snap, d50);
         for (std::uint32_t k = 0; k < columns.lines.size(); ++k) {
           hdf5::Group cg = g.group("columns/" + std::to_string(k));
           cg.set_attribute("line_x", columns.lines[k].x);
           cg.write("position", flatten(column_positions(snap.grains, columns, k)), columns.grains[k].size(), 3)
               .set_attribute("unit", "m");
-          const ColumnShape sh = column_shapes(test, columns, snap, d50)[k];
+          const ColumnShape& sh = shapes[k];
           cg.set_attribute("shear_angle_deg", sh.shear_angle * 180.0 / kPi);
           cg.set_attribute("max_deviation_m", sh.max_deviation);
           cg.set_attribute("rms_deviation_m", sh.rms_deviation);
