@@ -1,5 +1,6 @@
 #include "protocols/job_common.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -118,6 +119,11 @@ HealthSettings read_health_settings(ConfigReader& cfg) {
   h.timestep_margin = cfg.number("health.timestep_margin", 1.0, Range::positive(), "-");
   h.energy_growth_factor = cfg.number("health.energy_growth_factor", 100.0, Range{1.0, INFINITY, false, true}, "-");
   return h;
+}
+
+double time_left_seconds(double reached, double at_start, double target, double elapsed_s) {
+  if (!(reached > at_start) || !(elapsed_s > 0.0)) return NAN;
+  return std::max(0.0, target - reached) * elapsed_s / (reached - at_start);
 }
 
 std::string format_duration(double seconds) {

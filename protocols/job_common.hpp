@@ -54,6 +54,11 @@ HealthSettings read_health_settings(ConfigReader& cfg);
 /// Formats seconds as "42 s", "3 min 12 s" or "1 h 05 min".
 std::string format_duration(double seconds);
 
+/// Wall time left for a strain-controlled stage, s: the rate is measured over what *this process* did
+/// (strain `reached` minus the strain `at_start` where it began or resumed, in `elapsed_s`), so a resumed
+/// run is not credited with the strain of the runs before it. NaN while no strain has been gained.
+double time_left_seconds(double reached, double at_start, double target, double elapsed_s);
+
 /// A job stopped on request (SIGTERM/SIGINT) at a point where it keeps no checkpoint (e.g. inside a
 /// specimen build); the job catches it, marks the run "interrupted" and exits with kExitInterrupted.
 struct StopRequested : std::runtime_error {

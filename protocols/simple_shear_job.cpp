@@ -467,6 +467,7 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
     status.stage = "shear";
     const auto t_shear = JobClock::now();
     const std::uint64_t first_step = sim.step_count();
+    const double gamma_at_start = test.shear_strain();
     bool out_of_time = false;
     while (!test.finished()) {
       if (in.wall_time_limit > 0.0 && sim.step_count() % 100 == 0 && seconds_since(t_shear) > in.wall_time_limit) {
@@ -487,8 +488,7 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
       }
       if (reporter.due()) {
         const double g = test.shear_strain(), el = seconds_since(t_shear);
-        const double g0 = records.front().gamma;
-        const double left = g > g0 ? (spec.max_shear_strain - g) * el / (g - g0) : NAN;
+        const double left = time_left_seconds(g, gamma_at_start, spec.max_shear_strain, el);
         status.step = sim.step_count();
         status.progress = std::min(1.0, std::max(0.0, g / spec.max_shear_strain));
         reporter.report(status);

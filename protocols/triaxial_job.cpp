@@ -332,6 +332,7 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
     if (records.empty()) write_record(test->record());
     const auto t_shear = JobClock::now();
     const std::uint64_t first_step = sim.step_count();
+    const double eps_at_start = test->axial_strain();
     while (!test->finished()) {
       test->step();
       health.after_step(sim);
@@ -350,8 +351,7 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
         status.progress = std::min(1.0, std::max(0.0, eps / spec.max_axial_strain));
         reporter.report(status);
         const double rate = static_cast<double>(sim.step_count() - first_step) / elapsed;
-        const double strain_rate_wall = eps > records.front().eps_a ? (eps - records.front().eps_a) / elapsed : 0.0;
-        const double left = strain_rate_wall > 0.0 ? (spec.max_axial_strain - eps) / strain_rate_wall : NAN;
+        const double left = time_left_seconds(eps, eps_at_start, spec.max_axial_strain, elapsed);
         char buf[200];
         std::snprintf(buf, sizeof buf, "shear: eps_a %.2f %% of %.0f %%  q %.1f kPa  eps_v %.2f %%  %.0f steps/s  "
                       "time left %s", 100.0 * eps, 100.0 * spec.max_axial_strain, records.back().q / 1e3,

@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "protocols/job_common.hpp"
 #include "runtime/checkpoint.hpp"
 #include "runtime/errors.hpp"
 #include "runtime/geometry/wall_mesh.hpp"
@@ -603,4 +604,17 @@ TEST_CASE("checkpoint: a numerical fault stops the box job with exit code 3 and 
   CHECK(json_value(m, "status") == "\"failed\"");
   CHECK(json_value(m, "checkpoint_step") == "100");
   CHECK(read_checkpoint(run + "/checkpoint.bin").simulation.step_count() == 100);
+}
+
+TEST_CASE("progress: time left counts only the strain this process gained, so a resumed run is not flattered",
+          "[checkpoint][progress]") {
+  // Resumed at 10 % strain, 12 % after 100 s: 2 % per 100 s, 28 % to go to 40 % → 1,400 s.
+  CHECK(grainlab::time_left_seconds(0.12, 0.10, 0.40, 100.0) == Approx(1400.0).epsilon(1e-12));
+  // A fresh run: the same formula from zero strain.
+  CHECK(grainlab::time_left_seconds(0.05, 0.0, 0.20, 50.0) == Approx(150.0).epsilon(1e-12));
+  // Counting the 10 % reached before the resume would have said 300 s, a factor of 4.7 too short.
+  CHECK(grainlab::time_left_seconds(0.12, 0.0, 0.40, 100.0) == Approx(0.28 * 100.0 / 0.12));
+  CHECK(std::isnan(grainlab::time_left_seconds(0.10, 0.10, 0.40, 10.0)));  // nothing gained yet: unknown
+  CHECK(std::isnan(grainlab::time_left_seconds(0.11, 0.10, 0.40, 0.0)));
+  CHECK(grainlab::time_left_seconds(0.41, 0.10, 0.40, 10.0) == 0.0);  // past the target: nothing left
 }
