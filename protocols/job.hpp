@@ -28,8 +28,9 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& options);
 /// to the target axial strain with lateral servos, summary and outputs. Returns the exit code.
 int run_triaxial_job(ConfigReader& cfg, const JobOptions& options);
 
-/// `grainlab compare DIR... [--out DIR] [--measured FILE]...`: several triaxial runs on one set of plots.
-int compare_triaxial_command(const std::vector<std::string>& args);
+/// `grainlab compare DIR... [--out DIR] [--measured FILE]...`: several triaxial runs, or several simple shear
+/// runs, on one set of plots with their summaries in one table.
+int compare_runs_command(const std::vector<std::string>& args);
 
 /// Oedometer (protocols/oedometer.hpp): cylinder genesis at the target height, then the loading stages;
 /// writes manifest.json, series.tsv and stages.tsv. Returns 0, or 4 when a stage does not converge.

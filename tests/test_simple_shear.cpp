@@ -3,6 +3,7 @@
 #include <cmath>
 #include <filesystem>
 
+#include "protocols/job.hpp"
 #include "protocols/simple_shear.hpp"
 #include "protocols/simple_shear_outputs.hpp"
 #include "runtime/errors.hpp"
@@ -14,6 +15,7 @@
 
 using namespace grainlab;
 using namespace grainlab::testing;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -326,4 +328,47 @@ TEST_CASE("simple shear job: a run stopped half-way through the shear resumes bi
   REQUIRE(run_grainlab("run " + quoted(cfg) + lean + " --threads 2 --out " + quoted(c), err) == 0);
   CHECK(json_value(read_text(c + "/manifest.json"), "state_hash") == json_value(ma, "state_hash"));
   CHECK(read_text(c + "/series.tsv") == read_text(a + "/series.tsv"));
+}
+
+TEST_CASE("compare: simple shear runs share one figure and one summary table; kinds are not mixed", "[shear][compare]") {
+  using namespace grainlab::testing;
+  TempDir tmp("compare");
+  auto run_dir = [&](const std::string& name, const std::string& header, const std::string& rows,
+                     const std::string& manifest) {
+    const fs::path d = tmp.path() / name;
+    fs::create_directories(d);
+    write_text((d / "series.tsv").string(), header + rows);
+    write_text((d / "manifest.json").string(), manifest);
+    return d.string();
+  };
+  const std::string shear_header = "# step gamma stress_ratio void_ratio sigma_v\n# units: - - - - Pa\n";
+  const std::string a = run_dir("slow", shear_header, "0 0 0 0.58 200000\n10 0.1 0.40 0.62 205000\n20 0.2 0.45 0.66 203000\n",
+                                R"({"e0": 0.58, "peak_stress_ratio": 0.45, "grains": 1000})");
+  const std::string b = run_dir("fast", shear_header, "0 0 0 0.58 200000\n10 0.1 0.42 0.63 210000\n",
+                                R"({"e0": 0.58, "peak_stress_ratio": 0.42, "grains": 1000})");
+  const std::string out = tmp.file("cmp");
+  REQUIRE(grainlab::compare_runs_command({a, b, "--out", out}) == 0);
+  for (const char* f : {"compare_simple_shear.png", "compare_stress_ratio.png", "compare_void_ratio.png",
+                        "compare_vertical_stress.png", "compare_summary.tsv"})
+    CHECK(fs::file_size(fs::path(out) / f) > 0);
+  std::istringstream table(read_text(out + "/compare_summary.tsv"));
+  std::string header, row_a, row_b, extra;
+  std::getline(table, header);
+  std::getline(table, row_a);
+  std::getline(table, row_b);
+  CHECK(contains(header, "peak_stress_ratio"));
+  CHECK(row_a.rfind("slow\t0.58\t0.45\t", 0) == 0);  // runs in the order given, numbers from their manifests
+  CHECK(row_b.rfind("fast\t0.58\t0.42\t", 0) == 0);
+  CHECK(!std::getline(table, extra));
+
+  const std::string tri = run_dir("tri", "# step eps_a q eps_v phi_mob\n", "0 0 0 0 0\n1 0.01 1e5 0.001 20\n", "{}");
+  CHECK(contains(input_error([&] { grainlab::compare_runs_command({a, tri, "--out", out}); }), "not the same kind"));
+  write_text(tmp.file("measured.tsv"), "# eps_a q eps_v\n0 0 0\n0.01 1e5 0.001\n");
+  CHECK(contains(input_error([&] { grainlab::compare_runs_command({a, "--measured", tmp.file("measured.tsv")}); }),
+                 "--measured"));
+  const std::string odd = run_dir("odd", "# step time kinetic_energy\n", "0 0 0\n", "{}");
+  CHECK(contains(input_error([&] { grainlab::compare_runs_command({odd}); }), "neither a triaxial series"));
+  // A triaxial run alone still draws the triaxial figures.
+  REQUIRE(grainlab::compare_runs_command({tri, "--out", out}) == 0);
+  CHECK(fs::file_size(fs::path(out) / "compare_q.png") > 0);
 }

@@ -24,7 +24,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: grainlab run [CONFIG.toml] [--set key=value]... [--out DIR] [--threads N] [--quiet] [--check]\n"
-    "       grainlab compare RUN_OR_SWEEP_DIR... [--out DIR] [--measured FILE]...   (triaxial curves together)\n"
+    "       grainlab compare RUN_OR_SWEEP_DIR... [--out DIR] [--measured FILE]...   (triaxial or simple shear curves together)\n"
     "       grainlab --version\n"
     "Without CONFIG, runs the built-in default job: the paper's dense triaxial test at 300 kPa\n"
     "(assets/triaxial/dense_300kPa.toml, ~10,000 grains).\n"
@@ -59,7 +59,7 @@ int main(int argc, char** argv) {
     if (args[0] == "sweep") return batch::sweep_command(rest);
     if (args[0] == "collect") return batch::collect_command(rest);
     if (args[0] == "sensitivity") return batch::sensitivity_command(rest);
-    if (args[0] == "compare") return compare_triaxial_command(rest);
+    if (args[0] == "compare") return compare_runs_command(rest);
     if (args[0] == "calibrate") return calibration::calibrate_command(rest);
     if (args[0] != "run") throw InputError("unknown command '" + args[0] + "'\n" + kUsage);
     std::string config_path, out_dir;
