@@ -39,9 +39,10 @@ inline bool ranks_below(const ParticleView& p, std::uint32_t j, std::uint32_t i)
 }
 
 /// Candidates of owner i: balls ranking below i with centre distance < R_i + R_j + skin.
-/// Writes them to `out` when it is non-null; returns how many there are (count pass and fill pass share it).
+/// Writes the first `capacity` of them to `out`; returns how many there are (more than `capacity`: the caller
+/// grows its buffer and searches again).
 inline std::uint32_t search_partners(const ParticleView& p, const CellGridView& g, double skin, std::uint32_t i,
-                                     std::uint32_t* out) {
+                                     std::uint32_t* out, std::uint32_t capacity) {
   const Vec3 xi = position(p, i);
   const double ri = p.radius[i];
   const double reach = 2.0 * ri + skin;
@@ -58,7 +59,7 @@ inline std::uint32_t search_partners(const ParticleView& p, const CellGridView& 
           if (!ranks_below(p, j, i)) continue;
           const double cut = ri + p.radius[j] + skin;
           if (norm2(position(p, j) - xi) < cut * cut) {
-            if (out) out[found] = j;
+            if (found < capacity) out[found] = j;
             ++found;
           }
         }
@@ -80,14 +81,14 @@ inline void sort_row_by_id(std::uint32_t* row, std::uint32_t n, const std::uint3
 }
 
 /// Wall candidates of ball i among `n_planes` planes: signed distance < R + skin. Returns the count;
-/// writes wall indices (ascending) to `out` when non-null.
+/// writes the first `capacity` wall indices (ascending) to `out`.
 inline std::uint32_t search_planes(const ParticleView& p, const PlaneWall* planes, std::uint32_t n_planes, double skin,
-                                   std::uint32_t i, std::uint32_t* out) {
+                                   std::uint32_t i, std::uint32_t* out, std::uint32_t capacity) {
   const Vec3 xi = position(p, i);
   std::uint32_t found = 0;
   for (std::uint32_t w = 0; w < n_planes; ++w) {
     if (dot(xi - planes[w].point, planes[w].normal) < p.radius[i] + skin) {
-      if (out) out[found] = w;
+      if (found < capacity) out[found] = w;
       ++found;
     }
   }

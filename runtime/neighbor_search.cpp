@@ -81,25 +81,44 @@ void bin_particles(const ParticleView& p, double skin, CellGrid& g) {
 }
 
 namespace {
-/// Two-pass CSR build shared by every candidate list (GPU style: count, exclusive scan, fill):
-/// `search(i, out)` returns the entries of row i and writes them when `out` is non-null; `rows` is the
-/// owner array (row index of each entry), `entries` the entry array.
+/// CSR build shared by every candidate list, in one search pass: each block of kBlock rows searches into
+/// its own buffer (grown when a row does not fit, then that row is searched again), the rows are counted,
+/// scanned, and the buffers copied to their place in block order — the same lists as count + scan + fill,
+/// at half the searches. `search(i, out, capacity)` returns the entries of row i and writes the first
+/// `capacity`; `rows` is the owner array (row index of each entry), `entries` the entry array.
 template <class Search>
 void build_rows(std::uint32_t n, Search&& search, std::vector<std::uint32_t>& row_begin,
                 std::vector<std::uint32_t>& rows, std::vector<std::uint32_t>& entries) {
+  const std::size_t blocks = (std::size_t(n) + kBlock - 1) / kBlock;
+  std::vector<std::vector<std::uint32_t>> found(blocks);
   std::vector<std::uint32_t> counts(n);
-  parallel_for_blocks(n, [&](std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i) counts[i] = search(static_cast<std::uint32_t>(i), nullptr);
+  for_each_block(blocks, [&](std::size_t b) {
+    std::vector<std::uint32_t>& buf = found[b];
+    constexpr std::size_t kSlack = 64;  // room kept free before each row
+    buf.resize(kBlock * 8);
+    std::size_t used = 0;
+    const std::size_t end = std::min<std::size_t>(n, (b + 1) * kBlock);
+    for (std::size_t i = b * kBlock; i < end; ++i) {
+      if (buf.size() - used < kSlack) buf.resize(2 * buf.size());
+      const auto row = static_cast<std::uint32_t>(i);
+      std::uint32_t count = search(row, buf.data() + used, static_cast<std::uint32_t>(buf.size() - used));
+      if (count > buf.size() - used) {  // a crowded row: grow and search it again
+        buf.resize(used + count);
+        count = search(row, buf.data() + used, count);
+      }
+      counts[i] = count;
+      used += count;
+    }
+    buf.resize(used);
   });
   exclusive_scan_counts(counts, row_begin);
   entries.resize(row_begin[n]);
   rows.resize(row_begin[n]);
-  parallel_for_blocks(n, [&](std::size_t b, std::size_t e) {
-    for (std::size_t i = b; i < e; ++i) {
-      const std::uint32_t begin = row_begin[i];
-      const std::uint32_t count = search(static_cast<std::uint32_t>(i), entries.data() + begin);
-      for (std::uint32_t k = 0; k < count; ++k) rows[begin + k] = static_cast<std::uint32_t>(i);
-    }
+  for_each_block(blocks, [&](std::size_t b) {
+    const std::size_t first = b * kBlock, end = std::min<std::size_t>(n, (b + 1) * kBlock);
+    std::copy(found[b].begin(), found[b].end(), entries.begin() + row_begin[first]);
+    for (std::size_t i = first; i < end; ++i)
+      std::fill(rows.begin() + row_begin[i], rows.begin() + row_begin[i + 1], static_cast<std::uint32_t>(i));
   });
 }
 }  // namespace
@@ -108,9 +127,9 @@ void build_pair_rows(const ParticleView& p, const CellGrid& grid, double skin, B
   const CellGridView g = grid.view();
   build_rows(
       p.count,
-      [&](std::uint32_t i, std::uint32_t* row) {
-        const std::uint32_t n = search_partners(p, g, skin, i, row);
-        if (row) sort_row_by_id(row, n, p.id);
+      [&](std::uint32_t i, std::uint32_t* row, std::uint32_t capacity) {
+        const std::uint32_t n = search_partners(p, g, skin, i, row, capacity);
+        if (n <= capacity) sort_row_by_id(row, n, p.id);
         return n;
       },
       out.row_begin, out.owner, out.partner);
@@ -119,7 +138,10 @@ void build_pair_rows(const ParticleView& p, const CellGrid& grid, double skin, B
 void build_plane_rows(const ParticleView& p, const std::vector<PlaneWall>& planes, double skin, BallWallContacts& out) {
   const auto n_planes = static_cast<std::uint32_t>(planes.size());
   build_rows(
-      p.count, [&](std::uint32_t i, std::uint32_t* row) { return search_planes(p, planes.data(), n_planes, skin, i, row); },
+      p.count,
+      [&](std::uint32_t i, std::uint32_t* row, std::uint32_t capacity) {
+        return search_planes(p, planes.data(), n_planes, skin, i, row, capacity);
+      },
       out.row_begin, out.ball, out.wall);
 }
 

@@ -237,6 +237,35 @@ TEST_CASE("cell-sort half list equals the O(N^2) reference on random polydispers
   CHECK(total_pairs > 10000);  // the sets are dense enough to exercise the search
 }
 
+TEST_CASE("half list with rows longer than a block's search buffer equals the O(N^2) reference", "[neighbor]") {
+  // One ball of radius 30 r0 in a dense crowd of small ones, two of them large enough to reach all: rows of
+  // thousands of partners overflow the block buffer (kBlock × 8 entries) and are searched again after growing.
+  const double r0 = 1.0e-3;
+  Cloud c;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  c.x.push_back({0.0, 0.0, 0.0});
+  c.r.push_back(30.0 * r0);
+  c.x.push_back({1.0e-3, 0.0, 0.0});
+  c.r.push_back(29.0 * r0);
+  while (c.x.size() < 4000) {
+    const Vec3 q{34.0 * r0 * u(rng), 34.0 * r0 * u(rng), 34.0 * r0 * u(rng)};
+    if (norm(q) < 33.0 * r0) {
+      c.x.push_back(q);
+      c.r.push_back(r0 * (0.8 + 0.4 * (u(rng) + 1.0) / 2.0));
+    }
+  }
+  const ParticleStore store = make_store(c, 3);
+  const std::size_t pairs = check_pair_lists(store, 0.5 * r0);
+  const std::uint32_t big = store.index_of_id[0];
+  BallBallContacts lists;
+  CellGrid grid;
+  bin_particles(store.view(), 0.5 * r0, grid);
+  build_pair_rows(store.view(), grid, 0.5 * r0, lists);
+  CHECK(lists.row_begin[big + 1] - lists.row_begin[big] > 2048u);  // the crowded row really overflowed
+  CHECK(pairs > 4000u);
+}
+
 TEST_CASE("half list on degenerate inputs", "[neighbor]") {
   const double r0 = 1.0e-3;
   const double skin = 0.1 * r0;
