@@ -1,5 +1,5 @@
 /// @file bench_neighbor.cpp
-/// @brief Neighbour build of the warmed-up dense box: cell binning (parallel key sort), the two-pass
+/// @brief Neighbour build of the warmed-up dense box: cell binning (parallel key sort), the one-search
 /// ball–ball half list, and its partner-side transpose. Items = particles.
 ///
 /// The particles are read from the prototype as they stand after the warm-up (already in cell order,
@@ -53,7 +53,8 @@ void BM_BinParticles(benchmark::State& state) {
   report_case(state, *box);
 }
 
-/// Half-list build alone (count pass, scan, fill pass with per-row id sort) from a binned grid.
+/// Half-list build alone (one search per row into per-block buffers with per-row id sort, scan, copy) from a
+/// binned grid.
 void BM_BuildPairRows(benchmark::State& state) {
   const DenseBox* box = dense_box(state.range(0), state);
   if (!box) return;

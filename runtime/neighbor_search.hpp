@@ -1,7 +1,8 @@
 #pragma once
 /// @file neighbor_search.hpp
-/// @brief Cell binning by a parallel sort on unique (cell, index) keys, and the two-pass (count, scan,
-/// fill) build of the ball–ball half list and the ball–wall candidate list.
+/// @brief Cell binning by a parallel sort on unique (cell, index) keys, and the one-search CSR build (rows
+/// searched into per-block buffers, counted, scanned, copied) of the ball–ball half list and the ball–wall
+/// candidate list.
 #include <cstdint>
 #include <vector>
 
