@@ -3,7 +3,6 @@
 /// side in one table. The kind is read from each run's series.tsv columns; all runs must be of one kind.
 #include <algorithm>
 #include <cmath>
-#include <initializer_list>
 #include <map>
 #include <cstdio>
 #include <filesystem>
@@ -31,19 +30,59 @@ constexpr const char* kCompareUsage =
     "the void ratio and sigma_v against gamma (no measured curves). Figures go to DIR/compare_*.png (default:\n"
     "the first directory), each run's summary to DIR/compare_summary.tsv. All runs must be of one kind.\n";
 
-/// What `compare` draws for one kind of run: the series columns it needs, the summary keys it tabulates.
-enum class RunKind { triaxial, simple_shear };
+/// A series column drawn against the abscissa: its name and the factor to the plotted unit.
+struct Curve {
+  const char* column;
+  double scale;
+};
 
-RunKind kind_of(const SeriesColumns& series, const fs::path& file) {
-  auto has = [&](std::initializer_list<const char*> cols) {
-    for (const char* c : cols)
-      if (!series.count(c)) return false;
-    return true;
-  };
-  if (has({"eps_a", "q", "eps_v", "phi_mob"})) return RunKind::triaxial;
-  if (has({"gamma", "stress_ratio", "void_ratio", "sigma_v"})) return RunKind::simple_shear;
-  throw InputError(file.string() + ": neither a triaxial series (columns eps_a q eps_v phi_mob) nor a simple shear "
-                   "series (columns gamma stress_ratio void_ratio sigma_v)");
+void label_shear_plots(plot::LinePlot& ratio, plot::LinePlot& e, plot::LinePlot& sigma_v) {
+  ratio.title("Stress ratio").x_label("shear strain", "%").y_label("τ/σ_v", "-");
+  e.title("Void ratio").x_label("shear strain", "%").y_label("e", "-");
+  sigma_v.title("Vertical stress").x_label("shear strain", "%").y_label("σ_v", "kPa");
+}
+
+/// What `compare` draws for one kind of run: three curves against one abscissa (the series columns a run of
+/// this kind must have), their labels, the manifest keys of the summary table, the figure files.
+struct RunView {
+  const char* kind;
+  Curve x;
+  Curve y[3];
+  void (*label)(plot::LinePlot&, plot::LinePlot&, plot::LinePlot&);
+  std::vector<const char*> keys;
+  const char* files[4];  ///< the three panels together, then each panel
+};
+
+const RunView kTriaxialView{"triaxial",
+                            {"eps_a", 100.0},
+                            {{"q", 1e-3}, {"eps_v", 100.0}, {"phi_mob", 1.0}},
+                            label_triaxial_plots,
+                            {"e0", "peak_q", "peak_axial_strain", "phi_peak_deg", "phi_cs_deg", "dilatancy_angle_deg",
+                             "e50_pa", "inertial_number", "confining_stress", "grains", "wall_seconds"},
+                            {"compare_triaxial.png", "compare_q.png", "compare_volumetric.png", "compare_friction.png"}};
+const RunView kShearView{"simple shear",
+                         {"gamma", 100.0},
+                         {{"stress_ratio", 1.0}, {"void_ratio", 1.0}, {"sigma_v", 1e-3}},
+                         label_shear_plots,
+                         {"e0", "peak_stress_ratio", "peak_gamma", "final_void_ratio", "inertial_number",
+                          "max_sigma_v_error", "vertical_stress", "grains", "wall_seconds"},
+                         {"compare_simple_shear.png", "compare_stress_ratio.png", "compare_void_ratio.png",
+                          "compare_vertical_stress.png"}};
+
+/// The view whose columns the series has all of.
+const RunView& view_of(const SeriesColumns& series, const fs::path& file) {
+  std::string kinds;
+  for (const RunView* v : {&kTriaxialView, &kShearView}) {
+    std::string cols = v->x.column;
+    bool all = series.count(v->x.column) > 0;
+    for (const Curve& c : v->y) {
+      all = all && series.count(c.column) > 0;
+      cols += std::string(" ") + c.column;
+    }
+    if (all) return *v;
+    kinds += std::string(kinds.empty() ? "neither a " : " nor a ") + v->kind + " series (columns " + cols + ")";
+  }
+  throw InputError(file.string() + ": " + kinds);
 }
 
 std::vector<double> scaled(std::vector<double> v, double s) {
@@ -91,53 +130,31 @@ int compare_runs_command(const std::vector<std::string>& args) {
 
   std::vector<SeriesColumns> series;
   for (const fs::path& d : dirs) series.push_back(batch::read_series_file((d / "series.tsv").string()));
-  const RunKind kind = kind_of(series.front(), dirs.front() / "series.tsv");
+  const RunView& view = view_of(series.front(), dirs.front() / "series.tsv");
   for (std::size_t r = 1; r < dirs.size(); ++r)
-    if (kind_of(series[r], dirs[r] / "series.tsv") != kind)
+    if (&view_of(series[r], dirs[r] / "series.tsv") != &view)
       throw InputError("compare: " + dirs[r].string() + " is not the same kind of run as " + dirs.front().string() +
                        " (triaxial and simple shear runs cannot share a figure)");
-  if (kind == RunKind::simple_shear && !measured.empty())
+  if (&view != &kTriaxialView && !measured.empty())
     throw InputError("compare: --measured curves (eps_a q eps_v) belong to triaxial runs, not to simple shear runs");
 
   plot::FigureGrid fig(1, 3, 640, 480);
-  plot::LinePlot& p0 = fig.panel(0, 0);
-  plot::LinePlot& p1 = fig.panel(0, 1);
-  plot::LinePlot& p2 = fig.panel(0, 2);
-  std::vector<const char*> keys;
-  if (kind == RunKind::triaxial) {
-    label_triaxial_plots(p0, p1, p2);
-    keys = {"e0", "peak_q", "peak_axial_strain", "phi_peak_deg", "phi_cs_deg", "dilatancy_angle_deg",
-            "e50_pa", "inertial_number", "confining_stress", "grains", "wall_seconds"};
-  } else {
-    p0.title("Stress ratio").x_label("shear strain", "%").y_label("τ/σ_v", "-");
-    p1.title("Void ratio").x_label("shear strain", "%").y_label("e", "-");
-    p2.title("Vertical stress").x_label("shear strain", "%").y_label("σ_v", "kPa");
-    keys = {"e0", "peak_stress_ratio", "peak_gamma", "final_void_ratio", "inertial_number", "max_sigma_v_error",
-            "vertical_stress", "grains", "wall_seconds"};
-  }
+  plot::LinePlot* panels[3] = {&fig.panel(0, 0), &fig.panel(0, 1), &fig.panel(0, 2)};
+  view.label(*panels[0], *panels[1], *panels[2]);
   std::ostringstream table;
   table << "run";
-  for (const char* k : keys) table << "\t" << k;
+  for (const char* k : view.keys) table << "\t" << k;
   table << "\n";
   for (std::size_t r = 0; r < dirs.size(); ++r) {
     const fs::path& d = dirs[r];
     const SeriesColumns& s = series[r];
     const std::string name = d.filename().string();
-    if (kind == RunKind::triaxial) {
-      const std::vector<double> ea = scaled(s.at("eps_a"), 100.0);
-      p0.add_line(name, ea, scaled(s.at("q"), 1e-3));
-      p1.add_line(name, ea, scaled(s.at("eps_v"), 100.0));
-      p2.add_line(name, ea, s.at("phi_mob"));
-    } else {
-      const std::vector<double> g = scaled(s.at("gamma"), 100.0);
-      p0.add_line(name, g, s.at("stress_ratio"));
-      p1.add_line(name, g, s.at("void_ratio"));
-      p2.add_line(name, g, scaled(s.at("sigma_v"), 1e-3));
-    }
+    const std::vector<double> x = scaled(s.at(view.x.column), view.x.scale);
+    for (int k = 0; k < 3; ++k) panels[k]->add_line(name, x, scaled(s.at(view.y[k].column), view.y[k].scale));
     table << name;
     batch::FlatJson m;
     if (fs::is_regular_file(d / "manifest.json")) m = batch::read_flat_json_file((d / "manifest.json").string());
-    for (const char* k : keys) {
+    for (const char* k : view.keys) {
       const auto it = m.numbers.find(k);
       table << "\t";
       if (it == m.numbers.end()) table << "nan";
@@ -145,21 +162,12 @@ int compare_runs_command(const std::vector<std::string>& args) {
     }
     table << "\n";
   }
-  std::vector<std::string> files;
-  if (kind == RunKind::triaxial) {
-    add_measured_markers(p0, p1, measured);
-    files = {"compare_triaxial.png", "compare_q.png", "compare_volumetric.png", "compare_friction.png"};
-  } else {
-    files = {"compare_simple_shear.png", "compare_stress_ratio.png", "compare_void_ratio.png",
-             "compare_vertical_stress.png"};
-  }
-  fig.write_png(out + "/" + files[0]);
-  p0.write_png(out + "/" + files[1]);
-  p1.write_png(out + "/" + files[2]);
-  p2.write_png(out + "/" + files[3]);
+  add_measured_markers(*panels[0], *panels[1], measured);  // none unless triaxial (checked above)
+  fig.write_png(out + "/" + view.files[0]);
+  for (int k = 0; k < 3; ++k) panels[k]->write_png(out + "/" + view.files[k + 1]);
   write_file_atomically(out + "/compare_summary.tsv", table.str());
   std::fprintf(stderr, "[compare] %zu runs -> %s/%s, %s, %s, %s, compare_summary.tsv\n", dirs.size(), out.c_str(),
-               files[0].c_str(), files[1].c_str(), files[2].c_str(), files[3].c_str());
+               view.files[0], view.files[1], view.files[2], view.files[3]);
   return 0;
 }
 
