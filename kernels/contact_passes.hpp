@@ -2,6 +2,7 @@
 /// @file contact_passes.hpp
 /// @brief Force passes over index ranges: one result per contact, no atomics (gathered later).
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 
 #include "kernels/contact_rolling_linear.hpp"
@@ -11,16 +12,17 @@
 
 namespace grainlab {
 
-/// The loop of ball_ball_force_pass. Every written column is a restrict-qualified parameter: GCC then
-/// knows the columns never alias and vectorises the loop across contacts (particle data are gathered).
+/// The loop of ball_ball_force_pass. Every written array is a restrict-qualified parameter: GCC then knows
+/// they never alias and vectorises the contact law across contacts.
 template <bool SingleMaterial, bool WithDashpots>
 inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pairs, const MaterialTableView& mat,
                                  double* __restrict__ h0, double* __restrict__ h1, double* __restrict__ h2,
                                  double* __restrict__ h3, double* __restrict__ h4, double* __restrict__ h5,
-                                 double* __restrict__ fx, double* __restrict__ fy, double* __restrict__ fz,
-                                 double* __restrict__ m1x, double* __restrict__ m1y, double* __restrict__ m1z,
-                                 double* __restrict__ m2x, double* __restrict__ m2y, double* __restrict__ m2z,
-                                 double* __restrict__ overlap_out, double dt, std::uint32_t begin, std::uint32_t end) {
+                                 double* __restrict__ owner_fx, double* __restrict__ owner_fy,
+                                 double* __restrict__ owner_fz, double* __restrict__ owner_mx,
+                                 double* __restrict__ owner_my, double* __restrict__ owner_mz,
+                                 double* __restrict__ partner_load, double* __restrict__ overlap_out, double dt,
+                                 std::uint32_t first_ball, std::uint32_t end_ball) {
   const double* __restrict__ x = p.x; const double* __restrict__ y = p.y; const double* __restrict__ z = p.z;
   const double* __restrict__ vx = p.vx; const double* __restrict__ vy = p.vy; const double* __restrict__ vz = p.vz;
   const double* __restrict__ wx = p.wx; const double* __restrict__ wy = p.wy; const double* __restrict__ wz = p.wz;
@@ -32,54 +34,110 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
   const MaterialPair* __restrict__ table = mat.ball_ball;
   const std::uint32_t n_materials = mat.ball_materials;
 
-  for (std::uint32_t c = begin; c < end; ++c) {
-    const std::uint32_t i = owner[c], j = partner[c];
-    const Vec3 d{x[j] - x[i], y[j] - y[i], z[j] - z[i]};
-    const double ri = radius[i], rj = radius[j];
-    const double rsum = ri + rj;
-    const double dist2 = norm2(d);
-    const bool active = dist2 < rsum * rsum;
-    const double dist = std::sqrt(dist2);
-    const double inv_dist = 1.0 / (dist > 0.0 ? dist : rsum);
-    const Vec3 n = dist > 0.0 ? inv_dist * d : Vec3{0.0, 0.0, 1.0};
-    const double overlap = rsum - dist;
-    const ContactGeometry g{n, overlap, ri - 0.5 * overlap, rj - 0.5 * overlap};
-    const MaterialPair& m = SingleMaterial ? table[0] : table[material[i] * n_materials + material[j]];
-    const RollingLinearParams params = resolve_ball_ball<WithDashpots>(m, ri, rj, inv_mass[i], inv_mass[j]);
-    const Vec3 vi{vx[i], vy[i], vz[i]}, vj{vx[j], vy[j], vz[j]};
-    const Vec3 wi{wx[i], wy[i], wz[i]}, wj{wx[j], wy[j], wz[j]};
-    // Normal tilt over the last step from the relative centre displacement (first order, §1.1).
-    const Vec3 rotation = frame_rotation(n, (dt * inv_dist) * cross(n, vj - vi), 0.5 * dt * dot(wi + wj, n));
-    ContactHistory h{{h0[c], h1[c], h2[c]}, {h3[c], h4[c], h5[c]}};
-    transport_to_contact_plane(h.shear_force, n, rotation);
-    transport_to_contact_plane(h.rolling_moment, n, rotation);
-    const ContactForces f =
-        rolling_linear_update<WithDashpots>(params, g, contact_relative_velocity(g, vi, wi, vj, wj), wj - wi, h, dt);
-    const double keep = active ? 1.0 : 0.0;  // open contacts: zero history and results (a select, not a branch)
-    h0[c] = keep * h.shear_force.x; h1[c] = keep * h.shear_force.y; h2[c] = keep * h.shear_force.z;
-    h3[c] = keep * h.rolling_moment.x; h4[c] = keep * h.rolling_moment.y; h5[c] = keep * h.rolling_moment.z;
-    fx[c] = keep * f.force_on_2.x; fy[c] = keep * f.force_on_2.y; fz[c] = keep * f.force_on_2.z;
-    m1x[c] = keep * f.moment_on_1.x; m1y[c] = keep * f.moment_on_1.y; m1z[c] = keep * f.moment_on_1.z;
-    m2x[c] = keep * f.moment_on_2.x; m2y[c] = keep * f.moment_on_2.y; m2z[c] = keep * f.moment_on_2.z;
-    overlap_out[c] = active ? overlap : -1.0;
+  for (std::size_t i = first_ball; i < end_ball; ++i) {
+    owner_fx[i] = 0.0; owner_fy[i] = 0.0; owner_fz[i] = 0.0;
+    owner_mx[i] = 0.0; owner_my[i] = 0.0; owner_mz[i] = 0.0;
   }
+  const std::size_t begin = pairs.row_begin[first_ball], end = pairs.row_begin[end_ball];
+  // Three loops per chunk of contacts. The first gathers what each contact needs of its two balls into
+  // contiguous scratch: short independent loads, so their cache misses overlap (fused with the contact law,
+  // the loads wait behind the spills of a loop that keeps too much live). The second is the contact law,
+  // vectorised over that scratch. The third stores each contact's partner record and adds its owner side to
+  // the owner's sum, in row order (the same order as a gather would add them). Indices are size_t: with
+  // 32-bit `chunk + k` GCC cannot prove the accesses contiguous and vectorises nothing.
+  constexpr std::size_t kChunk = 64;
+  double dx[kChunk], dy[kChunk], dz[kChunk], dvx[kChunk], dvy[kChunk], dvz[kChunk];
+  double wix[kChunk], wiy[kChunk], wiz[kChunk], wjx[kChunk], wjy[kChunk], wjz[kChunk];
+  double r1[kChunk], r2[kChunk], im1[kChunk], im2[kChunk];
+  std::uint32_t pair_material[kChunk];
+  double fx[kChunk], fy[kChunk], fz[kChunk], m1x[kChunk], m1y[kChunk], m1z[kChunk];
+  double m2x[kChunk], m2y[kChunk], m2z[kChunk];
+  // The owner sum of the row being walked stays in registers (rows may span chunks); balls with no
+  // contacts keep the zeros written above.
+  std::uint32_t row = first_ball;
+  Vec3 row_force, row_moment;
+  auto flush_row = [&]() {
+    owner_fx[row] = row_force.x; owner_fy[row] = row_force.y; owner_fz[row] = row_force.z;
+    owner_mx[row] = row_moment.x; owner_my[row] = row_moment.y; owner_mz[row] = row_moment.z;
+    row_force = Vec3{};
+    row_moment = Vec3{};
+  };
+  for (std::size_t chunk = begin; chunk < end; chunk += kChunk) {
+    const std::size_t count = end - chunk < kChunk ? end - chunk : kChunk;
+    for (std::size_t k = 0; k < count; ++k) {
+      const std::uint32_t i = owner[chunk + k], j = partner[chunk + k];
+      dx[k] = x[j] - x[i]; dy[k] = y[j] - y[i]; dz[k] = z[j] - z[i];
+      dvx[k] = vx[j] - vx[i]; dvy[k] = vy[j] - vy[i]; dvz[k] = vz[j] - vz[i];
+      wix[k] = wx[i]; wiy[k] = wy[i]; wiz[k] = wz[i];
+      wjx[k] = wx[j]; wjy[k] = wy[j]; wjz[k] = wz[j];
+      r1[k] = radius[i]; r2[k] = radius[j];
+      if constexpr (WithDashpots) { im1[k] = inv_mass[i]; im2[k] = inv_mass[j]; }
+      if constexpr (!SingleMaterial) pair_material[k] = material[i] * n_materials + material[j];
+    }
+    for (std::size_t k = 0; k < count; ++k) {
+      const std::size_t c = chunk + k;
+      const Vec3 d{dx[k], dy[k], dz[k]};
+      const double ri = r1[k], rj = r2[k];
+      const double rsum = ri + rj;
+      const double dist2 = norm2(d);
+      const bool active = dist2 < rsum * rsum;
+      const double dist = std::sqrt(dist2);
+      const double inv_dist = 1.0 / (dist > 0.0 ? dist : rsum);
+      const Vec3 n = dist > 0.0 ? inv_dist * d : Vec3{0.0, 0.0, 1.0};
+      const double overlap = rsum - dist;
+      const ContactGeometry g{n, overlap, ri - 0.5 * overlap, rj - 0.5 * overlap};
+      const MaterialPair& m = SingleMaterial ? table[0] : table[pair_material[k]];
+      const RollingLinearParams params = resolve_ball_ball<WithDashpots>(m, ri, rj, im1[k], im2[k]);
+      const Vec3 dv{dvx[k], dvy[k], dvz[k]};  // v_partner − v_owner
+      const Vec3 wi{wix[k], wiy[k], wiz[k]}, wj{wjx[k], wjy[k], wjz[k]};
+      // Normal tilt over the last step from the relative centre displacement (first order, §1.1).
+      const Vec3 rotation = frame_rotation(n, (dt * inv_dist) * cross(n, dv), 0.5 * dt * dot(wi + wj, n));
+      ContactHistory h{{h0[c], h1[c], h2[c]}, {h3[c], h4[c], h5[c]}};
+      transport_to_contact_plane(h.shear_force, n, rotation);
+      transport_to_contact_plane(h.rolling_moment, n, rotation);
+      const ContactForces f = rolling_linear_update<WithDashpots>(
+          params, g, contact_relative_velocity(g, Vec3{}, wi, dv, wj), wj - wi, h, dt);
+      const double keep = active ? 1.0 : 0.0;  // open contacts: zero history and results (a select, not a branch)
+      h0[c] = keep * h.shear_force.x; h1[c] = keep * h.shear_force.y; h2[c] = keep * h.shear_force.z;
+      h3[c] = keep * h.rolling_moment.x; h4[c] = keep * h.rolling_moment.y; h5[c] = keep * h.rolling_moment.z;
+      fx[k] = keep * f.force_on_2.x; fy[k] = keep * f.force_on_2.y; fz[k] = keep * f.force_on_2.z;
+      m1x[k] = keep * f.moment_on_1.x; m1y[k] = keep * f.moment_on_1.y; m1z[k] = keep * f.moment_on_1.z;
+      m2x[k] = keep * f.moment_on_2.x; m2y[k] = keep * f.moment_on_2.y; m2z[k] = keep * f.moment_on_2.z;
+      overlap_out[c] = active ? overlap : -1.0;
+    }
+    for (std::size_t k = 0; k < count; ++k) {
+      const std::size_t c = chunk + k;
+      double* record = partner_load + kPartnerLoad * c;
+      record[0] = fx[k]; record[1] = fy[k]; record[2] = fz[k];
+      record[3] = m2x[k]; record[4] = m2y[k]; record[5] = m2z[k];
+      if (owner[c] != row) {
+        flush_row();
+        row = owner[c];
+      }
+      row_force -= Vec3{fx[k], fy[k], fz[k]};
+      row_moment += Vec3{m1x[k], m1y[k], m1z[k]};
+    }
+  }
+  if (begin < end) flush_row();
 }
 
-/// Ball–ball force pass over contacts [begin, end) of the half list: geometry (§1.1), history transport,
-/// rrlinear update, straight-line code over structure-of-arrays columns. Open contacts (δ < 0) get their
-/// history reset (physics.md Q23), zero results and overlap −1.
+/// Ball–ball force pass over the owner rows of balls [first_ball, end_ball) of the half list: geometry
+/// (§1.1), history transport, rrlinear update, straight-line code over structure-of-arrays columns. Writes
+/// each contact's partner record and overlap, and each owner's sum over its row (PairResultView); whole rows,
+/// so no other range writes the same owner sums. Open contacts (δ < 0) get their history reset (physics.md
+/// Q23), zero results and overlap −1.
 /// @tparam SingleMaterial  every ball has material 0 (the property table is then one entry, broadcast)
 /// @tparam WithDashpots    some material pair has βn or βs > 0
 template <bool SingleMaterial, bool WithDashpots>
 inline void ball_ball_force_pass(const ParticleView& p, const PairListView& pairs, const MaterialTableView& mat,
                                  const HistoryView& history, const PairResultView& result, double dt,
-                                 std::uint32_t begin, std::uint32_t end) {
+                                 std::uint32_t first_ball, std::uint32_t end_ball) {
   const HistoryView& h = history;
   const PairResultView& r = result;
   ball_ball_force_loop<SingleMaterial, WithDashpots>(
-      p, pairs, mat, h.column[0], h.column[1], h.column[2], h.column[3], h.column[4], h.column[5], r.force[0],
-      r.force[1], r.force[2], r.moment_on_owner[0], r.moment_on_owner[1], r.moment_on_owner[2],
-      r.moment_on_partner[0], r.moment_on_partner[1], r.moment_on_partner[2], r.overlap, dt, begin, end);
+      p, pairs, mat, h.column[0], h.column[1], h.column[2], h.column[3], h.column[4], h.column[5], r.owner_force[0],
+      r.owner_force[1], r.owner_force[2], r.owner_moment[0], r.owner_moment[1], r.owner_moment[2], r.partner_load,
+      r.overlap, dt, first_ball, end_ball);
 }
 
 /// The loop of ball_plane_force_pass; written columns are restrict-qualified parameters (see

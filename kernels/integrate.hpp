@@ -3,6 +3,7 @@
 /// @brief Fixed-order gather of contact loads per particle, PFC local damping and the half-step
 /// (leap-frog) update of physics.md §2.1–2.2.
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 
 #include "kernels/views.hpp"
@@ -18,30 +19,28 @@ struct BodyLoad {
   std::uint32_t wall_contacts = 0;  ///< active ball–wall contacts
 };
 
-/// Gather the loads on ball i in a fixed order: its owner row, its partner row, its wall row. The order
-/// is a function of the lists alone, so the sum is bitwise the same for any thread count. Open contacts
-/// carry zero results, so the sums need no branch. `WithMagnitudes` also sums |F_c| and counts active
-/// contacts (diagnostics only).
+/// Gather the loads on ball i in a fixed order: its owner row (summed in row order by the force pass), its
+/// partner row, its wall row. The order is a function of the lists alone, so the sum is bitwise the same for
+/// any thread count. Open contacts carry zero results, so the sums need no branch. `WithMagnitudes` also sums
+/// |F_c| and counts active contacts (diagnostics only).
 template <bool WithMagnitudes = true>
 inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, const PartnerListView& partners,
                                  const PairResultView& pair, const WallListView& walls,
                                  const WallResultView& wall, const WallListView& meshes,
                                  const WallResultView& mesh) {
   BodyLoad load;
-  for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
-    const Vec3 f = column3(pair.force, c);
-    load.force -= f;
-    load.moment += column3(pair.moment_on_owner, c);
-    if constexpr (WithMagnitudes) {
-      load.force_magnitudes += norm(f);
+  load.force = column3(pair.owner_force, i);
+  load.moment = column3(pair.owner_moment, i);
+  if constexpr (WithMagnitudes)
+    for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
+      load.force_magnitudes += norm(partner_force(pair.partner_load, c));
       load.ball_contacts += pair.overlap[c] >= 0.0;
     }
-  }
   for (std::uint32_t k = partners.row_begin[i]; k < partners.row_begin[i + 1]; ++k) {
     const std::uint32_t c = partners.contact[k];
-    const Vec3 f = column3(pair.force, c);
+    const Vec3 f = partner_force(pair.partner_load, c);
     load.force += f;
-    load.moment += column3(pair.moment_on_partner, c);
+    load.moment += partner_moment(pair.partner_load, c);
     if constexpr (WithMagnitudes) {
       load.force_magnitudes += norm(f);
       load.ball_contacts += pair.overlap[c] >= 0.0;
@@ -96,11 +95,9 @@ inline double gather_and_integrate(const ParticleView& p, const PairListView& pa
     // The partner rows point anywhere in a window of the contact arrays: start those loads early.
     if (i + kAhead < end)
       for (std::uint32_t k = partners.row_begin[i + kAhead]; k < partners.row_begin[i + kAhead + 1]; ++k) {
-        const std::uint32_t c = partners.contact[k];
-        for (int d = 0; d < 3; ++d) {
-          __builtin_prefetch(pair.force[d] + c);
-          __builtin_prefetch(pair.moment_on_partner[d] + c);
-        }
+        const double* record = pair.partner_load + std::size_t{kPartnerLoad} * partners.contact[k];
+        __builtin_prefetch(record);
+        __builtin_prefetch(record + kPartnerLoad - 1);  // a record may straddle two cache lines
       }
 #endif
     const BodyLoad load = gather_body_load<false>(i, pairs, partners, pair, walls, wall, meshes, mesh);

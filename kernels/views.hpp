@@ -1,6 +1,7 @@
 #pragma once
 /// @file views.hpp
 /// @brief Non-owning views (raw pointers + counts) that kernels receive. The runtime owns the memory.
+#include <cstddef>
 #include <cstdint>
 
 #include "kernels/contact_rolling_linear.hpp"
@@ -49,14 +50,30 @@ inline void store_history(const HistoryView& h, std::uint32_t c, const ContactHi
   h.column[3][c] = v.rolling_moment.x; h.column[4][c] = v.rolling_moment.y; h.column[5][c] = v.rolling_moment.z;
 }
 
-/// Per-step results of the ball–ball contacts (structure of arrays, one entry per contact):
-/// force on the partner F_c (N), moment on the owner and on the partner (N·m), overlap (m, −1 if open).
+/// Per-step results of the ball–ball contacts, laid out for the gather that reads them. The owner side is
+/// summed per ball by the force pass itself (it runs over whole owner rows); the partner side, which the
+/// gather reads in scattered order, is one record of six doubles per contact (one or two cache lines
+/// instead of six columns). Open contacts contribute zeros.
 struct PairResultView {
-  double* force[3] = {};
-  double* moment_on_owner[3] = {};
-  double* moment_on_partner[3] = {};
-  double* overlap = nullptr;
+  double* owner_force[3] = {};   ///< per ball: Σ over its owner row of −F_c, N (row order)
+  double* owner_moment[3] = {};  ///< per ball: Σ over its owner row of the moment on the owner, N·m
+  double* partner_load = nullptr;  ///< per contact, kPartnerLoad doubles: F_c on the partner (N), moment on it (N·m)
+  double* overlap = nullptr;       ///< per contact, m (−1 if open)
 };
+
+/// Doubles per record of PairResultView::partner_load: force x, y, z, then moment x, y, z.
+constexpr std::uint32_t kPartnerLoad = 6;
+
+/// Force of ball–ball contact c on its partner (piece 2), N.
+inline Vec3 partner_force(const double* partner_load, std::size_t c) {
+  const double* r = partner_load + kPartnerLoad * c;
+  return {r[0], r[1], r[2]};
+}
+/// Moment of ball–ball contact c on its partner, N·m.
+inline Vec3 partner_moment(const double* partner_load, std::size_t c) {
+  const double* r = partner_load + kPartnerLoad * c + 3;
+  return {r[0], r[1], r[2]};
+}
 
 inline Vec3 column3(double* const (&a)[3], std::uint32_t c) { return {a[0][c], a[1][c], a[2][c]}; }
 

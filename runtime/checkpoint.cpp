@@ -288,7 +288,8 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
   o.put_vector(bb.partner_row_begin);
   o.put_vector(bb.partner_contact);
   o.put_columns(bb.history.column);
-  o.put_columns(bb.result);
+  o.put_columns(bb.owner_load);
+  o.put_vector(bb.partner_load);
   o.put_vector(bb.overlap);
   o.end_section();
 
@@ -435,7 +436,8 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   in.get_vector(bb.partner_row_begin);
   in.get_vector(bb.partner_contact);
   in.get_columns(bb.history.column);
-  in.get_columns(bb.result);
+  in.get_columns(bb.owner_load);
+  in.get_vector(bb.partner_load);
   in.get_vector(bb.overlap);
   in.end_section();
 

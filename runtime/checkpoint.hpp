@@ -41,7 +41,7 @@
 
 namespace grainlab {
 
-constexpr std::uint32_t kCheckpointVersion = 1;
+constexpr std::uint32_t kCheckpointVersion = 2;  // 2: ball–ball results as owner sums + partner records
 
 /// Protocol-level state by name (e.g. "servo.x", "stage", "series.bytes"); values are raw bytes.
 using CheckpointBlobs = std::map<std::string, std::string>;

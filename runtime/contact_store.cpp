@@ -5,8 +5,15 @@
 namespace grainlab {
 
 void BallBallContacts::resize_results() {
-  for (auto& r : result) r.assign(size(), 0.0);
+  const std::size_t balls = row_begin.empty() ? 0 : row_begin.size() - 1;
+  for (auto& r : owner_load) r.assign(balls, 0.0);
+  partner_load.assign(std::size_t{kPartnerLoad} * size(), 0.0);
   overlap.assign(size(), -1.0);
+}
+
+void BallBallContacts::release_results() {
+  std::vector<double>().swap(partner_load);
+  std::vector<double>().swap(overlap);
 }
 
 void carry_history(std::uint32_t rows, const std::uint32_t* new_row_begin, const std::uint32_t* new_key,

@@ -31,8 +31,10 @@ struct BallBallContacts {
   std::vector<std::uint32_t> partner_row_begin;  ///< N + 1
   std::vector<std::uint32_t> partner_contact;
   HistoryColumns history;
-  std::array<std::vector<double>, 9> result;  ///< force on partner (3), moment on owner (3), on partner (3)
-  std::vector<double> overlap;                ///< this step, m; −1 when open
+  /// Per ball, Σ over its owner row: force on the owner (3), moment on the owner (3) (PairResultView).
+  std::array<std::vector<double>, 6> owner_load;
+  std::vector<double> partner_load;  ///< per contact: force (3) and moment (3) on the partner
+  std::vector<double> overlap;       ///< this step, m; −1 when open
 
   std::uint32_t size() const { return static_cast<std::uint32_t>(partner.size()); }
   PairListView pairs() const { return {row_begin.data(), partner.data(), owner.data()}; }
@@ -40,16 +42,18 @@ struct BallBallContacts {
   PairResultView results() const {
     PairResultView v;
     for (int k = 0; k < 3; ++k) {
-      v.force[k] = const_cast<double*>(result[k].data());
-      v.moment_on_owner[k] = const_cast<double*>(result[3 + k].data());
-      v.moment_on_partner[k] = const_cast<double*>(result[6 + k].data());
+      v.owner_force[k] = const_cast<double*>(owner_load[k].data());
+      v.owner_moment[k] = const_cast<double*>(owner_load[3 + k].data());
     }
+    v.partner_load = const_cast<double*>(partner_load.data());
     v.overlap = const_cast<double*>(overlap.data());
     return v;
   }
   bool active(std::uint32_t c) const { return overlap[c] >= 0.0; }
   /// Force of contact c on its partner (piece 2), N.
-  Vec3 force_on_partner(std::uint32_t c) const { return {result[0][c], result[1][c], result[2][c]}; }
+  Vec3 force_on_partner(std::uint32_t c) const { return partner_force(partner_load.data(), c); }
+  /// Free the per-contact results (the rows are about to change; keeps the rebuild's peak memory low).
+  void release_results();
   /// Size the per-step result arrays after the rows changed (results zero, all contacts open).
   void resize_results();
 };

@@ -69,12 +69,20 @@ void check_finite_state(const Simulation& sim, const std::string& context) {
   std::size_t c = 0, k = 0;
   double v = 0.0;
   const BallBallContacts& bb = sim.ball_contacts();
-  if (first_non_finite(bb.result, bb.size(), c, k, v)) {
-    static const char* names[9] = {"force x", "force y", "force z", "moment on owner x", "moment on owner y",
-                                   "moment on owner z", "moment on partner x", "moment on partner y",
-                                   "moment on partner z"};
-    fault(sim, context, std::string("non-finite ball-ball contact ") + names[k] + " = " + num(v) + " between particle id " +
-                            std::to_string(p.id[bb.owner[c]]) + " and particle id " + std::to_string(p.id[bb.partner[c]]));
+  // Partner records: one row of kPartnerLoad values per contact, seen as columns of a strided table.
+  for (std::size_t e = 0; e < bb.partner_load.size(); ++e)
+    if (!std::isfinite(bb.partner_load[e])) {
+      static const char* names[kPartnerLoad] = {"force x", "force y", "force z",
+                                                "moment on partner x", "moment on partner y", "moment on partner z"};
+      c = e / kPartnerLoad;
+      fault(sim, context, std::string("non-finite ball-ball contact ") + names[e % kPartnerLoad] + " = " +
+                              num(bb.partner_load[e]) + " between particle id " + std::to_string(p.id[bb.owner[c]]) +
+                              " and particle id " + std::to_string(p.id[bb.partner[c]]));
+    }
+  if (first_non_finite(bb.owner_load, p.size(), c, k, v)) {
+    static const char* names[6] = {"force x", "force y", "force z", "moment x", "moment y", "moment z"};
+    fault(sim, context, std::string("non-finite sum of the ball-ball contact loads (") + names[k] + " = " + num(v) +
+                            ") on the contacts owned by particle id " + std::to_string(p.id[c]));
   }
   static const char* wall_names[11] = {"force x", "force y", "force z", "moment x", "moment y", "moment z",
                                        "contact point x", "contact point y", "contact point z", "overlap", "kn"};

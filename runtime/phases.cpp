@@ -59,12 +59,14 @@ void compute_ball_ball_forces(const ParticleView& p, const MaterialTableView& ma
   const PairListView pairs = contacts.pairs();
   const HistoryView history = contacts.history.view();
   const PairResultView result = contacts.results();
+  // Blocks of whole owner rows (the pass sums each owner's row): kBlock balls, ≈ 900 contacts when dense.
+  const std::uint32_t balls = contacts.row_begin.empty() ? 0u : static_cast<std::uint32_t>(contacts.row_begin.size() - 1);
   parallel_for_blocks(
-      contacts.size(),
+      balls,
       [&](std::size_t b, std::size_t e) {
         pass(p, pairs, mat, history, result, dt, static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e));
       },
-      4 * kBlock);
+      kBlock);
 }
 
 void compute_ball_plane_forces(const ParticleView& p, const std::vector<PlaneWall>& planes,

@@ -129,8 +129,7 @@ void Simulation::rebuild_neighbors() {
     });
   }
   // Per-step results are recomputed after the rebuild: release them first to keep the peak memory low.
-  for (auto& r : pairs_.result) std::vector<double>().swap(r);
-  std::vector<double>().swap(pairs_.overlap);
+  pairs_.release_results();
   wall_pairs_.result.release();
   std::vector<std::uint32_t> old_pair_rows = std::move(pairs_.row_begin);
   HistoryColumns old_pair_history = std::move(pairs_.history);

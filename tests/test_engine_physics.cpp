@@ -598,3 +598,90 @@ TEST_CASE("a loaded pair rotated rigidly keeps |Fs| and |Mr| and carries them wi
   CHECK(dist(fs_rot, fs_loaded) > 0.1 * len(fs_rot));  // not vacuous: it did turn
   CHECK(sim.rebuild_count() > static_cast<std::uint64_t>(rot_steps));
 }
+
+// ---------------------------------------------------------------------------------------------------------
+// Load assembly: the force pass sums each owner's row itself and leaves one record per contact for the
+// partner side; the gather adds the two. A big ball carrying 150 small ones owns a row that spans several
+// chunks of the force pass, and every small ball gets its load from the partner side.
+// ---------------------------------------------------------------------------------------------------------
+TEST_CASE("gathered loads equal a pair-by-pair sum, with an owner row of 150 contacts", "[physics][engine]") {
+  // First step from zero history, no translation, spins only: each closed pair (a, b) with n from a to b,
+  // overlap δ, arms l_a = R_a − δ/2, l_b = R_b − δ/2 loads b with
+  //   U̇ = −(l_b ω_b + l_a ω_a) × n,  F_s = −ks Δt (U̇ − (U̇·n) n),  M_r = −kr Δt (θ − (θ·n) n), θ = ω_b − ω_a,
+  //   F_b = kn δ n + F_s,  M_b = −l_b n × F_s + M_r,  and a with F_a = −F_b,  M_a = −l_a n × F_s − M_r
+  // (§1.1–1.4, all elastic here: F_s ≈ 1e-3 μ F_n). The loads are read back from the velocity change.
+  const double r = 1e-4, R = 8.0 * r, dt = 1e-8;
+  MaterialPair m;
+  m.kn = 1e5;
+  m.ks = 2e4;
+  m.friction = 0.42;
+  m.rolling_friction = 0.36;
+  ParticleStore ps;
+  const Vec3 centre{2e-3, 2e-3, 2e-3};
+  const std::uint32_t big = ps.add(centre, R, kRho);
+  const int small = 150;
+  const double golden = kPi * (3.0 - std::sqrt(5.0));
+  for (int k = 0; k < small; ++k) {  // Fibonacci sphere: neighbours ≈ 2.6 r apart, so small balls never touch
+    const double zk = 1.0 - (k + 0.5) * 2.0 / small, rho = std::sqrt(1.0 - zk * zk);
+    const Vec3 dir{rho * std::cos(golden * k), rho * std::sin(golden * k), zk};
+    const double overlap = 1e-6 * (1.0 + 0.5 * std::sin(1.7 * k));
+    ps.add(centre + (R + r - overlap) * dir, r, kRho);
+  }
+  SimulationSettings s;
+  s.timestep = dt;
+  s.local_damping = 0.0;
+  s.skin = 0.2 * r;
+  Simulation sim = make_sim(std::move(ps), m, m, s);
+  const std::uint32_t n = sim.particles().size();
+  std::vector<Vec3> spin0(n);
+  for (std::uint32_t id = 0; id < n; ++id) {
+    spin0[id] = id == big ? Vec3{300.0, -200.0, 1000.0} : Vec3{50.0 * std::cos(id), 80.0 * std::sin(id), 20.0};
+    set_state(sim, id, nullptr, nullptr, &spin0[id]);
+  }
+  const Snapshot before = snapshot(sim);
+  sim.step();
+
+  std::vector<Vec3> force(n), moment(n);
+  std::uint32_t closed = 0;
+  for (std::uint32_t a = 0; a < n; ++a)
+    for (std::uint32_t b = a + 1; b < n; ++b) {
+      const double ra = sim.particles().radius[idx(sim, a)], rb = sim.particles().radius[idx(sim, b)];
+      const Vec3 d = before.x[b] - before.x[a];
+      const double overlap = ra + rb - len(d);
+      if (overlap < 0.0) continue;
+      ++closed;
+      const Vec3 nab = unit(d);
+      const double la = ra - 0.5 * overlap, lb = rb - 0.5 * overlap, rbar = ra * rb / (ra + rb);
+      const Vec3 u = -1.0 * cr(lb * spin0[b] + la * spin0[a], nab);
+      const Vec3 fs = (-m.ks * dt) * (u - dt3(u, nab) * nab);
+      const Vec3 theta = spin0[b] - spin0[a];
+      const Vec3 mr = (-m.ks * rbar * rbar * dt) * (theta - dt3(theta, nab) * nab);
+      const Vec3 fb = m.kn * overlap * nab + fs;
+      force[b] += fb;
+      force[a] -= fb;
+      moment[b] += -lb * cr(nab, fs) + mr;
+      moment[a] += -la * cr(nab, fs) - mr;
+    }
+  CHECK(closed == static_cast<std::uint32_t>(small));
+  const BallBallContacts& bc = sim.ball_contacts();
+  std::uint32_t longest_row = 0;
+  for (std::uint32_t i = 0; i < n; ++i) longest_row = std::max(longest_row, bc.row_begin[i + 1] - bc.row_begin[i]);
+  CHECK(longest_row >= static_cast<std::uint32_t>(small));  // the big ball owns all its contacts
+
+  const double f_scale = m.kn * 1e-6, m_scale = f_scale * r * 1e-3;  // smallest normal force; a small moment
+  double worst_force = 0.0, worst_moment = 0.0;
+  Vec3 engine_total;
+  for (std::uint32_t id = 0; id < n; ++id) {
+    const std::uint32_t i = idx(sim, id);
+    const double mass = sim.particles().mass[i], inertia = sim.particles().moment_of_inertia(i);
+    const Vec3 f = (mass / dt) * (vel(sim, id) - before.v[id]);
+    const Vec3 mo = (inertia / dt) * (spn(sim, id) - before.w[id]);
+    engine_total += f;
+    worst_force = std::max(worst_force, len(f - force[id]) / f_scale);
+    worst_moment = std::max(worst_moment, len(mo - moment[id]) / std::max(len(moment[id]), m_scale));
+  }
+  CHECK(worst_force < 1e-6);
+  CHECK(worst_moment < 1e-5);
+  // Newton's third law over the whole set: the engine's internal loads cancel (to rounding of Δv).
+  CHECK(len(engine_total) < 1e-6 * f_scale);
+}
