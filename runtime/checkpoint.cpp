@@ -51,6 +51,10 @@ class Out {
   void put_columns(const std::array<std::vector<double>, N>& c) {
     for (const auto& col : c) put_vector(col);
   }
+  void put_history(const HistoryColumns& h) {
+    put(static_cast<std::uint64_t>(h.contacts));
+    put_vector(h.values);
+  }
   /// Start a section: tag, then a length patched by end_section().
   void begin_section(const char (&tag)[5]) {
     s_.append(tag, 4);
@@ -121,6 +125,12 @@ class In {
   template <std::size_t N>
   void get_columns(std::array<std::vector<double>, N>& c) {
     for (auto& col : c) get_vector(col);
+  }
+  void get_history(HistoryColumns& h) {
+    h.contacts = get<std::uint64_t>();
+    get_vector(h.values);
+    if (h.values.size() != 6 * h.contacts) fail("history holds " + std::to_string(h.values.size()) +
+                                                " values for " + std::to_string(h.contacts) + " contacts");
   }
   void begin_section(const char (&tag)[5]) {
     need(4 + sizeof(std::uint64_t));
@@ -287,7 +297,7 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
   o.put_vector(bb.owner);
   o.put_vector(bb.partner_row_begin);
   o.put_vector(bb.partner_contact);
-  o.put_columns(bb.history.column);
+  o.put_history(bb.history);
   o.put_columns(bb.owner_load);
   o.put_vector(bb.partner_load);
   o.put_vector(bb.overlap);
@@ -298,7 +308,7 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
   o.put_vector(bw.row_begin);
   o.put_vector(bw.ball);
   o.put_vector(bw.wall);
-  o.put_columns(bw.history.column);
+  o.put_history(bw.history);
   o.put_columns(bw.result.column);
   o.end_section();
 
@@ -309,8 +319,8 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
   o.put_vector(bm.wall);
   o.put_vector(bm.facet_begin);
   o.put_vector(bm.facet);
-  o.put_columns(bm.history.column);
-  o.put_columns(bm.previous_normal.column);
+  o.put_history(bm.history);
+  o.put_history(bm.previous_normal);
   o.put_columns(bm.result.column);
   o.end_section();
 
@@ -435,7 +445,7 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   in.get_vector(bb.owner);
   in.get_vector(bb.partner_row_begin);
   in.get_vector(bb.partner_contact);
-  in.get_columns(bb.history.column);
+  in.get_history(bb.history);
   in.get_columns(bb.owner_load);
   in.get_vector(bb.partner_load);
   in.get_vector(bb.overlap);
@@ -446,7 +456,7 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   in.get_vector(bw.row_begin);
   in.get_vector(bw.ball);
   in.get_vector(bw.wall);
-  in.get_columns(bw.history.column);
+  in.get_history(bw.history);
   in.get_columns(bw.result.column);
   in.end_section();
 
@@ -457,8 +467,8 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   in.get_vector(bm.wall);
   in.get_vector(bm.facet_begin);
   in.get_vector(bm.facet);
-  in.get_columns(bm.history.column);
-  in.get_columns(bm.previous_normal.column);
+  in.get_history(bm.history);
+  in.get_history(bm.previous_normal);
   in.get_columns(bm.result.column);
   in.end_section();
   bm.scratch_hit.resize(bm.facet.size());
@@ -472,8 +482,15 @@ Simulation SimulationCheckpointAccess::load(In& in) {
       !(bb.partner_row_begin.empty() || bb.partner_row_begin.size() == n + 1) ||
       bb.partner_contact.size() != (bb.partner_row_begin.empty() ? 0 : bb.partner.size()))
     in.fail("ball-ball contact rows do not match the particles");
-  for (const auto& c : bb.history.column)
-    if (c.size() != bb.partner.size()) in.fail("ball-ball history does not match the contacts");
+  if (bb.history.contacts != bb.partner.size()) in.fail("ball-ball history does not match the contacts");
+  if (bw.history.contacts != bw.ball.size()) in.fail("ball-plane history does not match the contacts");
+  if (bm.history.contacts != bm.ball.size() || bm.previous_normal.contacts != bm.ball.size())
+    in.fail("ball-mesh history does not match the contacts");
+  const std::size_t balls = bb.row_begin.empty() ? 0 : n;
+  for (const auto& column : bb.owner_load)
+    if (column.size() != balls) in.fail("ball-ball owner loads do not match the particles");
+  if (bb.partner_load.size() != std::size_t{kPartnerLoad} * bb.partner.size() || bb.overlap.size() != bb.partner.size())
+    in.fail("ball-ball contact results do not match the contacts");
   for (std::size_t c = 0; c < bb.partner.size(); ++c)
     if (bb.partner[c] >= n || bb.owner[c] >= n) in.fail("ball-ball contact names a particle out of range");
   if (!rows_ok(bw.row_begin, bw.ball.size()) || bw.wall.size() != bw.ball.size())

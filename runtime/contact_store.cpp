@@ -11,11 +11,6 @@ void BallBallContacts::resize_results() {
   overlap.assign(size(), -1.0);
 }
 
-void BallBallContacts::release_results() {
-  std::vector<double>().swap(partner_load);
-  std::vector<double>().swap(overlap);
-}
-
 void carry_history(std::uint32_t rows, const std::uint32_t* new_row_begin, const std::uint32_t* new_key,
                    const std::uint32_t* old_row_of, const KeyedRows& old_rows, const HistoryView& new_history) {
   parallel_for_blocks(rows, [&](std::size_t rb, std::size_t re) {

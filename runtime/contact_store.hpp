@@ -10,14 +10,35 @@
 
 namespace grainlab {
 
-/// History columns of a contact list (F_s x, y, z, then M_r x, y, z), one entry per contact.
+/// History columns of a contact list (F_s x, y, z, then M_r x, y, z), one entry per contact, stored one
+/// after the other in one buffer (column k starts at k × contacts). One buffer, so that a rebuild can
+/// hand it on to another array of six doubles per contact instead of freeing and allocating (page faults).
 struct HistoryColumns {
-  std::array<std::vector<double>, 6> column;
+  std::vector<double> values;  ///< 6 × contacts
+  std::size_t contacts = 0;
 
-  void resize(std::size_t n) { for (auto& c : column) c.assign(n, 0.0); }
+  /// Size for n contacts (entries not kept are unspecified: carry_history overwrites every one). A buffer
+  /// too small is replaced by one 5 % larger than needed, not doubled as std::vector would grow it.
+  void resize(std::size_t n) {
+    if (6 * n > values.capacity()) {
+      std::vector<double>().swap(values);
+      values.reserve(6 * n + 6 * n / 20);
+    }
+    values.resize(6 * n);
+    contacts = n;
+  }
+  /// Size for n contacts, all zero.
+  void assign_zero(std::size_t n) {
+    values.assign(6 * n, 0.0);
+    contacts = n;
+  }
+  void release() {
+    std::vector<double>().swap(values);
+    contacts = 0;
+  }
   HistoryView view() const {
     HistoryView v;
-    for (int k = 0; k < 6; ++k) v.column[k] = const_cast<double*>(column[k].data());
+    for (int k = 0; k < 6; ++k) v.column[k] = const_cast<double*>(values.data()) + k * contacts;
     return v;
   }
   ContactHistory at(std::uint32_t c) const { return load_history(view(), c); }
@@ -52,8 +73,6 @@ struct BallBallContacts {
   bool active(std::uint32_t c) const { return overlap[c] >= 0.0; }
   /// Force of contact c on its partner (piece 2), N.
   Vec3 force_on_partner(std::uint32_t c) const { return partner_force(partner_load.data(), c); }
-  /// Free the per-contact results (the rows are about to change; keeps the rebuild's peak memory low).
-  void release_results();
   /// Size the per-step result arrays after the rows changed (results zero, all contacts open).
   void resize_results();
 };

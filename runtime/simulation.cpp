@@ -128,8 +128,11 @@ void Simulation::rebuild_neighbors() {
       for (std::size_t c = b; c < e; ++c) old_pair_key[c] = id[pairs_.partner[c]];
     });
   }
-  // Per-step results are recomputed after the rebuild: release them first to keep the peak memory low.
-  pairs_.release_results();
+  // Per-step results are recomputed after the rebuild: the partner records' buffer (six doubles per
+  // contact, like the history) becomes the new history's, and the old history's becomes the records' once
+  // it is carried over. Two such buffers at the peak, as with freeing and allocating, without the page
+  // faults of fresh memory at every rebuild.
+  std::vector<double> recycled = std::move(pairs_.partner_load);
   wall_pairs_.result.release();
   std::vector<std::uint32_t> old_pair_rows = std::move(pairs_.row_begin);
   HistoryColumns old_pair_history = std::move(pairs_.history);
@@ -164,6 +167,7 @@ void Simulation::rebuild_neighbors() {
   parallel_for_blocks(pairs_.size(), [&](std::size_t b, std::size_t e) {
     for (std::size_t c = b; c < e; ++c) new_pair_key[c] = pv.id[pairs_.partner[c]];
   });
+  pairs_.history.values = std::move(recycled);
   pairs_.history.resize(pairs_.size());
   carry_history(n, pairs_.row_begin.data(), new_pair_key.data(), old_row_of,
                 KeyedRows{old_pair_rows.data(), old_pair_key.data(), old_pair_history.view()}, pairs_.history.view());
@@ -190,8 +194,8 @@ void Simulation::rebuild_neighbors() {
   mesh_pairs_.resize_results();
   mesh_displacement_ = 0.0;
   // Old history and keys go before the new results are allocated: the peak memory holds one history only.
-  HistoryColumns().column.swap(old_pair_history.column);
-  HistoryColumns().column.swap(old_wall_history.column);
+  pairs_.partner_load = std::move(old_pair_history.values);
+  old_wall_history.release();
   std::vector<std::uint32_t>().swap(old_pair_key);
   std::vector<std::uint32_t>().swap(new_pair_key);
   pairs_.resize_results();
