@@ -34,10 +34,6 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
   const MaterialPair* __restrict__ table = mat.ball_ball;
   const std::uint32_t n_materials = mat.ball_materials;
 
-  for (std::size_t i = first_ball; i < end_ball; ++i) {
-    owner_fx[i] = 0.0; owner_fy[i] = 0.0; owner_fz[i] = 0.0;
-    owner_mx[i] = 0.0; owner_my[i] = 0.0; owner_mz[i] = 0.0;
-  }
   const std::size_t begin = pairs.row_begin[first_ball], end = pairs.row_begin[end_ball];
   // Three loops per chunk of contacts. The first gathers what each contact needs of its two balls into
   // contiguous scratch: short independent loads, so their cache misses overlap (fused with the contact law,
@@ -52,15 +48,17 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
   std::uint32_t pair_material[kChunk];
   double fx[kChunk], fy[kChunk], fz[kChunk], m1x[kChunk], m1y[kChunk], m1z[kChunk];
   double m2x[kChunk], m2y[kChunk], m2z[kChunk];
-  // The owner sum of the row being walked stays in registers (rows may span chunks); balls with no
-  // contacts keep the zeros written above.
+  // The owner sum of the row being walked stays in registers (rows may span chunks). Moving on to row
+  // `next` stores it, and zeros for the empty rows in between.
   std::uint32_t row = first_ball;
   Vec3 row_force, row_moment;
-  auto flush_row = [&]() {
-    owner_fx[row] = row_force.x; owner_fy[row] = row_force.y; owner_fz[row] = row_force.z;
-    owner_mx[row] = row_moment.x; owner_my[row] = row_moment.y; owner_mz[row] = row_moment.z;
-    row_force = Vec3{};
-    row_moment = Vec3{};
+  auto finish_rows_before = [&](std::uint32_t next) {
+    for (; row < next; ++row) {
+      owner_fx[row] = row_force.x; owner_fy[row] = row_force.y; owner_fz[row] = row_force.z;
+      owner_mx[row] = row_moment.x; owner_my[row] = row_moment.y; owner_mz[row] = row_moment.z;
+      row_force = Vec3{};
+      row_moment = Vec3{};
+    }
   };
   for (std::size_t chunk = begin; chunk < end; chunk += kChunk) {
     const std::size_t count = end - chunk < kChunk ? end - chunk : kChunk;
@@ -110,15 +108,12 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
       double* record = partner_load + kPartnerLoad * c;
       record[0] = fx[k]; record[1] = fy[k]; record[2] = fz[k];
       record[3] = m2x[k]; record[4] = m2y[k]; record[5] = m2z[k];
-      if (owner[c] != row) {
-        flush_row();
-        row = owner[c];
-      }
+      finish_rows_before(owner[c]);
       row_force -= Vec3{fx[k], fy[k], fz[k]};
       row_moment += Vec3{m1x[k], m1y[k], m1z[k]};
     }
   }
-  if (begin < end) flush_row();
+  finish_rows_before(end_ball);
 }
 
 /// Ball–ball force pass over the owner rows of balls [first_ball, end_ball) of the half list: geometry
@@ -156,33 +151,62 @@ inline void ball_plane_force_loop(const ParticleView& p, const WallListView& wal
   const double* __restrict__ radius = p.radius;
   const double* __restrict__ inv_mass = p.inv_mass;
   const std::uint32_t* __restrict__ material = p.material;
-  for (std::uint32_t c = begin; c < end; ++c) {
-    const std::uint32_t b = ball[c];
-    const PlaneWall& w = planes[wall[c]];
-    const Vec3 xb = position(p, b);
-    const double r = radius[b];
-    const double overlap = r - dot(xb - w.point, w.normal);
-    const bool active = overlap >= 0.0;
-    const Vec3 n = -w.normal;
-    const ContactGeometry g{n, overlap, r - 0.5 * overlap, 0.0};
-    const RollingLinearParams params = resolve_ball_wall<WithDashpots>(
-        mat.ball_wall[material[b] * mat.wall_materials + w.material], r, inv_mass[b]);
-    const Vec3 vb = velocity(p, b), wb = spin(p, b);
-    ContactHistory h{{h0[c], h1[c], h2[c]}, {h3[c], h4[c], h5[c]}};
-    const Vec3 rotation = frame_rotation(n, Vec3{}, 0.5 * dt * dot(wb, n));
-    transport_to_contact_plane(h.shear_force, n, rotation);
-    transport_to_contact_plane(h.rolling_moment, n, rotation);
-    const ContactForces f = rolling_linear_update<WithDashpots>(
-        params, g, contact_relative_velocity(g, vb, wb, w.velocity, Vec3{}), -wb, h, dt);
-    const double keep = active ? 1.0 : 0.0;  // open contacts: zero history and results
-    const Vec3 q = xb + g.arm1 * n;
-    h0[c] = keep * h.shear_force.x; h1[c] = keep * h.shear_force.y; h2[c] = keep * h.shear_force.z;
-    h3[c] = keep * h.rolling_moment.x; h4[c] = keep * h.rolling_moment.y; h5[c] = keep * h.rolling_moment.z;
-    fx[c] = keep * f.force_on_2.x; fy[c] = keep * f.force_on_2.y; fz[c] = keep * f.force_on_2.z;
-    mx[c] = keep * f.moment_on_1.x; my[c] = keep * f.moment_on_1.y; mz[c] = keep * f.moment_on_1.z;
-    qx[c] = q.x; qy[c] = q.y; qz[c] = q.z;
-    overlap_out[c] = active ? overlap : -1.0;
-    kn_out[c] = keep * params.kn;
+  // As in ball_ball_force_loop: a scalar loop gathers each contact's ball, plane and resolved parameters
+  // into contiguous scratch (wall contacts visit balls all over the arrays, so its loads miss the caches
+  // and must overlap), then the contact law runs vectorised over the scratch.
+  constexpr std::size_t kChunk = 64;
+  double xs[kChunk], ys[kChunk], zs[kChunk], vxs[kChunk], vys[kChunk], vzs[kChunk];
+  double wxs[kChunk], wys[kChunk], wzs[kChunk], nx[kChunk], ny[kChunk], nz[kChunk];
+  double uxs[kChunk], uys[kChunk], uzs[kChunk], rs[kChunk], overlaps[kChunk];
+  double kn[kChunk], ks[kChunk], mu[kChunk], kr[kChunk], mu_r[kChunk], rbar[kChunk];
+  double cn[kChunk], cs[kChunk];
+  int mode[kChunk];
+  for (std::size_t chunk = begin; chunk < end; chunk += kChunk) {
+    const std::size_t count = end - chunk < kChunk ? end - chunk : kChunk;
+    for (std::size_t k = 0; k < count; ++k) {
+      const std::uint32_t b = ball[chunk + k];
+      const PlaneWall& w = planes[wall[chunk + k]];
+      const Vec3 xb = position(p, b), vb = velocity(p, b), wb = spin(p, b);
+      const double r = radius[b];
+      xs[k] = xb.x; ys[k] = xb.y; zs[k] = xb.z;
+      vxs[k] = vb.x; vys[k] = vb.y; vzs[k] = vb.z;
+      wxs[k] = wb.x; wys[k] = wb.y; wzs[k] = wb.z;
+      nx[k] = -w.normal.x; ny[k] = -w.normal.y; nz[k] = -w.normal.z;
+      uxs[k] = w.velocity.x; uys[k] = w.velocity.y; uzs[k] = w.velocity.z;
+      rs[k] = r;
+      overlaps[k] = r - dot(xb - w.point, w.normal);
+      const RollingLinearParams q = resolve_ball_wall<WithDashpots>(
+          mat.ball_wall[material[b] * mat.wall_materials + w.material], r, inv_mass[b]);
+      kn[k] = q.kn; ks[k] = q.ks; mu[k] = q.friction; kr[k] = q.kr; mu_r[k] = q.rolling_friction;
+      rbar[k] = q.rolling_radius; cn[k] = q.normal_dashpot; cs[k] = q.shear_dashpot; mode[k] = q.dashpot_mode;
+    }
+    for (std::size_t k = 0; k < count; ++k) {
+      const std::size_t c = chunk + k;
+      const Vec3 xb{xs[k], ys[k], zs[k]}, vb{vxs[k], vys[k], vzs[k]}, wb{wxs[k], wys[k], wzs[k]};
+      const Vec3 n{nx[k], ny[k], nz[k]};
+      const double r = rs[k], overlap = overlaps[k];
+      const bool active = overlap >= 0.0;
+      const ContactGeometry g{n, overlap, r - 0.5 * overlap, 0.0};
+      RollingLinearParams params;
+      params.kn = kn[k]; params.ks = ks[k]; params.friction = mu[k]; params.kr = kr[k];
+      params.rolling_friction = mu_r[k]; params.rolling_radius = rbar[k];
+      params.normal_dashpot = cn[k]; params.shear_dashpot = cs[k]; params.dashpot_mode = mode[k];
+      ContactHistory h{{h0[c], h1[c], h2[c]}, {h3[c], h4[c], h5[c]}};
+      const Vec3 rotation = frame_rotation(n, Vec3{}, 0.5 * dt * dot(wb, n));
+      transport_to_contact_plane(h.shear_force, n, rotation);
+      transport_to_contact_plane(h.rolling_moment, n, rotation);
+      const ContactForces f = rolling_linear_update<WithDashpots>(
+          params, g, contact_relative_velocity(g, vb, wb, Vec3{uxs[k], uys[k], uzs[k]}, Vec3{}), -wb, h, dt);
+      const double keep = active ? 1.0 : 0.0;  // open contacts: zero history and results
+      const Vec3 q = xb + g.arm1 * n;
+      h0[c] = keep * h.shear_force.x; h1[c] = keep * h.shear_force.y; h2[c] = keep * h.shear_force.z;
+      h3[c] = keep * h.rolling_moment.x; h4[c] = keep * h.rolling_moment.y; h5[c] = keep * h.rolling_moment.z;
+      fx[c] = keep * f.force_on_2.x; fy[c] = keep * f.force_on_2.y; fz[c] = keep * f.force_on_2.z;
+      mx[c] = keep * f.moment_on_1.x; my[c] = keep * f.moment_on_1.y; mz[c] = keep * f.moment_on_1.z;
+      qx[c] = q.x; qy[c] = q.y; qz[c] = q.z;
+      overlap_out[c] = active ? overlap : -1.0;
+      kn_out[c] = keep * params.kn;
+    }
   }
 }
 
