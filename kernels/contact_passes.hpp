@@ -85,7 +85,8 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
       const double overlap = rsum - dist;
       const ContactGeometry g{n, overlap, ri - 0.5 * overlap, rj - 0.5 * overlap};
       const MaterialPair& m = SingleMaterial ? table[0] : table[pair_material[k]];
-      const RollingLinearParams params = resolve_ball_ball<WithDashpots>(m, ri, rj, im1[k], im2[k]);
+      const RollingLinearParams params = resolve_ball_ball<WithDashpots>(
+          m, ri, rj, WithDashpots ? im1[k] : 0.0, WithDashpots ? im2[k] : 0.0);  // im* are filled only with dashpots
       const Vec3 dv{dvx[k], dvy[k], dvz[k]};  // v_partner − v_owner
       const Vec3 wi{wix[k], wiy[k], wiz[k]}, wj{wjx[k], wjy[k], wjz[k]};
       // Normal tilt over the last step from the relative centre displacement (first order, §1.1).
