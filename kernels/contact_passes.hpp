@@ -1,6 +1,7 @@
 #pragma once
 /// @file contact_passes.hpp
-/// @brief Force passes over index ranges: one result per contact, no atomics (gathered later).
+/// @brief Force passes over index ranges, no atomics: per-contact results (ball–ball: a partner record per
+/// contact and a sum per owner row) that the gather adds up per ball later.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>

@@ -486,9 +486,8 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   if (bw.history.contacts != bw.ball.size()) in.fail("ball-plane history does not match the contacts");
   if (bm.history.contacts != bm.ball.size() || bm.previous_normal.contacts != bm.ball.size())
     in.fail("ball-mesh history does not match the contacts");
-  const std::size_t balls = bb.row_begin.empty() ? 0 : n;
   for (const auto& column : bb.owner_load)
-    if (column.size() != balls) in.fail("ball-ball owner loads do not match the particles");
+    if (column.size() != bb.balls()) in.fail("ball-ball owner loads do not match the particles");
   if (bb.partner_load.size() != std::size_t{kPartnerLoad} * bb.partner.size() || bb.overlap.size() != bb.partner.size())
     in.fail("ball-ball contact results do not match the contacts");
   for (std::size_t c = 0; c < bb.partner.size(); ++c)

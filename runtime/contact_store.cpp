@@ -5,8 +5,7 @@
 namespace grainlab {
 
 void BallBallContacts::resize_results() {
-  const std::size_t balls = row_begin.empty() ? 0 : row_begin.size() - 1;
-  for (auto& r : owner_load) r.assign(balls, 0.0);
+  for (auto& r : owner_load) r.assign(balls(), 0.0);
   partner_load.assign(std::size_t{kPartnerLoad} * size(), 0.0);
   overlap.assign(size(), -1.0);
 }

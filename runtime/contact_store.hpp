@@ -27,11 +27,6 @@ struct HistoryColumns {
     values.resize(6 * n);
     contacts = n;
   }
-  /// Size for n contacts, all zero.
-  void assign_zero(std::size_t n) {
-    values.assign(6 * n, 0.0);
-    contacts = n;
-  }
   void release() {
     std::vector<double>().swap(values);
     contacts = 0;
@@ -58,6 +53,8 @@ struct BallBallContacts {
   std::vector<double> overlap;       ///< this step, m; −1 when open
 
   std::uint32_t size() const { return static_cast<std::uint32_t>(partner.size()); }
+  /// Balls the rows cover (0 before the first build).
+  std::uint32_t balls() const { return row_begin.empty() ? 0u : static_cast<std::uint32_t>(row_begin.size() - 1); }
   PairListView pairs() const { return {row_begin.data(), partner.data(), owner.data()}; }
   PartnerListView partners() const { return {partner_row_begin.data(), partner_contact.data()}; }
   PairResultView results() const {

@@ -63,10 +63,8 @@ void compute_ball_ball_forces(const ParticleView& p, const MaterialTableView& ma
   const HistoryView history = contacts.history.view();
   const PairResultView result = contacts.results();
   // Blocks of whole owner rows (the pass sums each owner's row): kBlock balls, ≈ 900 contacts when dense.
-  const std::uint32_t balls =
-      contacts.row_begin.empty() ? 0u : static_cast<std::uint32_t>(contacts.row_begin.size() - 1);
   parallel_for_blocks(
-      balls,
+      contacts.balls(),
       [&](std::size_t b, std::size_t e) {
         pass(p, pairs, mat, history, result, dt, static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e));
       },

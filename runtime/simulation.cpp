@@ -193,7 +193,8 @@ void Simulation::rebuild_neighbors() {
   }
   mesh_pairs_.resize_results();
   mesh_displacement_ = 0.0;
-  // Old history and keys go before the new results are allocated: the peak memory holds one history only.
+  // The old ball–ball history's buffer becomes the partner records' (sized by resize_results below); the
+  // other old histories and the keys go before the new results are allocated.
   pairs_.partner_load = std::move(old_pair_history.values);
   old_wall_history.release();
   std::vector<std::uint32_t>().swap(old_pair_key);
