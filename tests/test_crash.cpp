@@ -225,6 +225,14 @@ TEST_CASE("crash: a box run killed with SIGKILL at pseudo-random moments stays r
     const pid_t pid = spawn_grainlab({"run", cfg, "--quiet", "--threads", threads, "--out", run, "--set",
                                       "output.checkpoint_interval=" + std::to_string(interval)},
                                      err);
+    if (attempt == 0) {
+      // The first run is killed only after its first checkpoint: the kill times are fractions of the reference
+      // run's wall time, and when start-up is slower than in the reference (tests running beside this one),
+      // every kill could otherwise land before step `interval` and no kill would test a checkpointed state.
+      const auto t0 = std::chrono::steady_clock::now();
+      while (!fs::exists(run + "/checkpoint.bin") && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60))
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
     const int wait = static_cast<int>(delay_fraction(rng) * ref_ms) + 5;
     std::this_thread::sleep_for(std::chrono::milliseconds(wait));
     ::kill(pid, SIGKILL);
