@@ -1,13 +1,35 @@
 #include "runtime/contact_store.hpp"
 
+#include <algorithm>
+
 #include "runtime/parallel.hpp"
 
 namespace grainlab {
 
+void resize_with_headroom(std::vector<double>& v, std::size_t n) {
+  if (n > v.capacity()) {
+    std::vector<double>().swap(v);  // nothing to keep: no copy into the new buffer
+    v.reserve(n + n / 20);
+  }
+  v.resize(n);
+}
+
+namespace {
+constexpr std::size_t kFillBlock = std::size_t{1} << 16;  // 512 KiB of doubles per task
+
+void fill_parallel(std::vector<double>& v, double value) {
+  parallel_for_blocks(v.size(), [&](std::size_t b, std::size_t e) { std::fill(v.begin() + b, v.begin() + e, value); },
+                      kFillBlock);
+}
+}  // namespace
+
 void BallBallContacts::resize_results() {
-  for (auto& r : owner_load) r.assign(balls(), 0.0);
-  partner_load.assign(std::size_t{kPartnerLoad} * size(), 0.0);
-  overlap.assign(size(), -1.0);
+  owner_load.assign(std::size_t{kPartnerLoad} * balls(), 0.0);
+  // These buffers are the previous history's and overlaps': re-used, not re-allocated (see resize_with_headroom).
+  resize_with_headroom(partner_load, std::size_t{kPartnerLoad} * size());
+  fill_parallel(partner_load, 0.0);
+  resize_with_headroom(overlap, size());
+  fill_parallel(overlap, -1.0);
 }
 
 void carry_history(std::uint32_t rows, const std::uint32_t* new_row_begin, const std::uint32_t* new_key,

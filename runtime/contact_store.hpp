@@ -10,6 +10,12 @@
 
 namespace grainlab {
 
+/// Resize `v` to n entries. A buffer too small is replaced by one 5 % larger than needed, not doubled as
+/// std::vector would grow it, and not exactly n either: contact counts creep up from rebuild to rebuild,
+/// and every fresh buffer costs a page fault per 4 KiB the first time it is written (≈ 10 ms for the 17 MB
+/// of a 100k-ball list, serial in the kernel). Entries kept or added are unspecified.
+void resize_with_headroom(std::vector<double>& v, std::size_t n);
+
 /// History columns of a contact list (F_s x, y, z, then M_r x, y, z), one entry per contact, stored one
 /// after the other in one buffer (column k starts at k × contacts). One buffer, so that a rebuild can
 /// hand it on to another array of six doubles per contact instead of freeing and allocating (page faults).
@@ -17,14 +23,9 @@ struct HistoryColumns {
   std::vector<double> values;  ///< 6 × contacts
   std::size_t contacts = 0;
 
-  /// Size for n contacts (entries not kept are unspecified: carry_history overwrites every one). A buffer
-  /// too small is replaced by one 5 % larger than needed, not doubled as std::vector would grow it.
+  /// Size for n contacts (entries unspecified: carry_history overwrites every one).
   void resize(std::size_t n) {
-    if (6 * n > values.capacity()) {
-      std::vector<double>().swap(values);
-      values.reserve(6 * n + 6 * n / 20);
-    }
-    values.resize(6 * n);
+    resize_with_headroom(values, 6 * n);
     contacts = n;
   }
   void release() {
@@ -48,7 +49,7 @@ struct BallBallContacts {
   std::vector<std::uint32_t> partner_contact;
   HistoryColumns history;
   /// Per ball, Σ over its owner row: force on the owner (3), moment on the owner (3) (PairResultView).
-  std::array<std::vector<double>, 6> owner_load;
+  std::vector<double> owner_load;
   std::vector<double> partner_load;  ///< per contact: force (3) and moment (3) on the partner
   std::vector<double> overlap;       ///< this step, m; −1 when open
 
@@ -59,10 +60,7 @@ struct BallBallContacts {
   PartnerListView partners() const { return {partner_row_begin.data(), partner_contact.data()}; }
   PairResultView results() const {
     PairResultView v;
-    for (int k = 0; k < 3; ++k) {
-      v.owner_force[k] = const_cast<double*>(owner_load[k].data());
-      v.owner_moment[k] = const_cast<double*>(owner_load[3 + k].data());
-    }
+    v.owner_load = const_cast<double*>(owner_load.data());
     v.partner_load = const_cast<double*>(partner_load.data());
     v.overlap = const_cast<double*>(overlap.data());
     return v;
