@@ -293,20 +293,38 @@ TEST_CASE("batch: a parallel sweep killed part-way resumes without redoing finis
     execl(GRAINLAB_BINARY, GRAINLAB_BINARY, "sweep", dir.file("plan.toml").c_str(), static_cast<char*>(nullptr));
     _exit(127);
   }
-  // Watch the run directories: two runs at once, then stop the sweep after the first run has finished.
+  // Watch the run directories: two runs at once, then stop the sweep after the first run has finished, at
+  // a moment when some run started less than a quarter of a finished run's wall time ago: that run is then
+  // certainly interrupted, however loaded the machine (stopping as soon as one run is running and one is
+  // finished raced with the running one finishing when the machine was busy).
+  using Clock = std::chrono::steady_clock;
   int most_running = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  while (std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
-    int running = 0, finished = 0;
+  std::vector<Clock::time_point> started(6);
+  std::vector<bool> seen_running(6, false);
+  double run_seconds = 0.0;  // wall time of a finished run
+  const auto t0 = Clock::now();
+  bool stop_now = false;
+  while (!stop_now && Clock::now() - t0 < std::chrono::seconds(60)) {
+    int running = 0;
     for (int k = 0; k < 6; ++k) {
-      const std::string st = manifest_status(sweep + "/runs/box_" + std::to_string(k));
+      const std::string run = sweep + "/runs/box_" + std::to_string(k);
+      const std::string st = manifest_status(run);
+      if (st == "running" && !seen_running[k]) {
+        seen_running[k] = true;
+        started[k] = Clock::now();
+      }
       running += st == "running";
-      finished += st == "finished";
+      if (st == "finished" && run_seconds == 0.0)
+        run_seconds = std::stod(json_value(read_text(run + "/manifest.json"), "wall_seconds"));
     }
     most_running = std::max(most_running, running);
-    if (finished >= 1 && running >= 1) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    for (int k = 0; k < 6 && run_seconds > 0.0; ++k)
+      if (seen_running[k] && manifest_status(sweep + "/runs/box_" + std::to_string(k)) == "running" &&
+          std::chrono::duration<double>(Clock::now() - started[k]).count() < 0.25 * run_seconds)
+        stop_now = true;
+    if (!stop_now) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
+  REQUIRE(stop_now);
   REQUIRE(kill(pid, SIGTERM) == 0);
   int status = 0;
   REQUIRE(waitpid(pid, &status, 0) == pid);
