@@ -19,10 +19,7 @@ template <bool SingleMaterial, bool WithDashpots>
 inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pairs, const MaterialTableView& mat,
                                  double* __restrict__ h0, double* __restrict__ h1, double* __restrict__ h2,
                                  double* __restrict__ h3, double* __restrict__ h4, double* __restrict__ h5,
-                                 double* __restrict__ owner_fx, double* __restrict__ owner_fy,
-                                 double* __restrict__ owner_fz, double* __restrict__ owner_mx,
-                                 double* __restrict__ owner_my, double* __restrict__ owner_mz,
-                                 double* __restrict__ partner_load, double* __restrict__ overlap_out, double dt,
+                                 double* __restrict__ owner_load, double* __restrict__ partner_load, double* __restrict__ overlap_out, double dt,
                                  std::uint32_t first_ball, std::uint32_t end_ball) {
   const double* __restrict__ x = p.x; const double* __restrict__ y = p.y; const double* __restrict__ z = p.z;
   const double* __restrict__ vx = p.vx; const double* __restrict__ vy = p.vy; const double* __restrict__ vz = p.vz;
@@ -55,8 +52,9 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
   Vec3 row_force, row_moment;
   auto finish_rows_before = [&](std::uint32_t next) {
     for (; row < next; ++row) {
-      owner_fx[row] = row_force.x; owner_fy[row] = row_force.y; owner_fz[row] = row_force.z;
-      owner_mx[row] = row_moment.x; owner_my[row] = row_moment.y; owner_mz[row] = row_moment.z;
+      double* record = owner_load + std::size_t{kPartnerLoad} * row;
+      record[0] = row_force.x; record[1] = row_force.y; record[2] = row_force.z;
+      record[3] = row_moment.x; record[4] = row_moment.y; record[5] = row_moment.z;
       row_force = Vec3{};
       row_moment = Vec3{};
     }
@@ -132,9 +130,8 @@ inline void ball_ball_force_pass(const ParticleView& p, const PairListView& pair
   const HistoryView& h = history;
   const PairResultView& r = result;
   ball_ball_force_loop<SingleMaterial, WithDashpots>(
-      p, pairs, mat, h.column[0], h.column[1], h.column[2], h.column[3], h.column[4], h.column[5], r.owner_force[0],
-      r.owner_force[1], r.owner_force[2], r.owner_moment[0], r.owner_moment[1], r.owner_moment[2], r.partner_load,
-      r.overlap, dt, first_ball, end_ball);
+      p, pairs, mat, h.column[0], h.column[1], h.column[2], h.column[3], h.column[4], h.column[5], r.owner_load,
+      r.partner_load, r.overlap, dt, first_ball, end_ball);
 }
 
 /// The loop of ball_plane_force_pass; written columns are restrict-qualified parameters (see

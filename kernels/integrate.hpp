@@ -29,8 +29,8 @@ inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, con
                                  const WallResultView& wall, const WallListView& meshes,
                                  const WallResultView& mesh) {
   BodyLoad load;
-  load.force = column3(pair.owner_force, i);
-  load.moment = column3(pair.owner_moment, i);
+  load.force = record_force(pair.owner_load, i);
+  load.moment = record_moment(pair.owner_load, i);
   if constexpr (WithMagnitudes)
     for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
       load.force_magnitudes += norm(partner_force(pair.partner_load, c));

@@ -298,7 +298,7 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
   o.put_vector(bb.partner_row_begin);
   o.put_vector(bb.partner_contact);
   o.put_history(bb.history);
-  o.put_columns(bb.owner_load);
+  o.put_vector(bb.owner_load);
   o.put_vector(bb.partner_load);
   o.put_vector(bb.overlap);
   o.end_section();
@@ -446,7 +446,7 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   in.get_vector(bb.partner_row_begin);
   in.get_vector(bb.partner_contact);
   in.get_history(bb.history);
-  in.get_columns(bb.owner_load);
+  in.get_vector(bb.owner_load);
   in.get_vector(bb.partner_load);
   in.get_vector(bb.overlap);
   in.end_section();
@@ -486,8 +486,8 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   if (bw.history.contacts != bw.ball.size()) in.fail("ball-plane history does not match the contacts");
   if (bm.history.contacts != bm.ball.size() || bm.previous_normal.contacts != bm.ball.size())
     in.fail("ball-mesh history does not match the contacts");
-  for (const auto& column : bb.owner_load)
-    if (column.size() != bb.balls()) in.fail("ball-ball owner loads do not match the particles");
+  if (bb.owner_load.size() != std::size_t{kPartnerLoad} * bb.balls())
+    in.fail("ball-ball owner loads do not match the particles");
   if (bb.partner_load.size() != std::size_t{kPartnerLoad} * bb.partner.size() || bb.overlap.size() != bb.partner.size())
     in.fail("ball-ball contact results do not match the contacts");
   for (std::size_t c = 0; c < bb.partner.size(); ++c)

@@ -44,6 +44,19 @@ bool first_non_finite(const Columns& columns, std::size_t contacts, std::size_t&
   return false;
 }
 
+/// First non-finite entry of a table of load records (kPartnerLoad doubles each), or false.
+bool first_non_finite_record(const std::vector<double>& records, std::size_t& record, std::size_t& field,
+                             double& value) {
+  for (std::size_t e = 0; e < records.size(); ++e)
+    if (!std::isfinite(records[e])) {
+      record = e / kPartnerLoad;
+      field = e % kPartnerLoad;
+      value = records[e];
+      return true;
+    }
+  return false;
+}
+
 }  // namespace
 
 void check_finite_state(const Simulation& sim, const std::string& context) {
@@ -69,18 +82,15 @@ void check_finite_state(const Simulation& sim, const std::string& context) {
   std::size_t c = 0, k = 0;
   double v = 0.0;
   const BallBallContacts& bb = sim.ball_contacts();
-  // Partner records: one row of kPartnerLoad values per contact, seen as columns of a strided table.
-  for (std::size_t e = 0; e < bb.partner_load.size(); ++e)
-    if (!std::isfinite(bb.partner_load[e])) {
-      static const char* names[kPartnerLoad] = {"force x", "force y", "force z",
-                                                "moment on partner x", "moment on partner y", "moment on partner z"};
-      c = e / kPartnerLoad;
-      fault(sim, context, std::string("non-finite ball-ball contact ") + names[e % kPartnerLoad] + " = " +
-                              num(bb.partner_load[e]) + " between particle id " + std::to_string(p.id[bb.owner[c]]) +
-                              " and particle id " + std::to_string(p.id[bb.partner[c]]));
-    }
-  if (first_non_finite(bb.owner_load, p.size(), c, k, v)) {
-    static const char* names[6] = {"force x", "force y", "force z", "moment x", "moment y", "moment z"};
+  if (first_non_finite_record(bb.partner_load, c, k, v)) {
+    static const char* names[kPartnerLoad] = {"force x", "force y", "force z",
+                                              "moment on partner x", "moment on partner y", "moment on partner z"};
+    fault(sim, context, std::string("non-finite ball-ball contact ") + names[k] + " = " + num(v) +
+                            " between particle id " + std::to_string(p.id[bb.owner[c]]) + " and particle id " +
+                            std::to_string(p.id[bb.partner[c]]));
+  }
+  if (first_non_finite_record(bb.owner_load, c, k, v)) {
+    static const char* names[kPartnerLoad] = {"force x", "force y", "force z", "moment x", "moment y", "moment z"};
     fault(sim, context, std::string("non-finite sum of the ball-ball contact loads (") + names[k] + " = " + num(v) +
                             ") on the contacts owned by particle id " + std::to_string(p.id[c]));
   }
