@@ -52,9 +52,7 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
   Vec3 row_force, row_moment;
   auto finish_rows_before = [&](std::uint32_t next) {
     for (; row < next; ++row) {
-      double* record = owner_load + std::size_t{kPartnerLoad} * row;
-      record[0] = row_force.x; record[1] = row_force.y; record[2] = row_force.z;
-      record[3] = row_moment.x; record[4] = row_moment.y; record[5] = row_moment.z;
+      store_record(owner_load, row, row_force, row_moment);
       row_force = Vec3{};
       row_moment = Vec3{};
     }
@@ -105,9 +103,7 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
     }
     for (std::size_t k = 0; k < count; ++k) {
       const std::size_t c = chunk + k;
-      double* record = partner_load + kPartnerLoad * c;
-      record[0] = fx[k]; record[1] = fy[k]; record[2] = fz[k];
-      record[3] = m2x[k]; record[4] = m2y[k]; record[5] = m2z[k];
+      store_record(partner_load, c, Vec3{fx[k], fy[k], fz[k]}, Vec3{m2x[k], m2y[k], m2z[k]});
       finish_rows_before(owner[c]);
       row_force -= Vec3{fx[k], fy[k], fz[k]};
       row_moment += Vec3{m1x[k], m1y[k], m1z[k]};

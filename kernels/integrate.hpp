@@ -33,14 +33,14 @@ inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, con
   load.moment = record_moment(pair.owner_load, i);
   if constexpr (WithMagnitudes)
     for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
-      load.force_magnitudes += norm(partner_force(pair.partner_load, c));
+      load.force_magnitudes += norm(record_force(pair.partner_load, c));
       load.ball_contacts += pair.overlap[c] >= 0.0;
     }
   for (std::uint32_t k = partners.row_begin[i]; k < partners.row_begin[i + 1]; ++k) {
     const std::uint32_t c = partners.contact[k];
-    const Vec3 f = partner_force(pair.partner_load, c);
+    const Vec3 f = record_force(pair.partner_load, c);
     load.force += f;
-    load.moment += partner_moment(pair.partner_load, c);
+    load.moment += record_moment(pair.partner_load, c);
     if constexpr (WithMagnitudes) {
       load.force_magnitudes += norm(f);
       load.ball_contacts += pair.overlap[c] >= 0.0;
@@ -95,9 +95,9 @@ inline double gather_and_integrate(const ParticleView& p, const PairListView& pa
     // The partner rows point anywhere in a window of the contact arrays: start those loads early.
     if (i + kAhead < end)
       for (std::uint32_t k = partners.row_begin[i + kAhead]; k < partners.row_begin[i + kAhead + 1]; ++k) {
-        const double* record = pair.partner_load + std::size_t{kPartnerLoad} * partners.contact[k];
+        const double* record = pair.partner_load + std::size_t{kLoadRecord} * partners.contact[k];
         __builtin_prefetch(record);
-        __builtin_prefetch(record + kPartnerLoad - 1);  // a record may straddle two cache lines
+        __builtin_prefetch(record + kLoadRecord - 1);  // a record may straddle two cache lines
       }
 #endif
     const BodyLoad load = gather_body_load<false>(i, pairs, partners, pair, walls, wall, meshes, mesh);

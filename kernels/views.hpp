@@ -57,28 +57,29 @@ inline void store_history(const HistoryView& h, std::uint32_t c, const ContactHi
 /// to write and the gather to read, not six (at 100k balls the passes wait on memory, and fewer streams
 /// is ≈ 10 % faster whole steps). Open contacts contribute zeros.
 struct PairResultView {
-  double* owner_load = nullptr;    ///< per ball, kPartnerLoad doubles: Σ over its owner row of −F_c (N), then of the moment on the owner (N·m), row order
-  double* partner_load = nullptr;  ///< per contact, kPartnerLoad doubles: F_c on the partner (N), moment on it (N·m)
+  double* owner_load = nullptr;    ///< per ball, kLoadRecord doubles: Σ over its owner row of −F_c (N), then of the moment on the owner (N·m), row order
+  double* partner_load = nullptr;  ///< per contact, kLoadRecord doubles: F_c on the partner (N), moment on it (N·m)
   double* overlap = nullptr;       ///< per contact, m (−1 if open)
 };
 
 /// Doubles per load record (PairResultView::owner_load, ::partner_load): force x, y, z, then moment x, y, z.
-constexpr std::uint32_t kPartnerLoad = 6;
+constexpr std::uint32_t kLoadRecord = 6;
 
-/// Force and moment of load record `r` (index of a ball in owner_load, of a contact in partner_load).
+/// Force (N) and moment (N·m) of load record `r`: ball r of owner_load, contact r of partner_load (there,
+/// the load on the partner, piece 2).
 inline Vec3 record_force(const double* records, std::size_t r) {
-  const double* v = records + kPartnerLoad * r;
+  const double* v = records + kLoadRecord * r;
   return {v[0], v[1], v[2]};
 }
 inline Vec3 record_moment(const double* records, std::size_t r) {
-  const double* v = records + kPartnerLoad * r + 3;
+  const double* v = records + kLoadRecord * r + 3;
   return {v[0], v[1], v[2]};
 }
-
-/// Force of ball–ball contact c on its partner (piece 2), N.
-inline Vec3 partner_force(const double* partner_load, std::size_t c) { return record_force(partner_load, c); }
-/// Moment of ball–ball contact c on its partner, N·m.
-inline Vec3 partner_moment(const double* partner_load, std::size_t c) { return record_moment(partner_load, c); }
+inline void store_record(double* records, std::size_t r, const Vec3& force, const Vec3& moment) {
+  double* v = records + kLoadRecord * r;
+  v[0] = force.x; v[1] = force.y; v[2] = force.z;
+  v[3] = moment.x; v[4] = moment.y; v[5] = moment.z;
+}
 
 inline Vec3 column3(double* const (&a)[3], std::uint32_t c) { return {a[0][c], a[1][c], a[2][c]}; }
 

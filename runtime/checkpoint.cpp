@@ -486,9 +486,9 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   if (bw.history.contacts != bw.ball.size()) in.fail("ball-plane history does not match the contacts");
   if (bm.history.contacts != bm.ball.size() || bm.previous_normal.contacts != bm.ball.size())
     in.fail("ball-mesh history does not match the contacts");
-  if (bb.owner_load.size() != std::size_t{kPartnerLoad} * bb.balls())
+  if (bb.owner_load.size() != std::size_t{kLoadRecord} * bb.balls())
     in.fail("ball-ball owner loads do not match the particles");
-  if (bb.partner_load.size() != std::size_t{kPartnerLoad} * bb.partner.size() || bb.overlap.size() != bb.partner.size())
+  if (bb.partner_load.size() != std::size_t{kLoadRecord} * bb.partner.size() || bb.overlap.size() != bb.partner.size())
     in.fail("ball-ball contact results do not match the contacts");
   for (std::size_t c = 0; c < bb.partner.size(); ++c)
     if (bb.partner[c] >= n || bb.owner[c] >= n) in.fail("ball-ball contact names a particle out of range");

@@ -24,9 +24,9 @@ void fill_parallel(std::vector<double>& v, double value) {
 }  // namespace
 
 void BallBallContacts::resize_results() {
-  owner_load.assign(std::size_t{kPartnerLoad} * balls(), 0.0);
+  owner_load.assign(std::size_t{kLoadRecord} * balls(), 0.0);
   // These buffers are the previous history's and overlaps': re-used, not re-allocated (see resize_with_headroom).
-  resize_with_headroom(partner_load, std::size_t{kPartnerLoad} * size());
+  resize_with_headroom(partner_load, std::size_t{kLoadRecord} * size());
   fill_parallel(partner_load, 0.0);
   resize_with_headroom(overlap, size());
   fill_parallel(overlap, -1.0);

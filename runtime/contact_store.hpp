@@ -67,7 +67,7 @@ struct BallBallContacts {
   }
   bool active(std::uint32_t c) const { return overlap[c] >= 0.0; }
   /// Force of contact c on its partner (piece 2), N.
-  Vec3 force_on_partner(std::uint32_t c) const { return partner_force(partner_load.data(), c); }
+  Vec3 force_on_partner(std::uint32_t c) const { return record_force(partner_load.data(), c); }
   /// Size the per-step result arrays after the rows changed (results zero, all contacts open).
   void resize_results();
 };

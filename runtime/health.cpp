@@ -44,13 +44,13 @@ bool first_non_finite(const Columns& columns, std::size_t contacts, std::size_t&
   return false;
 }
 
-/// First non-finite entry of a table of load records (kPartnerLoad doubles each), or false.
+/// First non-finite entry of a table of load records (kLoadRecord doubles each), or false.
 bool first_non_finite_record(const std::vector<double>& records, std::size_t& record, std::size_t& field,
                              double& value) {
   for (std::size_t e = 0; e < records.size(); ++e)
     if (!std::isfinite(records[e])) {
-      record = e / kPartnerLoad;
-      field = e % kPartnerLoad;
+      record = e / kLoadRecord;
+      field = e % kLoadRecord;
       value = records[e];
       return true;
     }
@@ -83,14 +83,14 @@ void check_finite_state(const Simulation& sim, const std::string& context) {
   double v = 0.0;
   const BallBallContacts& bb = sim.ball_contacts();
   if (first_non_finite_record(bb.partner_load, c, k, v)) {
-    static const char* names[kPartnerLoad] = {"force x", "force y", "force z",
+    static const char* names[kLoadRecord] = {"force x", "force y", "force z",
                                               "moment on partner x", "moment on partner y", "moment on partner z"};
     fault(sim, context, std::string("non-finite ball-ball contact ") + names[k] + " = " + num(v) +
                             " between particle id " + std::to_string(p.id[bb.owner[c]]) + " and particle id " +
                             std::to_string(p.id[bb.partner[c]]));
   }
   if (first_non_finite_record(bb.owner_load, c, k, v)) {
-    static const char* names[kPartnerLoad] = {"force x", "force y", "force z", "moment x", "moment y", "moment z"};
+    static const char* names[kLoadRecord] = {"force x", "force y", "force z", "moment x", "moment y", "moment z"};
     fault(sim, context, std::string("non-finite sum of the ball-ball contact loads (") + names[k] + " = " + num(v) +
                             ") on the contacts owned by particle id " + std::to_string(p.id[c]));
   }
