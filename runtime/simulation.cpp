@@ -37,14 +37,7 @@ Simulation::Simulation(ParticleStore particles, MaterialTable materials, Simulat
     throw std::invalid_argument("Simulation: material table sizes do not match the material counts");
   set_materials(materials_);
   dt_ = settings_.timestep;
-  if (settings_.auto_timestep) {
-    const ParticleView pv = particles_.view();
-    const MaterialTableView mat = materials_.view();
-    double dt = kInf;
-    for (std::uint32_t i = 0; i < pv.count; ++i)
-      dt = std::min(dt, body_critical_timestep(pv.mass[i], particles_.moment_of_inertia(i), self_contact_stiffness(pv, mat, i)));
-    dt_ = settings_.safety_factor * dt;
-  }
+  if (settings_.auto_timestep) dt_ = std::min(single_contact_timestep(), kinematic_timestep());
   if (!(dt_ > 0.0) || !std::isfinite(dt_)) throw std::invalid_argument("Simulation: timestep must be > 0 s");
 }
 
@@ -224,15 +217,53 @@ BodyStiffness Simulation::body_stiffness(std::uint32_t i) const {
   return s;
 }
 
-double Simulation::critical_timestep_estimate() const {
-  if (pairs_.row_begin.size() != particles_.size() + 1u) return kInf;
+double Simulation::single_contact_timestep() const {
+  const ParticleView pv = particles_.view();
+  const MaterialTableView mat = materials_.view();
   const double dt = deterministic_reduce(
       particles_.size(), kInf,
       [&](std::size_t b, std::size_t e) {
         double m = kInf;
         for (std::size_t i = b; i < e; ++i) {
           const auto ii = static_cast<std::uint32_t>(i);
-          m = std::min(m, body_critical_timestep(particles_.mass[i], particles_.moment_of_inertia(ii), body_stiffness(ii)));
+          m = std::min(m, body_critical_timestep(pv.mass[i], particles_.moment_of_inertia(ii),
+                                                 self_contact_stiffness(pv, mat, ii)));
+        }
+        return m;
+      },
+      [](double a, double b) { return std::min(a, b); });
+  return settings_.safety_factor * dt;
+}
+
+double Simulation::kinematic_timestep() const {
+  const ParticleView pv = particles_.view();
+  const double v2 = deterministic_reduce(
+      particles_.size(), 0.0,
+      [&](std::size_t b, std::size_t e) {
+        double m = 0.0;
+        for (std::size_t i = b; i < e; ++i) m = std::max(m, norm2(velocity(pv, static_cast<std::uint32_t>(i))));
+        return m;
+      },
+      [](double a, double b) { return std::max(a, b); });
+  return v2 > 0.0 ? 0.25 * settings_.skin / std::sqrt(v2) : kInf;
+}
+
+double Simulation::critical_timestep_estimate() const {
+  if (pairs_.row_begin.size() != particles_.size() + 1u) return single_contact_timestep();
+  const ParticleView pv = particles_.view();
+  const MaterialTableView mat = materials_.view();
+  const double dt = deterministic_reduce(
+      particles_.size(), kInf,
+      [&](std::size_t b, std::size_t e) {
+        double m = kInf;
+        for (std::size_t i = b; i < e; ++i) {
+          const auto ii = static_cast<std::uint32_t>(i);
+          // A ball without contacts may hit another at any step before the next update: it counts as one
+          // contact with an equal ball (otherwise the lightest free grains, once they collide, see a step
+          // far above their own bound).
+          BodyStiffness s = body_stiffness(ii);
+          if (s.contacts == 0) s = self_contact_stiffness(pv, mat, ii);
+          m = std::min(m, body_critical_timestep(particles_.mass[i], particles_.moment_of_inertia(ii), s));
         }
         return m;
       },
@@ -242,8 +273,10 @@ double Simulation::critical_timestep_estimate() const {
 
 void Simulation::update_timestep_and_scaling() {
   if (settings_.auto_timestep) {
+    // physics.md §2.3: the stiffness constraint and the kinematic one, max |v| Δt ≤ skin/4 (a ball may not
+    // cross a large part of the skin in one step, or it could reach a partner the neighbour list lacks).
     const double dt = critical_timestep_estimate();
-    if (std::isfinite(dt)) dt_ = dt;  // no contact anywhere: keep the previous bound
+    dt_ = std::min(dt, kinematic_timestep());
   }
   if (settings_.density_scaling) {
     // m_i = max(m, k_tran Δt²/f_s²), I_i = max(I, k_rot Δt²/f_s²): every body at its own stability limit.

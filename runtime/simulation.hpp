@@ -104,8 +104,16 @@ class Simulation {
   double timestep() const { return dt_; }
   std::uint64_t rebuild_count() const { return rebuilds_; }
 
-  /// Estimate of the stable timestep from the current contacts (f_s · min_b Δt_b, physics.md §2.3).
+  /// Stiffness bound of the stable timestep, f_s · min_b Δt_b (physics.md §2.3) over the current contacts;
+  /// a ball without contacts counts as one contact with an equal ball (the bound is updated only every
+  /// `timestep_interval` steps, and a free grain may collide before the next update), s.
   double critical_timestep_estimate() const;
+  /// The same bound with every ball in one contact with an equal ball (the automatic timestep before any
+  /// contact exists), s.
+  double single_contact_timestep() const;
+  /// Kinematic constraint of physics.md §2.3: skin / (4 max |v|) over the balls' current velocities; +inf
+  /// when nothing moves, s.
+  double kinematic_timestep() const;
 
   /// FNV-1a hash of the full dynamic state: particles in id order (positions, velocities, spins), then the
   /// contact lists in list order (keys and history). Equal for any thread count; the list order depends

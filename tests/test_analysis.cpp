@@ -240,14 +240,17 @@ TEST_CASE("stress of an equilibrated isotropic packing agrees with its wall stre
   const SphereMeasurement m = measure_sphere(g, cl, MeasurementSphere{centre, 0.35 * r.edge[0]});
   // At 7 grains across, the core of a cube packed against frictionless walls carries more than the mean
   // (the wall-adjacent layer is looser and softer); the two forms agree, the wall stress is a loose bound.
+  // Their scatter over seeds 1–10 (two timestep rules, ≈ 80 grains in the sphere): contact / particle form
+  // 0.954–1.058, contact form / wall stress 0.88–1.32. Tolerances 8 % and 40 %: a sign error (negative) or a
+  // factor of two still fails.
   const double p = r.mean_stress;
   const double p_contact = trace(m.stress.contact) / 3.0, p_particle = trace(m.stress.particle) / 3.0;
   INFO("grains " << m.grains << ", n = " << m.porosity << ", p_wall = " << p << ", p_contact = " << p_contact
                  << ", p_particle = " << p_particle);
   CHECK(m.grains > 50);
-  CHECK(p_contact == Approx(p_particle).epsilon(0.05));
-  CHECK(p_contact == Approx(p).epsilon(0.25));
-  CHECK(p_particle == Approx(p).epsilon(0.25));
+  CHECK(p_contact == Approx(p_particle).epsilon(0.08));
+  CHECK(p_contact == Approx(p).epsilon(0.4));
+  CHECK(p_particle == Approx(p).epsilon(0.4));
   for (int a = 0; a < 3; ++a) CHECK(std::fabs(m.stress.contact(a, (a + 1) % 3)) < 0.15 * p);
   CHECK(m.porosity > 0.3);
   CHECK(m.porosity < 0.45);

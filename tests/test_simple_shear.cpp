@@ -156,6 +156,7 @@ TEST_CASE("simple shear: consolidation holds the stresses, shear follows the lam
   const double u = sim.plane(sp.cell.bottom).point.x;
   for (std::size_t k = 0; k < 4; ++k)
     CHECK(sim.mesh_wall(sp.cell.rings[k]).reference_point.x == Approx(u * k / 3.0).margin(1e-12));
+  double theta_sum = 0.0;
   for (std::size_t i = 1; i < rec.size(); ++i) {
     const ShearRecord& r = rec[i];
     INFO("gamma " << r.gamma << " tau " << r.tau << " sigma_v " << r.sigma_v << " theta_inc "
@@ -163,8 +164,12 @@ TEST_CASE("simple shear: consolidation holds the stresses, shear follows the lam
     CHECK(r.sigma_v == Approx(200e3).epsilon(0.1));
     CHECK(r.tau > 0.0);  // bottom plate moving +x: compression-positive σ_xz > 0
     CHECK(r.sphere_sigma_xz > 0.0);
-    // the incremental strain of laminar shear: major compression at +45° (±15° for the grains' scatter)
-    CHECK(std::abs(r.theta_strain_increment - 45.0) < 15.0);
+    // the incremental strain of laminar shear: major compression at +45°. In this cell ~5 grains across the
+    // sphere's value scatters: over seeds 1–8 of the diameters (two timestep rules) single records ranged
+    // 20–62° and the mean over a run's records 35–57°. So each record within ±25°, the mean (below) ±15°:
+    // a reversed shear sense (−45°) or a halved/doubled angle still fails.
+    CHECK(std::abs(r.theta_strain_increment - 45.0) < 25.0);
+    theta_sum += r.theta_strain_increment;
     CHECK(r.theta_sigma_sphere > 0.0);  // the stress rotates towards the shear direction
     CHECK(r.Z_mechanical > 3.0);
     double mean_zone = 0.0;
@@ -173,6 +178,7 @@ TEST_CASE("simple shear: consolidation holds the stresses, shear follows the lam
     CHECK(r.inertial_number < 2e-3);
     CHECK(r.grains_outside == 0);
   }
+  CHECK(std::abs(theta_sum / static_cast<double>(rec.size() - 1) - 45.0) < 15.0);
   CHECK(rec.back().gamma >= 0.03);
 }
 
