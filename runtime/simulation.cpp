@@ -217,17 +217,26 @@ BodyStiffness Simulation::body_stiffness(std::uint32_t i) const {
   return s;
 }
 
-double Simulation::single_contact_timestep() const {
+double Simulation::single_contact_timestep() const { return stiffness_timestep(false); }
+
+double Simulation::critical_timestep_estimate() const { return stiffness_timestep(true); }
+
+double Simulation::stiffness_timestep(bool from_contacts) const {
   const ParticleView pv = particles_.view();
   const MaterialTableView mat = materials_.view();
+  const bool lists_built = pairs_.row_begin.size() == particles_.size() + 1u;
   const double dt = deterministic_reduce(
       particles_.size(), kInf,
       [&](std::size_t b, std::size_t e) {
         double m = kInf;
         for (std::size_t i = b; i < e; ++i) {
           const auto ii = static_cast<std::uint32_t>(i);
-          m = std::min(m, body_critical_timestep(pv.mass[i], particles_.moment_of_inertia(ii),
-                                                 self_contact_stiffness(pv, mat, ii)));
+          // A ball without contacts may hit another at any step before the next update: it counts as one
+          // contact with an equal ball (otherwise the lightest free grains, once they collide, see a step
+          // far above their own bound).
+          BodyStiffness s = from_contacts && lists_built ? body_stiffness(ii) : BodyStiffness{};
+          if (s.contacts == 0) s = self_contact_stiffness(pv, mat, ii);
+          m = std::min(m, body_critical_timestep(pv.mass[i], particles_.moment_of_inertia(ii), s));
         }
         return m;
       },
@@ -246,29 +255,6 @@ double Simulation::kinematic_timestep() const {
       },
       [](double a, double b) { return std::max(a, b); });
   return v2 > 0.0 ? 0.25 * settings_.skin / std::sqrt(v2) : kInf;
-}
-
-double Simulation::critical_timestep_estimate() const {
-  if (pairs_.row_begin.size() != particles_.size() + 1u) return single_contact_timestep();
-  const ParticleView pv = particles_.view();
-  const MaterialTableView mat = materials_.view();
-  const double dt = deterministic_reduce(
-      particles_.size(), kInf,
-      [&](std::size_t b, std::size_t e) {
-        double m = kInf;
-        for (std::size_t i = b; i < e; ++i) {
-          const auto ii = static_cast<std::uint32_t>(i);
-          // A ball without contacts may hit another at any step before the next update: it counts as one
-          // contact with an equal ball (otherwise the lightest free grains, once they collide, see a step
-          // far above their own bound).
-          BodyStiffness s = body_stiffness(ii);
-          if (s.contacts == 0) s = self_contact_stiffness(pv, mat, ii);
-          m = std::min(m, body_critical_timestep(particles_.mass[i], particles_.moment_of_inertia(ii), s));
-        }
-        return m;
-      },
-      [](double a, double b) { return std::min(a, b); });
-  return settings_.safety_factor * dt;
 }
 
 void Simulation::update_timestep_and_scaling() {

@@ -129,6 +129,8 @@ class Simulation {
   void update_timestep_and_scaling();
   void sum_wall_loads();
   BodyStiffness body_stiffness(std::uint32_t i) const;
+  /// f_s · min_b Δt_b with each ball's contacts (`from_contacts`) or one equal contact for every ball.
+  double stiffness_timestep(bool from_contacts) const;
 
   ParticleStore particles_;
   MaterialTable materials_;
