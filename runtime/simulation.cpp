@@ -37,7 +37,7 @@ Simulation::Simulation(ParticleStore particles, MaterialTable materials, Simulat
     throw std::invalid_argument("Simulation: material table sizes do not match the material counts");
   set_materials(materials_);
   dt_ = settings_.timestep;
-  if (settings_.auto_timestep) dt_ = std::min(single_contact_timestep(), kinematic_timestep());
+  if (settings_.auto_timestep) dt_ = automatic_timestep();  // no lists yet: one equal contact per ball
   if (!(dt_ > 0.0) || !std::isfinite(dt_)) throw std::invalid_argument("Simulation: timestep must be > 0 s");
 }
 
@@ -257,13 +257,14 @@ double Simulation::kinematic_timestep() const {
   return v2 > 0.0 ? 0.25 * settings_.skin / std::sqrt(v2) : kInf;
 }
 
+double Simulation::automatic_timestep() const {
+  // physics.md §2.3: the stiffness constraint and the kinematic one, max |v| Δt ≤ skin/4 (a ball may not
+  // cross a large part of the skin in one step, or it could reach a partner the neighbour list lacks).
+  return std::min(critical_timestep_estimate(), kinematic_timestep());
+}
+
 void Simulation::update_timestep_and_scaling() {
-  if (settings_.auto_timestep) {
-    // physics.md §2.3: the stiffness constraint and the kinematic one, max |v| Δt ≤ skin/4 (a ball may not
-    // cross a large part of the skin in one step, or it could reach a partner the neighbour list lacks).
-    const double dt = critical_timestep_estimate();
-    dt_ = std::min(dt, kinematic_timestep());
-  }
+  if (settings_.auto_timestep) dt_ = automatic_timestep();
   if (settings_.density_scaling) {
     // m_i = max(m, k_tran Δt²/f_s²), I_i = max(I, k_rot Δt²/f_s²): every body at its own stability limit.
     const double f = dt_ * dt_ / (settings_.safety_factor * settings_.safety_factor);

@@ -131,6 +131,8 @@ class Simulation {
   BodyStiffness body_stiffness(std::uint32_t i) const;
   /// f_s · min_b Δt_b with each ball's contacts (`from_contacts`) or one equal contact for every ball.
   double stiffness_timestep(bool from_contacts) const;
+  /// The automatic timestep: min(critical_timestep_estimate(), kinematic_timestep()), s.
+  double automatic_timestep() const;
 
   ParticleStore particles_;
   MaterialTable materials_;
