@@ -149,8 +149,10 @@ inline void report_case(benchmark::State& state, const DenseBox& box) {
 
 // ---- The passes exactly as Simulation runs them: the runtime's phase functions (runtime/phases.hpp).
 
-inline void ball_ball_pass_all(const ParticleView& pv, const MaterialTableView& mat, BallBallContacts& bc, double dt) {
-  compute_ball_ball_forces(pv, mat, false, bc, dt);
+/// `with_records`: also the per-contact records (Simulation writes them only on steps that asked for them).
+inline void ball_ball_pass_all(const ParticleView& pv, const MaterialTableView& mat, BallBallContacts& bc, double dt,
+                               bool with_records) {
+  compute_ball_ball_forces(pv, mat, false, with_records, bc, dt);
 }
 
 inline void ball_plane_pass_all(const ParticleView& pv, const MaterialTableView& mat,

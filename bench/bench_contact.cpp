@@ -18,7 +18,9 @@ namespace {
 using namespace grainlab;
 using namespace grainlab::bench;
 
-void BM_BallBallForcePass(benchmark::State& state) {
+/// The pass of an ordinary step (per-ball sums, no per-contact records) or, with `with_records`, of a step
+/// whose contacts are read afterwards.
+void ball_ball_force_pass_case(benchmark::State& state, bool with_records) {
   const DenseBox* box = dense_box(state.range(0), state);
   if (!box) return;
   ThreadLimit limit(static_cast<std::size_t>(state.range(1)));
@@ -28,7 +30,7 @@ void BM_BallBallForcePass(benchmark::State& state) {
   BallBallContacts bc = sim.ball_contacts();
   const double dt = sim.timestep();
   for (auto _ : state) {
-    ball_ball_pass_all(pv, mat, bc, dt);
+    ball_ball_pass_all(pv, mat, bc, dt, with_records);
     benchmark::ClobberMemory();
   }
   const auto candidates = static_cast<std::int64_t>(bc.size());
@@ -41,6 +43,9 @@ void BM_BallBallForcePass(benchmark::State& state) {
   state.counters["active_contacts_rate"] =
       benchmark::Counter(closed * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
+
+void BM_BallBallForcePass(benchmark::State& state) { ball_ball_force_pass_case(state, false); }
+void BM_BallBallForcePassWithRecords(benchmark::State& state) { ball_ball_force_pass_case(state, true); }
 
 void BM_BallPlaneForcePass(benchmark::State& state) {
   const DenseBox* box = dense_box(state.range(0), state);
@@ -64,6 +69,7 @@ void BM_BallPlaneForcePass(benchmark::State& state) {
 }
 
 BENCHMARK(BM_BallBallForcePass)->Apply(case_args)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_BallBallForcePassWithRecords)->Apply(case_args)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_BallPlaneForcePass)->Apply(case_args)->Unit(benchmark::kMicrosecond)->UseRealTime();
 
 }  // namespace

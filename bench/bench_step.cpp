@@ -48,6 +48,7 @@ void BM_Step(benchmark::State& state) {
   state.counters["rebuilds"] = static_cast<double>(sim.rebuild_count() - rebuilds0);
   state.counters["steps_per_rebuild"] =
       sim.rebuild_count() > rebuilds0 ? steps / static_cast<double>(sim.rebuild_count() - rebuilds0) : steps;
+  sim.run(1);  // one more step (not timed) with the contact records that compute_diagnostics reads
   state.counters["Z_end"] = compute_diagnostics(sim).coordination;
 }
 

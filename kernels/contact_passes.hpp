@@ -1,7 +1,7 @@
 #pragma once
 /// @file contact_passes.hpp
-/// @brief Force passes over index ranges, no atomics: per-contact results (ball–ball: a partner record per
-/// contact and a sum per owner row) that the gather adds up per ball later.
+/// @brief Force passes over index ranges, no atomics: per-contact results, and for ball–ball contacts the
+/// per-ball load sums of PairResultView::ball_load that the gather reads.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -19,8 +19,9 @@ template <bool SingleMaterial, bool WithDashpots>
 inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pairs, const MaterialTableView& mat,
                                  double* __restrict__ h0, double* __restrict__ h1, double* __restrict__ h2,
                                  double* __restrict__ h3, double* __restrict__ h4, double* __restrict__ h5,
-                                 double* __restrict__ owner_load, double* __restrict__ partner_load, double* __restrict__ overlap_out, double dt,
-                                 std::uint32_t first_ball, std::uint32_t end_ball) {
+                                 double* const (&ball_load)[3], double* __restrict__ partner_load,
+                                 double* __restrict__ overlap_out, double dt, std::uint32_t first_ball,
+                                 std::uint32_t end_ball) {
   const double* __restrict__ x = p.x; const double* __restrict__ y = p.y; const double* __restrict__ z = p.z;
   const double* __restrict__ vx = p.vx; const double* __restrict__ vy = p.vy; const double* __restrict__ vz = p.vz;
   const double* __restrict__ wx = p.wx; const double* __restrict__ wy = p.wy; const double* __restrict__ wz = p.wz;
@@ -33,12 +34,24 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
   const std::uint32_t n_materials = mat.ball_materials;
 
   const std::size_t begin = pairs.row_begin[first_ball], end = pairs.row_begin[end_ball];
+  // The sums this slab adds into, zeroed first: its own balls' own-slab lane, the upper-slab lane of the
+  // slab below and the lower-slab lane of the slab above (no other slab writes them).
+  const std::uint32_t lower_begin = first_ball > pairs.slab_balls ? first_ball - pairs.slab_balls : 0u;
+  const std::uint32_t upper_end = p.count - end_ball > pairs.slab_balls ? end_ball + pairs.slab_balls : p.count;
+  for (std::size_t k = kLoadRecord * std::size_t{first_ball}; k < kLoadRecord * std::size_t{end_ball}; ++k)
+    ball_load[kOwnSlab][k] = 0.0;
+  for (std::size_t k = kLoadRecord * std::size_t{lower_begin}; k < kLoadRecord * std::size_t{first_ball}; ++k)
+    ball_load[kUpperSlab][k] = 0.0;
+  for (std::size_t k = kLoadRecord * std::size_t{end_ball}; k < kLoadRecord * std::size_t{upper_end}; ++k)
+    ball_load[kLowerSlab][k] = 0.0;
   // Three loops per chunk of contacts. The first gathers what each contact needs of its two balls into
   // contiguous scratch: short independent loads, so their cache misses overlap (fused with the contact law,
   // the loads wait behind the spills of a loop that keeps too much live). The second is the contact law,
-  // vectorised over that scratch. The third stores each contact's partner record and adds its owner side to
-  // the owner's sum, in row order (the same order as a gather would add them). Indices are size_t: with
-  // 32-bit `chunk + k` GCC cannot prove the accesses contiguous and vectorises nothing.
+  // vectorised over that scratch. The third adds the partner side to the partner's sum in the lane of this
+  // slab and the owner side to the owner's row sum, in contact order, and stores each contact's partner
+  // record where records are wanted.
+  // Indices are size_t: with 32-bit `chunk + k` GCC cannot prove the accesses contiguous and vectorises
+  // nothing.
   constexpr std::size_t kChunk = 64;
   double dx[kChunk], dy[kChunk], dz[kChunk], dvx[kChunk], dvy[kChunk], dvz[kChunk];
   double wix[kChunk], wiy[kChunk], wiz[kChunk], wjx[kChunk], wjy[kChunk], wjz[kChunk];
@@ -46,13 +59,14 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
   std::uint32_t pair_material[kChunk];
   double fx[kChunk], fy[kChunk], fz[kChunk], m1x[kChunk], m1y[kChunk], m1z[kChunk];
   double m2x[kChunk], m2y[kChunk], m2z[kChunk];
-  // The owner sum of the row being walked stays in registers (rows may span chunks). Moving on to row
-  // `next` stores it, and zeros for the empty rows in between.
+  // The owner sum of the row being walked stays in registers (rows may span chunks); moving on to row
+  // `next` adds it to the owner's own-slab sum (which partner sides from rows before it may have reached).
   std::uint32_t row = first_ball;
   Vec3 row_force, row_moment;
   auto finish_rows_before = [&](std::uint32_t next) {
-    for (; row < next; ++row) {
-      store_record(owner_load, row, row_force, row_moment);
+    if (row < next) {
+      add_to_record(ball_load[kOwnSlab], row, row_force, row_moment);
+      row = next;
       row_force = Vec3{};
       row_moment = Vec3{};
     }
@@ -103,20 +117,25 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
     }
     for (std::size_t k = 0; k < count; ++k) {
       const std::size_t c = chunk + k;
-      store_record(partner_load, c, Vec3{fx[k], fy[k], fz[k]}, Vec3{m2x[k], m2y[k], m2z[k]});
+      const Vec3 force{fx[k], fy[k], fz[k]}, partner_moment{m2x[k], m2y[k], m2z[k]};
+      if (partner_load != nullptr) store_record(partner_load, c, force, partner_moment);  // same way every time
+      const std::uint32_t j = partner[c];
+      add_to_record(ball_load[kOwnSlab + (j < first_ball) - (j >= end_ball)], j, force, partner_moment);
       finish_rows_before(owner[c]);
-      row_force -= Vec3{fx[k], fy[k], fz[k]};
+      row_force -= force;
       row_moment += Vec3{m1x[k], m1y[k], m1z[k]};
     }
   }
   finish_rows_before(end_ball);
 }
 
-/// Ball–ball force pass over the owner rows of balls [first_ball, end_ball) of the half list: geometry
-/// (§1.1), history transport, rrlinear update, straight-line code over structure-of-arrays columns. Writes
-/// each contact's partner record and overlap, and each owner's sum over its row (PairResultView); whole rows,
-/// so no other range writes the same owner sums. Open contacts (δ < 0) get their history reset (physics.md
-/// Q23), zero results and overlap −1.
+/// Ball–ball force pass over the owner rows of one slab, balls [first_ball, end_ball) (PairListView: first_ball
+/// a multiple of slab_balls, end_ball the next one or the ball count): geometry (§1.1), history transport,
+/// rrlinear update, straight-line code over structure-of-arrays columns. Writes each contact's overlap (and
+/// its partner record unless result.partner_load is null) and the load sums of PairResultView::ball_load
+/// that belong to this slab (own-slab lane of its balls, the lanes of the neighbouring slabs' balls that it
+/// feeds), so no other slab writes the same memory. Open contacts (δ < 0) get their history reset
+/// (physics.md Q23), zero results and overlap −1.
 /// @tparam SingleMaterial  every ball has material 0 (the property table is then one entry, broadcast)
 /// @tparam WithDashpots    some material pair has βn or βs > 0
 template <bool SingleMaterial, bool WithDashpots>
@@ -126,7 +145,7 @@ inline void ball_ball_force_pass(const ParticleView& p, const PairListView& pair
   const HistoryView& h = history;
   const PairResultView& r = result;
   ball_ball_force_loop<SingleMaterial, WithDashpots>(
-      p, pairs, mat, h.column[0], h.column[1], h.column[2], h.column[3], h.column[4], h.column[5], r.owner_load,
+      p, pairs, mat, h.column[0], h.column[1], h.column[2], h.column[3], h.column[4], h.column[5], r.ball_load,
       r.partner_load, r.overlap, dt, first_ball, end_ball);
 }
 

@@ -19,30 +19,31 @@ struct BodyLoad {
   std::uint32_t wall_contacts = 0;  ///< active ball–wall contacts
 };
 
-/// Gather the loads on ball i in a fixed order: its owner row (summed in row order by the force pass), its
-/// partner row, its wall row. The order is a function of the lists alone, so the sum is bitwise the same for
-/// any thread count. Open contacts carry zero results, so the sums need no branch. `WithMagnitudes` also sums
-/// |F_c| and counts active contacts (diagnostics only).
+/// Gather the loads on ball i in a fixed order: its ball–ball load sums (own slab, slab below, slab above:
+/// PairResultView), then its wall row. The order is a function of the lists alone, so the sum is bitwise
+/// the same for any thread count. Open contacts carry zero results, so the sums need no branch.
+/// `WithMagnitudes` also sums |F_c| over the ball's contacts (owner and partner rows, from the per-contact
+/// records) and counts the active ones (diagnostics only).
 template <bool WithMagnitudes = true>
 inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, const PartnerListView& partners,
                                  const PairResultView& pair, const WallListView& walls,
                                  const WallResultView& wall, const WallListView& meshes,
                                  const WallResultView& mesh) {
   BodyLoad load;
-  load.force = record_force(pair.owner_load, i);
-  load.moment = record_moment(pair.owner_load, i);
-  if constexpr (WithMagnitudes)
+  load.force = record_force(pair.ball_load[kOwnSlab], i);
+  load.moment = record_moment(pair.ball_load[kOwnSlab], i);
+  load.force += record_force(pair.ball_load[kLowerSlab], i);
+  load.moment += record_moment(pair.ball_load[kLowerSlab], i);
+  load.force += record_force(pair.ball_load[kUpperSlab], i);
+  load.moment += record_moment(pair.ball_load[kUpperSlab], i);
+  if constexpr (WithMagnitudes) {
     for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
       load.force_magnitudes += norm(record_force(pair.partner_load, c));
       load.ball_contacts += pair.overlap[c] >= 0.0;
     }
-  for (std::uint32_t k = partners.row_begin[i]; k < partners.row_begin[i + 1]; ++k) {
-    const std::uint32_t c = partners.contact[k];
-    const Vec3 f = record_force(pair.partner_load, c);
-    load.force += f;
-    load.moment += record_moment(pair.partner_load, c);
-    if constexpr (WithMagnitudes) {
-      load.force_magnitudes += norm(f);
+    for (std::uint32_t k = partners.row_begin[i]; k < partners.row_begin[i + 1]; ++k) {
+      const std::uint32_t c = partners.contact[k];
+      load.force_magnitudes += norm(record_force(pair.partner_load, c));
       load.ball_contacts += pair.overlap[c] >= 0.0;
     }
   }
@@ -89,17 +90,7 @@ inline double gather_and_integrate(const ParticleView& p, const PairListView& pa
                                    const WallResultView& mesh, const IntegrationParams& ip,
                                    std::uint32_t begin, std::uint32_t end) {
   double max_disp2 = 0.0;
-  constexpr std::uint32_t kAhead = 6;  // balls ahead whose partner-side results are fetched early
   for (std::uint32_t i = begin; i < end; ++i) {
-#if defined(__GNUC__)
-    // The partner rows point anywhere in a window of the contact arrays: start those loads early.
-    if (i + kAhead < end)
-      for (std::uint32_t k = partners.row_begin[i + kAhead]; k < partners.row_begin[i + kAhead + 1]; ++k) {
-        const double* record = pair.partner_load + std::size_t{kLoadRecord} * partners.contact[k];
-        __builtin_prefetch(record);
-        __builtin_prefetch(record + kLoadRecord - 1);  // a record may straddle two cache lines
-      }
-#endif
     const BodyLoad load = gather_body_load<false>(i, pairs, partners, pair, walls, wall, meshes, mesh);
     const Vec3 force = load.force + p.mass[i] * ip.gravity;
     Vec3 v = velocity(p, i), w = spin(p, i);

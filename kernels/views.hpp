@@ -31,10 +31,17 @@ inline Vec3 spin(const ParticleView& p, std::uint32_t i) { return {p.wx[i], p.wy
 
 /// Ball–ball half pair list in CSR form. Row i holds the partners of owner i (partners rank below the
 /// owner by (radius, id)), sorted by partner id. `row_begin` has count + 1 entries.
+///
+/// Slabs: the balls are cut into consecutive index ranges of `slab_balls` (the last one shorter), wide
+/// enough that every pair's owner and partner lie in the same or in neighbouring slabs (|owner − partner|
+/// < slab_balls). The force pass runs over whole slabs and adds each contact's partner side into that
+/// ball's load sum at once (PairResultView::ball_load), so the gather reads per-ball sums, not scattered
+/// per-contact records.
 struct PairListView {
   const std::uint32_t* row_begin = nullptr;
   const std::uint32_t* partner = nullptr;
   const std::uint32_t* owner = nullptr;  ///< owner of each contact (the row it sits in)
+  std::uint32_t slab_balls = 0;          ///< balls per slab
 };
 
 /// Contact history columns (structure of arrays): shear force F_s (N) then rolling moment M_r (N·m).
@@ -50,23 +57,29 @@ inline void store_history(const HistoryView& h, std::uint32_t c, const ContactHi
   h.column[3][c] = v.rolling_moment.x; h.column[4][c] = v.rolling_moment.y; h.column[5][c] = v.rolling_moment.z;
 }
 
-/// Per-step results of the ball–ball contacts, laid out for the gather that reads them. The owner side is
-/// summed per ball by the force pass itself (it runs over whole owner rows); the partner side, which the
-/// gather reads in scattered order, is one record of six doubles per contact (one or two cache lines
-/// instead of six columns). The owner sums are records of six doubles too: one stream for the force pass
-/// to write and the gather to read, not six (at 100k balls the passes wait on memory, and fewer streams
-/// is ≈ 10 % faster whole steps). Open contacts contribute zeros.
+/// Per-step results of the ball–ball contacts. Per ball, three sums of the loads of its ball–ball contacts
+/// (kLoadRecord doubles each: force (N), then moment (N·m)), one per slab whose force pass adds into it:
+/// `ball_load[kOwnSlab]` (its own owner row, summed in row order, and the partner sides of the contacts of
+/// owners in its own slab, in contact order), `ball_load[kLowerSlab]` and `ball_load[kUpperSlab]` (partner
+/// sides of contacts owned in the slab below / above). Three sums, so that the slabs' passes never write
+/// the same sum: all slabs run at once, and each sum is added in a fixed order whatever the thread count.
+/// The force pass also writes the overlap of every contact and, where `partner_load` is not null, one record
+/// per contact (force and moment on the partner) for diagnostics, outputs and checks; the step's gather
+/// reads neither. Open contacts contribute zeros.
 struct PairResultView {
-  double* owner_load = nullptr;    ///< per ball, kLoadRecord doubles: Σ over its owner row of −F_c (N), then of the moment on the owner (N·m), row order
-  double* partner_load = nullptr;  ///< per contact, kLoadRecord doubles: F_c on the partner (N), moment on it (N·m)
+  double* ball_load[3] = {};       ///< per ball, kLoadRecord doubles each (lanes kLowerSlab, kOwnSlab, kUpperSlab)
+  double* partner_load = nullptr;  ///< per contact, kLoadRecord doubles: F_c on the partner (N), moment (N·m); may be null
   double* overlap = nullptr;       ///< per contact, m (−1 if open)
 };
 
-/// Doubles per load record (PairResultView::owner_load, ::partner_load): force x, y, z, then moment x, y, z.
+/// Lanes of PairResultView::ball_load, named by the slab whose force pass writes them, seen from the ball.
+constexpr int kLowerSlab = 0, kOwnSlab = 1, kUpperSlab = 2;
+
+/// Doubles per load record (PairResultView::ball_load, ::partner_load): force x, y, z, then moment x, y, z.
 constexpr std::uint32_t kLoadRecord = 6;
 
-/// Force (N) and moment (N·m) of load record `r`: ball r of owner_load, contact r of partner_load (there,
-/// the load on the partner, piece 2).
+/// Force (N) and moment (N·m) of load record `r`: ball r of a ball_load lane, contact r of partner_load
+/// (there, the load on the partner, piece 2).
 inline Vec3 record_force(const double* records, std::size_t r) {
   const double* v = records + kLoadRecord * r;
   return {v[0], v[1], v[2]};
@@ -79,6 +92,11 @@ inline void store_record(double* records, std::size_t r, const Vec3& force, cons
   double* v = records + kLoadRecord * r;
   v[0] = force.x; v[1] = force.y; v[2] = force.z;
   v[3] = moment.x; v[4] = moment.y; v[5] = moment.z;
+}
+inline void add_to_record(double* records, std::size_t r, const Vec3& force, const Vec3& moment) {
+  double* v = records + kLoadRecord * r;
+  v[0] += force.x; v[1] += force.y; v[2] += force.z;
+  v[3] += moment.x; v[4] += moment.y; v[5] += moment.z;
 }
 
 inline Vec3 column3(double* const (&a)[3], std::uint32_t c) { return {a[0][c], a[1][c], a[2][c]}; }

@@ -189,6 +189,7 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
     double timed_seconds = 0.0;
     for (std::uint64_t s = first_step; s < steps; ++s) {
       if (s == timed_from) t_timed = Clock::now();
+      if ((s + 1) % series_interval == 0 || s + 1 == steps) sim.request_contact_records();  // read after the step
       sim.step();
       if (sim.step_count() % series_interval == 0) record();
       health.after_step(sim);

@@ -286,6 +286,10 @@ double SimpleShearTest::area() const { return kPi * state_.radius * state_.radiu
 
 void SimpleShearTest::step() {
   for (PlanarServo& s : cap_) s.update(sim_);
+  double next = std::min(state_.next_record, spec_.max_shear_strain);
+  if (state_.next_full < spec_.full_records.size()) next = std::min(next, spec_.full_records[state_.next_full]);
+  request_contact_records_near(sim_, shear_strain(),
+                               sim_.plane(cell_.bottom).velocity.x * sim_.timestep() / plate_gap(sim_, cell_), next);
   sim_.step();
 }
 

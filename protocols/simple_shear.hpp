@@ -207,11 +207,14 @@ class SimpleShearTest {
 
   void step();  ///< cap servo update, then one simulation step
   double shear_strain() const;
-  bool record_due() const { return shear_strain() >= state_.next_record; }
+  /// The due tests also need the last step's contact records (step() asks for them near the next γ of each
+  /// kind and at the end, so a measurement is at most one step late).
+  bool record_due() const { return sim_.contact_records_current() && shear_strain() >= state_.next_record; }
   bool full_record_due() const {
-    return state_.next_full < spec_.full_records.size() && shear_strain() >= spec_.full_records[state_.next_full];
+    return sim_.contact_records_current() && state_.next_full < spec_.full_records.size() &&
+           shear_strain() >= spec_.full_records[state_.next_full];
   }
-  bool finished() const { return shear_strain() >= spec_.max_shear_strain; }
+  bool finished() const { return sim_.contact_records_current() && shear_strain() >= spec_.max_shear_strain; }
   /// Measure now (schedules the next record; the displacement window starts here).
   ShearRecord record();
   /// Snapshot for a full record (schedules the next full record).

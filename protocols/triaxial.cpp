@@ -112,6 +112,8 @@ void TriaxialTest::step() {
     servos_[1].set_target_stress(std::max(spec_.confining_stress, s3 + spec_.b_value * (s1 - s3)));
   }
   for (PlanarServo& s : servos_) s.update(sim_);
+  request_contact_records_near(sim_, axial_strain(), axial_speed_ * sim_.timestep() / state_.initial_edge[2],
+                               std::min(state_.next_record_strain, spec_.max_axial_strain));
   sim_.step();
 }
 

@@ -79,8 +79,10 @@ class TriaxialTest {
   /// One cycle: servo updates (σ2 target from b if so), then the simulation step.
   void step();
   double axial_strain() const;
-  bool record_due() const { return axial_strain() >= state_.next_record_strain; }
-  bool finished() const { return axial_strain() >= spec_.max_axial_strain; }
+  /// Due once the strain is reached and the last step wrote the contact records (step() asks for them near
+  /// the strain of the next record and at the end, so at most one step late).
+  bool record_due() const { return sim_.contact_records_current() && axial_strain() >= state_.next_record_strain; }
+  bool finished() const { return sim_.contact_records_current() && axial_strain() >= spec_.max_axial_strain; }
   /// Measure a record now and schedule the next one.
   TriaxialRecord record();
   /// Measure without scheduling (no state change).

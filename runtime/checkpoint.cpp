@@ -298,7 +298,8 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
   o.put_vector(bb.partner_row_begin);
   o.put_vector(bb.partner_contact);
   o.put_history(bb.history);
-  o.put_vector(bb.owner_load);
+  o.put(bb.slab_balls);
+  o.put_vector(bb.ball_load);
   o.put_vector(bb.partner_load);
   o.put_vector(bb.overlap);
   o.end_section();
@@ -331,6 +332,8 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
   o.put(sim.rebuilds_);
   o.put(sim.need_rebuild_);
   o.put(sim.forces_current_);
+  o.put(sim.records_requested_);
+  o.put(sim.records_step_);
   o.put(sim.mesh_displacement_);
   o.end_section();
 }
@@ -446,7 +449,8 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   in.get_vector(bb.partner_row_begin);
   in.get_vector(bb.partner_contact);
   in.get_history(bb.history);
-  in.get_vector(bb.owner_load);
+  bb.slab_balls = in.get<std::uint32_t>();
+  in.get_vector(bb.ball_load);
   in.get_vector(bb.partner_load);
   in.get_vector(bb.overlap);
   in.end_section();
@@ -486,8 +490,13 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   if (bw.history.contacts != bw.ball.size()) in.fail("ball-plane history does not match the contacts");
   if (bm.history.contacts != bm.ball.size() || bm.previous_normal.contacts != bm.ball.size())
     in.fail("ball-mesh history does not match the contacts");
-  if (bb.owner_load.size() != std::size_t{kLoadRecord} * bb.balls())
-    in.fail("ball-ball owner loads do not match the particles");
+  if (bb.ball_load.size() != std::size_t{3} * kLoadRecord * bb.balls())
+    in.fail("ball-ball load sums do not match the particles");
+  if (bb.balls() > 0 && bb.slab_balls == 0) in.fail("ball-ball slab width is zero");
+  for (std::size_t c = 0; c < bb.partner.size(); ++c)
+    if (bb.partner[c] < n && bb.owner[c] < n &&
+        (bb.owner[c] > bb.partner[c] ? bb.owner[c] - bb.partner[c] : bb.partner[c] - bb.owner[c]) >= bb.slab_balls)
+      in.fail("ball-ball contact spans more than neighbouring slabs");
   if (bb.partner_load.size() != std::size_t{kLoadRecord} * bb.partner.size() || bb.overlap.size() != bb.partner.size())
     in.fail("ball-ball contact results do not match the contacts");
   for (std::size_t c = 0; c < bb.partner.size(); ++c)
@@ -512,6 +521,8 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   sim.rebuilds_ = in.get<std::uint64_t>();
   sim.need_rebuild_ = in.get_bool();
   sim.forces_current_ = in.get_bool();
+  sim.records_requested_ = in.get_bool();
+  sim.records_step_ = in.get<std::uint64_t>();
   sim.mesh_displacement_ = in.get<double>();
   in.end_section();
   // A list read from the file with no contacts yet built must be rebuilt before the first force pass.

@@ -41,7 +41,7 @@
 
 namespace grainlab {
 
-constexpr std::uint32_t kCheckpointVersion = 3;  // 2: ball–ball results as owner sums + partner records; 3: owner sums as records
+constexpr std::uint32_t kCheckpointVersion = 4;  // 2: ball–ball results as owner sums + partner records; 3: owner sums as records; 4: per-ball load sums in three slab lanes, contact records on request
 
 /// Protocol-level state by name (e.g. "servo.x", "stage", "series.bytes"); values are raw bytes.
 using CheckpointBlobs = std::map<std::string, std::string>;

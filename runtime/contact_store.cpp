@@ -21,10 +21,35 @@ void fill_parallel(std::vector<double>& v, double value) {
   parallel_for_blocks(v.size(), [&](std::size_t b, std::size_t e) { std::fill(v.begin() + b, v.begin() + e, value); },
                       kFillBlock);
 }
+
+// Balls per slab: more than the largest |owner − partner| index distance of the pairs.
+std::uint32_t slab_width(const BallBallContacts& c) {
+  const std::uint32_t spread = deterministic_reduce(
+      c.partner.size(), std::uint32_t{0},
+      [&](std::size_t b, std::size_t e) {
+        std::uint32_t m = 0;
+        for (std::size_t k = b; k < e; ++k)
+          m = std::max(m, c.owner[k] > c.partner[k] ? c.owner[k] - c.partner[k] : c.partner[k] - c.owner[k]);
+        return m;
+      },
+      [](std::uint32_t a, std::uint32_t b) { return std::max(a, b); });
+  // At least kBlock balls, so that slabs stay tasks worth scheduling when the pairs are very local; then
+  // widened to an even number of equal slabs where there are two or more (two or four threads share
+  // them evenly). From the pairs alone, so the same for every thread count.
+  const std::size_t n = c.balls();
+  const std::size_t narrowest = std::max<std::size_t>(spread + 1, kBlock);
+  std::size_t slabs = n / narrowest;
+  if (slabs >= 2) slabs -= slabs % 2;
+  if (slabs < 2) return static_cast<std::uint32_t>(std::max<std::size_t>(narrowest, 1));
+  return static_cast<std::uint32_t>((n + slabs - 1) / slabs);
+}
 }  // namespace
 
 void BallBallContacts::resize_results() {
-  owner_load.assign(std::size_t{kLoadRecord} * balls(), 0.0);
+  slab_balls = slab_width(*this);
+  // Same size from build to build: re-used, not re-allocated (see resize_with_headroom).
+  resize_with_headroom(ball_load, std::size_t{3} * kLoadRecord * balls());
+  fill_parallel(ball_load, 0.0);
   // These buffers are the previous history's and overlaps': re-used, not re-allocated (see resize_with_headroom).
   resize_with_headroom(partner_load, std::size_t{kLoadRecord} * size());
   fill_parallel(partner_load, 0.0);

@@ -48,19 +48,22 @@ struct BallBallContacts {
   std::vector<std::uint32_t> partner_row_begin;  ///< N + 1
   std::vector<std::uint32_t> partner_contact;
   HistoryColumns history;
-  /// Per ball, Σ over its owner row: force on the owner (3), moment on the owner (3) (PairResultView).
-  std::vector<double> owner_load;
+  /// Balls per slab (PairListView::slab_balls), set at each build from the pairs' index spread.
+  std::uint32_t slab_balls = 0;
+  /// Per ball, the three load sums of PairResultView::ball_load (lane k at k × kLoadRecord × balls()).
+  std::vector<double> ball_load;
   std::vector<double> partner_load;  ///< per contact: force (3) and moment (3) on the partner
   std::vector<double> overlap;       ///< this step, m; −1 when open
 
   std::uint32_t size() const { return static_cast<std::uint32_t>(partner.size()); }
   /// Balls the rows cover (0 before the first build).
   std::uint32_t balls() const { return row_begin.empty() ? 0u : static_cast<std::uint32_t>(row_begin.size() - 1); }
-  PairListView pairs() const { return {row_begin.data(), partner.data(), owner.data()}; }
+  PairListView pairs() const { return {row_begin.data(), partner.data(), owner.data(), slab_balls}; }
   PartnerListView partners() const { return {partner_row_begin.data(), partner_contact.data()}; }
   PairResultView results() const {
     PairResultView v;
-    v.owner_load = const_cast<double*>(owner_load.data());
+    for (int lane = 0; lane < 3; ++lane)
+      v.ball_load[lane] = const_cast<double*>(ball_load.data()) + std::size_t{kLoadRecord} * balls() * lane;
     v.partner_load = const_cast<double*>(partner_load.data());
     v.overlap = const_cast<double*>(overlap.data());
     return v;
@@ -68,7 +71,8 @@ struct BallBallContacts {
   bool active(std::uint32_t c) const { return overlap[c] >= 0.0; }
   /// Force of contact c on its partner (piece 2), N.
   Vec3 force_on_partner(std::uint32_t c) const { return record_force(partner_load.data(), c); }
-  /// Size the per-step result arrays after the rows changed (results zero, all contacts open).
+  /// Size the per-step result arrays after the rows changed (results zero, all contacts open) and set the
+  /// slab width from the pairs.
   void resize_results();
 };
 

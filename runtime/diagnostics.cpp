@@ -35,6 +35,7 @@ Diagnostics compute_diagnostics(const Simulation& sim) {
   const BallWallContacts& wc = sim.wall_contacts();
   Diagnostics d;
   if (p.count == 0 || bc.row_begin.size() != p.count + 1u) return d;
+  sim.require_contact_records("compute_diagnostics");  // |F_c| sums and the mechanical coordination read them
   const PairListView pl = bc.pairs();
   const PartnerListView pr = bc.partners();
   const WallListView wl = wc.view();

@@ -82,17 +82,20 @@ void check_finite_state(const Simulation& sim, const std::string& context) {
   std::size_t c = 0, k = 0;
   double v = 0.0;
   const BallBallContacts& bb = sim.ball_contacts();
-  if (first_non_finite_record(bb.partner_load, c, k, v)) {
+  // Per-contact records exist only for steps that asked for them; the load sums always (a non-finite
+  // contact load reaches them too).
+  if (sim.contact_records_current() && first_non_finite_record(bb.partner_load, c, k, v)) {
     static const char* names[kLoadRecord] = {"force x", "force y", "force z",
                                               "moment on partner x", "moment on partner y", "moment on partner z"};
     fault(sim, context, std::string("non-finite ball-ball contact ") + names[k] + " = " + num(v) +
                             " between particle id " + std::to_string(p.id[bb.owner[c]]) + " and particle id " +
                             std::to_string(p.id[bb.partner[c]]));
   }
-  if (first_non_finite_record(bb.owner_load, c, k, v)) {
+  if (first_non_finite_record(bb.ball_load, c, k, v)) {
     static const char* names[kLoadRecord] = {"force x", "force y", "force z", "moment x", "moment y", "moment z"};
+    const std::size_t n = std::max<std::size_t>(bb.balls(), 1);
     fault(sim, context, std::string("non-finite sum of the ball-ball contact loads (") + names[k] + " = " + num(v) +
-                            ") on the contacts owned by particle id " + std::to_string(p.id[c]));
+                            ") on particle id " + std::to_string(p.id[c % n]));
   }
   static const char* wall_names[11] = {"force x", "force y", "force z", "moment x", "moment y", "moment z",
                                        "contact point x", "contact point y", "contact point z", "overlap", "kn"};

@@ -55,20 +55,21 @@ GRAINLAB_SIMD_CLONES void plane_pass_dashpots(const ParticleView& p, const WallL
 }  // namespace
 
 void compute_ball_ball_forces(const ParticleView& p, const MaterialTableView& mat, bool with_dashpots,
-                              BallBallContacts& contacts, double dt) {
+                              bool with_records, BallBallContacts& contacts, double dt) {
   const bool single = mat.ball_materials == 1;
   auto* pass = single ? (with_dashpots ? pass_single_dashpots : pass_single)
                       : (with_dashpots ? pass_table_dashpots : pass_table);
   const PairListView pairs = contacts.pairs();
   const HistoryView history = contacts.history.view();
-  const PairResultView result = contacts.results();
-  // Blocks of whole owner rows (the pass sums each owner's row): kBlock balls, ≈ 900 contacts when dense.
+  PairResultView result = contacts.results();
+  if (!with_records) result.partner_load = nullptr;
+  // One task per slab (PairListView): the slabs write disjoint load sums, so all run at once.
   parallel_for_blocks(
       contacts.balls(),
       [&](std::size_t b, std::size_t e) {
         pass(p, pairs, mat, history, result, dt, static_cast<std::uint32_t>(b), static_cast<std::uint32_t>(e));
       },
-      kBlock);
+      std::max<std::size_t>(contacts.slab_balls, 1));
 }
 
 void compute_ball_plane_forces(const ParticleView& p, const std::vector<PlaneWall>& planes,

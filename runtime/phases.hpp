@@ -10,10 +10,12 @@
 
 namespace grainlab {
 
-/// Ball–ball contact forces for every candidate pair ("contact.forces"). Vectorised; on x86-64 an AVX2
-/// clone is chosen at load time where the CPU has it (same IEEE operations, no FMA: identical results).
+/// Ball–ball contact forces for every candidate pair ("contact.forces"): the per-ball load sums, overlaps
+/// and history, and with `with_records` the per-contact records (partner_load) as well. Vectorised; on
+/// x86-64 an AVX2 clone is chosen at load time where the CPU has it (same IEEE operations, no FMA:
+/// identical results).
 void compute_ball_ball_forces(const ParticleView& p, const MaterialTableView& mat, bool with_dashpots,
-                              BallBallContacts& contacts, double dt);
+                              bool with_records, BallBallContacts& contacts, double dt);
 
 /// Ball–plane contact forces for every wall candidate ("contact.walls").
 void compute_ball_plane_forces(const ParticleView& p, const std::vector<PlaneWall>& planes,

@@ -349,8 +349,10 @@ bool ServoStageRun::step(Simulation& sim, std::vector<PlanarServo>& servos, std:
   const std::uint64_t s = ++steps_;
   for (PlanarServo& servo : servos) servo.update(sim);
   for (RadialServo& servo : radial) servo.update(sim);
+  const bool check = s % criteria_.check_interval == 0 || s == criteria_.max_steps;
+  if (check) sim.request_contact_records();  // the check reads R_avg
   sim.step();
-  if (s % criteria_.check_interval != 0 && s != criteria_.max_steps) return false;
+  if (!check) return false;
   ServoStageProgress p;
   p.steps = s;
   for (const PlanarServo& servo : servos) p.max_stress_error = std::max(p.max_stress_error, servo.relative_error(sim));

@@ -202,7 +202,7 @@ void Simulation::rebuild_neighbors() {
 void Simulation::compute_contact_forces() {
   const ParticleView pv = particles_.view();
   const MaterialTableView mat = materials_.view();
-  compute_ball_ball_forces(pv, mat, has_dashpots_, pairs_, dt_);
+  compute_ball_ball_forces(pv, mat, has_dashpots_, records_requested_, pairs_, dt_);
   compute_ball_plane_forces(pv, planes_, mat, has_dashpots_, wall_pairs_, dt_);
   compute_ball_mesh_forces(pv, meshes_, mat, mesh_pairs_, dt_);
   forces_current_ = true;
@@ -335,10 +335,20 @@ void Simulation::step() {
   max_wall_disp = std::max(max_wall_disp, mesh_displacement_);
   time_ += dt_;
   ++steps_;
+  if (records_requested_) records_step_ = steps_;
+  records_requested_ = false;
   // Verlet criterion: two balls each within skin/2 of their build position (or a ball and a wall) cannot
   // have closed a gap wider than the skin unseen.
   const double half_skin = 0.5 * settings_.skin;
   if (max_disp2 > half_skin * half_skin || max_wall_disp > half_skin) need_rebuild_ = true;
+}
+
+void Simulation::require_contact_records(const char* reader) const {
+  if (!contact_records_current())
+    throw std::logic_error(std::string(reader) + ": the ball-ball contact records are from step " +
+                           std::to_string(records_step_) + ", not from the last step " + std::to_string(steps_) +
+                           "; call Simulation::request_contact_records() before the step whose contacts are read "
+                           "(Simulation::run does it for its last step)");
 }
 
 namespace {

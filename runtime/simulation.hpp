@@ -2,6 +2,7 @@
 /// @file simulation.hpp
 /// @brief The stepping engine: owns particles, walls, contact lists and the order of operations of one
 /// cycle (physics.md §2.1). Protocols drive it through this public API only.
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -81,7 +82,22 @@ class Simulation {
 
   /// One cycle: rebuild if needed, contact forces, wall loads, gather + integrate, walls advance.
   void step();
-  void run(std::uint64_t steps) { for (std::uint64_t s = 0; s < steps; ++s) step(); }
+  /// `steps` cycles; the last one writes the ball–ball contact records (request_contact_records).
+  void run(std::uint64_t steps) {
+    for (std::uint64_t s = 0; s < steps; ++s) {
+      if (s + 1 == steps) request_contact_records();
+      step();
+    }
+  }
+  /// The next step() also writes one record per ball–ball contact (force and moment on the partner,
+  /// BallBallContacts::partner_load), which diagnostics, contact lists and the health checks read. Steps
+  /// skip them otherwise: the integration needs only per-ball sums, and the records cost ≈ 20 % of the
+  /// ball–ball force pass. Call it before the step after which records are read.
+  void request_contact_records() { records_requested_ = true; }
+  /// Whether the ball–ball contact records describe the last step (true before the first step: all zero).
+  bool contact_records_current() const { return records_step_ == steps_; }
+  /// Throws std::logic_error naming `reader` unless contact_records_current().
+  void require_contact_records(const char* reader) const;
 
   const ParticleStore& particles() const { return particles_; }
   /// Mutable access for set-up (velocities, positions); call invalidate_neighbors() after moving balls.
@@ -155,6 +171,17 @@ class Simulation {
   bool need_rebuild_ = true;
   bool forces_current_ = false;
   bool has_dashpots_ = false;
+  bool records_requested_ = false;   ///< the next step writes the ball–ball contact records
+  std::uint64_t records_step_ = 0;   ///< step count after the step that last wrote them
 };
+
+/// For protocols that measure when a growing quantity (a strain) reaches its next threshold: ask for the
+/// contact records of the next step if the quantity, now `value` and growing by about `per_step` a step, may
+/// reach `threshold` during it (twice the increment, as Δt may change at that step). Pair it with a due test
+/// that also needs contact_records_current(): a step that crosses unforeseen then just defers the
+/// measurement by one step.
+inline void request_contact_records_near(Simulation& sim, double value, double per_step, double threshold) {
+  if (value + 2.0 * std::fabs(per_step) >= threshold) sim.request_contact_records();
+}
 
 }  // namespace grainlab

@@ -174,7 +174,7 @@ TEST_CASE("stress of a compressed cubic lattice in a measurement sphere equals i
       (axis == 0 ? normal.x : axis == 1 ? normal.y : normal.z) = -side;
       sim.add_plane(point, normal);
     }
-  sim.step();
+  sim.run(1);  // run() writes the contact records its last step; contact_list reads them
   const double sigma = kn * delta / (a * a);
   for (std::uint32_t w = 0; w < 6; ++w) REQUIRE(norm(sim.wall_load(w).force) / (n * a * n * a) == Approx(sigma).epsilon(1e-9));
   const GrainState g = grain_state(sim);

@@ -41,7 +41,7 @@ TEST_CASE("coordination numbers of a chain of touching balls", "[diagnostics]") 
   s.skin = 1e-4;
   s.local_damping = 0.7;
   Simulation sim(std::move(store), mat, s);
-  sim.step();
+  sim.run(1);  // run() writes the contact records of its last step, which diagnostics read
   const Diagnostics d = compute_diagnostics(sim);
   REQUIRE(d.ball_contacts == 4);
   REQUIRE(d.balls_without_contact == 0);

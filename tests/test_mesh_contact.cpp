@@ -124,7 +124,7 @@ TEST_CASE("a ball on a shared convex edge or vertex gets exactly one contact of 
     const Vec3 x{Rc + ball.radius - overlap, 0.0, z};  // vertex 0 of every ring lies at angle 0
     Simulation sim = ball.make(x, {});
     sim.add_mesh_wall(v, t, {});
-    sim.step();
+    sim.run(1);  // with the contact records, which diagnostics read
     const Diagnostics d = compute_diagnostics(sim);
     REQUIRE(d.wall_contacts == 1);
     REQUIRE(sim.mesh_wall_load(0).contacts == 1);

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "runtime/simulation.hpp"
+#include "tests/test_materials.hpp"
 #include "tests/test_support.hpp"
 
 using namespace grainlab;
@@ -25,14 +26,7 @@ double bound(double r, int contacts, double arm, double rbar) {
 }
 
 Simulation make_sim(ParticleStore ps, double skin) {
-  MaterialPair m;
-  m.kn = kKn;
-  m.ks = kKs;
-  m.friction = 0.5;
-  m.rolling_friction = 0.1;
-  MaterialTable mt;
-  mt.ball_ball = {m};
-  mt.ball_wall = {m};
+  MaterialTable mt = testing::fixed_stiffness_materials(kKn, kKs, 0.5, 0.1);
   SimulationSettings s;
   s.auto_timestep = true;
   s.skin = skin;

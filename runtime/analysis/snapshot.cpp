@@ -48,6 +48,7 @@ ContactList contact_list(const Simulation& sim) {
   const ParticleStore& ps = sim.particles();
   const BallBallContacts& bc = sim.ball_contacts();
   ContactList out;
+  sim.require_contact_records("contact_list");
   if (bc.overlap.size() == bc.size()) {
     for (std::uint32_t c = 0; c < bc.size(); ++c) {
       if (!bc.active(c)) continue;
