@@ -24,7 +24,8 @@ void BM_GatherIntegrate(benchmark::State& state) {
   const Simulation& sim = *box->sim;
   ParticleStore particles = sim.particles();
   const ParticleView pv = particles.view();
-  const IntegrationParams ip{sim.timestep(), sim.settings().local_damping, sim.settings().gravity};
+  const IntegrationParams ip{sim.timestep(), sim.settings().local_damping, sim.settings().gravity, 0.0,
+                            sim.settings().damping_predictor};
   for (auto _ : state) {
     benchmark::DoNotOptimize(integrate_balls(pv, sim.ball_contacts(), sim.wall_contacts(), sim.mesh_contacts(), ip));
     benchmark::ClobberMemory();

@@ -80,6 +80,7 @@ struct IntegrationParams {
   double local_damping = 0.0;  ///< α, 0 ≤ α < 1
   Vec3 gravity;                ///< m/s² (acts on the gravitational mass)
   double max_step = 0.0;       ///< cap on |v| Δt, m (0: off)
+  bool damping_predictor = false;  ///< damping opposes v + ½Δt a instead of the half-step v (physics.md §2.2)
 };
 
 /// Gather + damping + velocity and position update for balls [begin, end).
@@ -94,8 +95,11 @@ inline double gather_and_integrate(const ParticleView& p, const PairListView& pa
     const BodyLoad load = gather_body_load<false>(i, pairs, partners, pair, walls, wall, meshes, mesh);
     const Vec3 force = load.force + p.mass[i] * ip.gravity;
     Vec3 v = velocity(p, i), w = spin(p, i);
-    v += (ip.dt * p.inv_mass[i]) * locally_damped(force, v, ip.local_damping);
-    w += (ip.dt * p.inv_inertia[i]) * locally_damped(load.moment, w, ip.local_damping);
+    // The velocity whose sign the damping opposes: v(t−Δt/2), or the predictor v(t) ≈ v(t−Δt/2) + ½Δt a(t).
+    const double half = ip.damping_predictor ? 0.5 * ip.dt : 0.0;
+    const Vec3 v_sign = v + (half * p.inv_mass[i]) * force, w_sign = w + (half * p.inv_inertia[i]) * load.moment;
+    v += (ip.dt * p.inv_mass[i]) * locally_damped(force, v_sign, ip.local_damping);
+    w += (ip.dt * p.inv_inertia[i]) * locally_damped(load.moment, w_sign, ip.local_damping);
     if (ip.max_step > 0.0) {  // explosion guard while overlapping clouds relax (physics.md §5.2)
       const double step = ip.dt * norm(v);
       if (step > ip.max_step) v = (ip.max_step / step) * v;

@@ -41,7 +41,8 @@ std::string box_inputs_fingerprint(const Packing& packing, double density, doubl
           .put(m.normal_damping_ratio).put(m.shear_damping_ratio).put(m.dashpot_mode);
   w.put(st.timestep).put(static_cast<int>(st.auto_timestep)).put(st.safety_factor).put(st.timestep_interval)
       .put(static_cast<int>(st.density_scaling)).put(st.local_damping).put(st.gravity.x).put(st.gravity.y)
-      .put(st.gravity.z).put(st.skin).put(st.reorder_interval).put(st.max_step_displacement);
+      .put(st.gravity.z).put(st.skin).put(st.reorder_interval).put(st.max_step_displacement)
+      .put(static_cast<int>(st.damping_predictor));
   return w.bytes();
 }
 

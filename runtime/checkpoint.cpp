@@ -227,6 +227,7 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
   o.put(st.skin);
   o.put(st.reorder_interval);
   o.put(st.max_step_displacement);
+  o.put(st.damping_predictor);
   o.end_section();
 
   const MaterialTable& mt = sim.materials_;
@@ -351,6 +352,7 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   st.skin = in.get<double>();
   st.reorder_interval = in.get<std::uint32_t>();
   st.max_step_displacement = in.get<double>();
+  st.damping_predictor = in.get_bool();
   in.end_section();
   if (st.timestep_interval == 0) in.fail("timestep_interval is 0");
 

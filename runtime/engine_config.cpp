@@ -60,6 +60,7 @@ SimulationSettings read_simulation_settings(ConfigReader& cfg, double typical_ra
   if (s.density_scaling && s.auto_timestep)
     throw InputError(cfg.source() + ": key 'timestep.density_scaling': needs timestep.mode = \"fixed\" (the scaled masses follow the given timestep)");
   s.local_damping = cfg.number("damping.local", 0.7, Range::half_open(0.0, 1.0), "-");
+  s.damping_predictor = cfg.string("damping.velocity", "half_step", {"half_step", "predictor"}) == "predictor";
   const auto g = cfg.vector3("simulation.gravity", {0.0, 0.0, 0.0}, "m/s^2");
   s.gravity = {g[0], g[1], g[2]};
   s.skin = cfg.number("neighbor.skin", 0.1 * typical_radius, Range::positive(), "m");

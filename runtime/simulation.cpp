@@ -323,7 +323,8 @@ void Simulation::step() {
     update_timestep_and_scaling();
   sum_wall_loads();
 
-  const IntegrationParams ip{dt_, settings_.local_damping, settings_.gravity, settings_.max_step_displacement};
+  const IntegrationParams ip{dt_, settings_.local_damping, settings_.gravity, settings_.max_step_displacement,
+                            settings_.damping_predictor};
   const double max_disp2 = integrate_balls(particles_.view(), pairs_, wall_pairs_, mesh_pairs_, ip);
 
   double max_wall_disp = 0.0;

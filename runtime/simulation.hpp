@@ -25,6 +25,9 @@ struct SimulationSettings {
   std::uint32_t timestep_interval = 100;  ///< steps between automatic timestep / density-scaling updates
   bool density_scaling = false;     ///< per-body inertial mass scaling to `timestep` (physics.md §2.4)
   double local_damping = 0.7;       ///< α (physics.md §2.2, Q3)
+  /// Velocity whose sign local damping opposes: false, the half-step velocity v(t−Δt/2) (PFC; physics.md §2.2
+  /// recommends it); true, the predictor v(t−Δt/2) + ½Δt F/m (YADE), per degree of freedom and for spins.
+  bool damping_predictor = false;
   Vec3 gravity;                     ///< m/s² (off by default, Q19)
   double skin = 0.0;                ///< neighbour skin, m (> 0)
   std::uint32_t reorder_interval = 8;  ///< permute particles into cell order every this many rebuilds (0: never)

@@ -85,6 +85,8 @@ TEST_CASE("bad inputs: each exits with code 2, names file, key or line and what 
       {"unknown timestep mode", "box", "--set timestep.mode=adaptive", {"timestep.mode", "choose one of \"auto\", \"fixed\""}},
       {"zero fixed timestep", "box", "--set timestep.value=0", {"timestep.value", "(0, inf]"}},
       {"local damping 1", "box", "--set damping.local=1.0", {"damping.local", "[0, 1)"}},
+      {"unknown damping velocity", "box", "--set damping.velocity=midpoint",
+       {"damping.velocity", "choose one of \"half_step\", \"predictor\""}},
       {"negative skin", "box", "--set neighbor.skin=-1e-6", {"neighbor.skin", "(0, inf]", "m"}},
       {"negative normal stiffness", "box", "--set contact.ball_ball.kn=-5", {"contact.ball_ball.kn", "(0, inf]", "N/m"}},
       {"unknown contact model", "box", "--set contact.ball_ball.model=hertz", {"contact.ball_ball.model", "\"rrlinear\""}},

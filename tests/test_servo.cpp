@@ -531,9 +531,9 @@ TEST_CASE("a radial servo drives a cylinder to its target radial stress", "[serv
   // Equilibrium limit 3e-5, not the 1e-5 of packing_criteria: in this loose 430-ball cell a small cluster of
   // balls (one touching the 64-facet wall) keeps spinning at 1–3 rad/s in place, even with every wall frozen,
   // and holds R_avg at 1.3–2.3e-5 for 3 of 8 lattice seeds while the stresses sit within 0.002 % of their
-  // targets. Its amplitude falls steeply with Δt (safety factor 0.8 → 0.2: spin 1–3 → 0.005–0.02 rad/s), a
-  // numerical limit cycle of the integration, not of the servo under test. With 3e-5 seeds 9–16 converge in
-  // 7,900–24,300 steps.
+  // targets, even with every wall frozen: a numerical limit cycle (smaller at smaller Δt; the predictor
+  // velocity for the damping sign removed it in this trajectory, docs/physics-choices.md "Local damping
+  // velocity"), not a fault of the servo under test. With 3e-5 seeds 9–16 converge in 7,900–24,300 steps.
   ServoStageCriteria criteria = packing_criteria();
   criteria.ratio_limit = 3.0e-5;
   const ServoStageReport r = run_servo_stage(sim, plates, radial, criteria);
