@@ -38,12 +38,12 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
   // slab below and the lower-slab lane of the slab above (no other slab writes them).
   const std::uint32_t lower_begin = first_ball > pairs.slab_balls ? first_ball - pairs.slab_balls : 0u;
   const std::uint32_t upper_end = p.count - end_ball > pairs.slab_balls ? end_ball + pairs.slab_balls : p.count;
-  for (std::size_t k = kLoadRecord * std::size_t{first_ball}; k < kLoadRecord * std::size_t{end_ball}; ++k)
-    ball_load[kOwnSlab][k] = 0.0;
-  for (std::size_t k = kLoadRecord * std::size_t{lower_begin}; k < kLoadRecord * std::size_t{first_ball}; ++k)
-    ball_load[kUpperSlab][k] = 0.0;
-  for (std::size_t k = kLoadRecord * std::size_t{end_ball}; k < kLoadRecord * std::size_t{upper_end}; ++k)
-    ball_load[kLowerSlab][k] = 0.0;
+  auto zero_sums = [&](int lane, std::uint32_t b, std::uint32_t e) {
+    for (std::size_t k = kLoadRecord * std::size_t{b}; k < kLoadRecord * std::size_t{e}; ++k) ball_load[lane][k] = 0.0;
+  };
+  zero_sums(kOwnSlab, first_ball, end_ball);
+  zero_sums(kUpperSlab, lower_begin, first_ball);
+  zero_sums(kLowerSlab, end_ball, upper_end);
   // Three loops per chunk of contacts. The first gathers what each contact needs of its two balls into
   // contiguous scratch: short independent loads, so their cache misses overlap (fused with the contact law,
   // the loads wait behind the spills of a loop that keeps too much live). The second is the contact law,

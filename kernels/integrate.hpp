@@ -32,10 +32,10 @@ inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, con
   BodyLoad load;
   load.force = record_force(pair.ball_load[kOwnSlab], i);
   load.moment = record_moment(pair.ball_load[kOwnSlab], i);
-  load.force += record_force(pair.ball_load[kLowerSlab], i);
-  load.moment += record_moment(pair.ball_load[kLowerSlab], i);
-  load.force += record_force(pair.ball_load[kUpperSlab], i);
-  load.moment += record_moment(pair.ball_load[kUpperSlab], i);
+  for (const int lane : {kLowerSlab, kUpperSlab}) {  // in this order: the sum is bitwise fixed
+    load.force += record_force(pair.ball_load[lane], i);
+    load.moment += record_moment(pair.ball_load[lane], i);
+  }
   if constexpr (WithMagnitudes) {
     for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
       load.force_magnitudes += norm(record_force(pair.partner_load, c));

@@ -44,6 +44,9 @@ struct PairListView {
   std::uint32_t slab_balls = 0;          ///< balls per slab
 };
 
+/// |a − b| of two ball indices: a pair must have owner and partner closer than PairListView::slab_balls.
+inline std::uint32_t index_distance(std::uint32_t a, std::uint32_t b) { return a > b ? a - b : b - a; }
+
 /// Contact history columns (structure of arrays): shear force F_s (N) then rolling moment M_r (N·m).
 struct HistoryView {
   double* column[6] = {};

@@ -496,8 +496,7 @@ Simulation SimulationCheckpointAccess::load(In& in) {
     in.fail("ball-ball load sums do not match the particles");
   if (bb.balls() > 0 && bb.slab_balls == 0) in.fail("ball-ball slab width is zero");
   for (std::size_t c = 0; c < bb.partner.size(); ++c)
-    if (bb.partner[c] < n && bb.owner[c] < n &&
-        (bb.owner[c] > bb.partner[c] ? bb.owner[c] - bb.partner[c] : bb.partner[c] - bb.owner[c]) >= bb.slab_balls)
+    if (bb.partner[c] < n && bb.owner[c] < n && index_distance(bb.owner[c], bb.partner[c]) >= bb.slab_balls)
       in.fail("ball-ball contact spans more than neighbouring slabs");
   if (bb.partner_load.size() != std::size_t{kLoadRecord} * bb.partner.size() || bb.overlap.size() != bb.partner.size())
     in.fail("ball-ball contact results do not match the contacts");

@@ -29,7 +29,7 @@ std::uint32_t slab_width(const BallBallContacts& c) {
       [&](std::size_t b, std::size_t e) {
         std::uint32_t m = 0;
         for (std::size_t k = b; k < e; ++k)
-          m = std::max(m, c.owner[k] > c.partner[k] ? c.owner[k] - c.partner[k] : c.partner[k] - c.owner[k]);
+          m = std::max(m, index_distance(c.owner[k], c.partner[k]));
         return m;
       },
       [](std::uint32_t a, std::uint32_t b) { return std::max(a, b); });

@@ -94,8 +94,9 @@ class Simulation {
   }
   /// The next step() also writes one record per ball–ball contact (force and moment on the partner,
   /// BallBallContacts::partner_load), which diagnostics, contact lists and the health checks read. Steps
-  /// skip them otherwise: the integration needs only per-ball sums, and the records cost ≈ 20 % of the
-  /// ball–ball force pass. Call it before the step after which records are read.
+  /// skip them otherwise: the integration needs only per-ball sums, and the records cost ≈ 10 % of the
+  /// ball–ball force pass (100k dense box: 11.5–12.2 against 10.7 ms). Call it before the step after which
+  /// records are read.
   void request_contact_records() { records_requested_ = true; }
   /// Whether the ball–ball contact records describe the last step (true before the first step: all zero).
   bool contact_records_current() const { return records_step_ == steps_; }

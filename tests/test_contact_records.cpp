@@ -64,7 +64,7 @@ TEST_CASE("ball-ball load sums by slab equal the sum of the contact records, ove
   std::uint32_t crossing = 0;
   for (std::uint32_t c = 0; c < bc.size(); ++c) {
     const std::uint32_t i = bc.owner[c], j = bc.partner[c];
-    REQUIRE((i > j ? i - j : j - i) < bc.slab_balls);
+    REQUIRE(index_distance(i, j) < bc.slab_balls);
     crossing += i / bc.slab_balls != j / bc.slab_balls;
   }
   CHECK(crossing > 100u);
