@@ -11,6 +11,16 @@
 #include "kernels/triangle.hpp"
 #include "kernels/views.hpp"
 
+/// Hints that the cache line at `address` will soon be read / written. No effect on results; a no-op where
+/// the compiler has no prefetch builtin.
+#if defined(__GNUC__)
+#define GRAINLAB_PREFETCH(address) __builtin_prefetch((address), 0, 3)
+#define GRAINLAB_PREFETCH_FOR_WRITE(address) __builtin_prefetch((address), 1, 3)
+#else
+#define GRAINLAB_PREFETCH(address) ((void)(address))
+#define GRAINLAB_PREFETCH_FOR_WRITE(address) ((void)(address))
+#endif
+
 namespace grainlab {
 
 /// The loop of ball_ball_force_pass. Every written array is a restrict-qualified parameter: GCC then knows
@@ -44,6 +54,10 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
   zero_sums(kOwnSlab, first_ball, end_ball);
   zero_sums(kUpperSlab, lower_begin, first_ball);
   zero_sums(kLowerSlab, end_ball, upper_end);
+  // The sum that partner j's side of a contact owned in this slab goes to (its lane for this slab).
+  auto partner_sum = [&](std::uint32_t j) {
+    return ball_load[kOwnSlab + (j < first_ball) - (j >= end_ball)] + kLoadRecord * std::size_t{j};
+  };
   // Three loops per chunk of contacts. The first gathers what each contact needs of its two balls into
   // contiguous scratch: short independent loads, so their cache misses overlap (fused with the contact law,
   // the loads wait behind the spills of a loop that keeps too much live). The second is the contact law,
@@ -82,6 +96,21 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
       r1[k] = radius[i]; r2[k] = radius[j];
       if constexpr (WithDashpots) { im1[k] = inv_mass[i]; im2[k] = inv_mass[j]; }
       if constexpr (!SingleMaterial) pair_material[k] = material[i] * n_materials + material[j];
+      // Prefetches (no effect on results). At 100k balls the partners' lines miss the caches: the hardware
+      // prefetchers cannot follow the partner indices, and without these hints the loads stall this loop
+      // and the third one (about 20 % of a whole step at 100k, measured; within noise at 10k). The
+      // partner's load sum, which the third loop adds into after the contact law (its record may straddle
+      // two lines) ...
+      const double* sum = partner_sum(j);
+      GRAINLAB_PREFETCH_FOR_WRITE(sum);
+      GRAINLAB_PREFETCH_FOR_WRITE(sum + kLoadRecord - 1);
+      // ... and the state of the partner of the same contact in the next chunk, which this loop reads then.
+      if (chunk + kChunk + k < end) {
+        const std::uint32_t next = partner[chunk + kChunk + k];
+        for (const double* column : {x, y, z, vx, vy, vz, wx, wy, wz, radius}) GRAINLAB_PREFETCH(column + next);
+        if constexpr (WithDashpots) GRAINLAB_PREFETCH(inv_mass + next);
+        if constexpr (!SingleMaterial) GRAINLAB_PREFETCH(material + next);
+      }
     }
     for (std::size_t k = 0; k < count; ++k) {
       const std::size_t c = chunk + k;
@@ -120,7 +149,7 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
       const Vec3 force{fx[k], fy[k], fz[k]}, partner_moment{m2x[k], m2y[k], m2z[k]};
       if (partner_load != nullptr) store_record(partner_load, c, force, partner_moment);  // same way every time
       const std::uint32_t j = partner[c];
-      add_to_record(ball_load[kOwnSlab + (j < first_ball) - (j >= end_ball)], j, force, partner_moment);
+      add_to_record(partner_sum(j), 0, force, partner_moment);
       finish_rows_before(owner[c]);
       row_force -= force;
       row_moment += Vec3{m1x[k], m1y[k], m1z[k]};

@@ -19,35 +19,17 @@ struct BodyLoad {
   std::uint32_t wall_contacts = 0;  ///< active ball–wall contacts
 };
 
-/// Gather the loads on ball i in a fixed order: its ball–ball load sums (own slab, slab below, slab above:
-/// PairResultView), then its wall row. The order is a function of the lists alone, so the sum is bitwise
-/// the same for any thread count. Open contacts carry zero results, so the sums need no branch.
-/// `WithMagnitudes` also sums |F_c| over the ball's contacts (owner and partner rows, from the per-contact
-/// records) and counts the active ones (diagnostics only).
-template <bool WithMagnitudes = true>
-inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, const PartnerListView& partners,
-                                 const PairResultView& pair, const WallListView& walls,
-                                 const WallResultView& wall, const WallListView& meshes,
-                                 const WallResultView& mesh) {
-  BodyLoad load;
-  load.force = record_force(pair.ball_load[kOwnSlab], i);
-  load.moment = record_moment(pair.ball_load[kOwnSlab], i);
-  for (const int lane : {kLowerSlab, kUpperSlab}) {  // in this order: the sum is bitwise fixed
-    load.force += record_force(pair.ball_load[lane], i);
-    load.moment += record_moment(pair.ball_load[lane], i);
-  }
-  if constexpr (WithMagnitudes) {
-    for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
-      load.force_magnitudes += norm(record_force(pair.partner_load, c));
-      load.ball_contacts += pair.overlap[c] >= 0.0;
-    }
-    for (std::uint32_t k = partners.row_begin[i]; k < partners.row_begin[i + 1]; ++k) {
-      const std::uint32_t c = partners.contact[k];
-      load.force_magnitudes += norm(record_force(pair.partner_load, c));
-      load.ball_contacts += pair.overlap[c] >= 0.0;
-    }
-  }
-  // Plane walls, then mesh walls: open wall contacts carry zero results as well.
+/// Element k of the summed ball–ball load records of PairResultView::ball_load (record r = k / kLoadRecord):
+/// own slab, then slab below, then slab above, in this order (the sum is bitwise fixed).
+inline double ball_ball_load_element(const PairResultView& pair, std::size_t k) {
+  return pair.ball_load[kOwnSlab][k] + pair.ball_load[kLowerSlab][k] + pair.ball_load[kUpperSlab][k];
+}
+
+/// Adds the loads of ball i's plane-wall row, then its mesh-wall row, to `load` (open wall contacts carry
+/// zero results, so no branch); `WithMagnitudes` also sums |F_c| and counts the active contacts.
+template <bool WithMagnitudes>
+inline void add_wall_loads(std::uint32_t i, const WallListView& walls, const WallResultView& wall,
+                           const WallListView& meshes, const WallResultView& mesh, BodyLoad& load) {
   const WallListView* lists[2] = {&walls, &meshes};
   const WallResultView* results[2] = {&wall, &mesh};
   for (int kind = 0; kind < 2; ++kind) {
@@ -63,6 +45,35 @@ inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, con
       }
     }
   }
+}
+
+/// Gather the loads on ball i in a fixed order: its ball–ball load sums (ball_ball_load_element), then its
+/// wall rows (add_wall_loads). The order is a function of the lists alone, so the sum is bitwise the same
+/// for any thread count. `WithMagnitudes` also sums |F_c| over the ball's contacts (owner and partner rows,
+/// from the per-contact records) and counts the active ones (diagnostics only).
+template <bool WithMagnitudes = true>
+inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, const PartnerListView& partners,
+                                 const PairResultView& pair, const WallListView& walls,
+                                 const WallResultView& wall, const WallListView& meshes,
+                                 const WallResultView& mesh) {
+  BodyLoad load;
+  const std::size_t k = std::size_t{kLoadRecord} * i;
+  load.force = {ball_ball_load_element(pair, k), ball_ball_load_element(pair, k + 1),
+                ball_ball_load_element(pair, k + 2)};
+  load.moment = {ball_ball_load_element(pair, k + 3), ball_ball_load_element(pair, k + 4),
+                 ball_ball_load_element(pair, k + 5)};
+  if constexpr (WithMagnitudes) {
+    for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
+      load.force_magnitudes += norm(record_force(pair.partner_load, c));
+      load.ball_contacts += pair.overlap[c] >= 0.0;
+    }
+    for (std::uint32_t k = partners.row_begin[i]; k < partners.row_begin[i + 1]; ++k) {
+      const std::uint32_t c = partners.contact[k];
+      load.force_magnitudes += norm(record_force(pair.partner_load, c));
+      load.ball_contacts += pair.overlap[c] >= 0.0;
+    }
+  }
+  add_wall_loads<WithMagnitudes>(i, walls, wall, meshes, mesh, load);
   return load;
 }
 
@@ -85,33 +96,69 @@ struct IntegrationParams {
 
 /// Gather + damping + velocity and position update for balls [begin, end).
 /// Returns the largest squared displacement since the last neighbour build in the range (m²).
-inline double gather_and_integrate(const ParticleView& p, const PairListView& pairs, const PartnerListView& partners,
-                                   const PairResultView& pair, const WallListView& walls,
+/// Three loops per chunk of balls, so that the two dense ones vectorise: the ball–ball load sums (contiguous
+/// records), the wall rows (few balls have any; scalar), then damping and the half-step update over the
+/// chunk. Every ball sees the same operations in the same order as gather_body_load, so the results are
+/// bitwise those of a ball-by-ball loop.
+inline double gather_and_integrate(const ParticleView& p, const PairResultView& pair, const WallListView& walls,
                                    const WallResultView& wall, const WallListView& meshes,
-                                   const WallResultView& mesh, const IntegrationParams& ip,
-                                   std::uint32_t begin, std::uint32_t end) {
+                                   const WallResultView& mesh, const IntegrationParams& ip, std::uint32_t begin,
+                                   std::uint32_t end) {
+  double* __restrict__ x = p.x; double* __restrict__ y = p.y; double* __restrict__ z = p.z;
+  double* __restrict__ vx = p.vx; double* __restrict__ vy = p.vy; double* __restrict__ vz = p.vz;
+  double* __restrict__ wx = p.wx; double* __restrict__ wy = p.wy; double* __restrict__ wz = p.wz;
+  const double* __restrict__ mass = p.mass;
+  const double* __restrict__ inv_mass = p.inv_mass;
+  const double* __restrict__ inv_inertia = p.inv_inertia;
+  const double* __restrict__ ref_x = p.ref_x; const double* __restrict__ ref_y = p.ref_y;
+  const double* __restrict__ ref_z = p.ref_z;
+  const double dt = ip.dt, alpha = ip.local_damping, max_step = ip.max_step;
+  const Vec3 gravity = ip.gravity;  // a local: loaded through `ip` it might alias the stores, and nothing vectorises
+  // The velocity whose sign the damping opposes: v(t−Δt/2), or the predictor v(t) ≈ v(t−Δt/2) + ½Δt a(t).
+  const double half = ip.damping_predictor ? 0.5 * dt : 0.0;
+  constexpr std::size_t kChunk = 64;
+  // Per ball of the chunk: force (N) and moment (N·m), three doubles each (groups of three vectorise, groups
+  // of six do not).
+  double force_sum[3 * kChunk], moment_sum[3 * kChunk];
+  double disp2[kChunk];
   double max_disp2 = 0.0;
-  for (std::uint32_t i = begin; i < end; ++i) {
-    const BodyLoad load = gather_body_load<false>(i, pairs, partners, pair, walls, wall, meshes, mesh);
-    const Vec3 force = load.force + p.mass[i] * ip.gravity;
-    Vec3 v = velocity(p, i), w = spin(p, i);
-    // The velocity whose sign the damping opposes: v(t−Δt/2), or the predictor v(t) ≈ v(t−Δt/2) + ½Δt a(t).
-    const double half = ip.damping_predictor ? 0.5 * ip.dt : 0.0;
-    const Vec3 v_sign = v + (half * p.inv_mass[i]) * force, w_sign = w + (half * p.inv_inertia[i]) * load.moment;
-    v += (ip.dt * p.inv_mass[i]) * locally_damped(force, v_sign, ip.local_damping);
-    w += (ip.dt * p.inv_inertia[i]) * locally_damped(load.moment, w_sign, ip.local_damping);
-    if (ip.max_step > 0.0) {  // explosion guard while overlapping clouds relax (physics.md §5.2)
-      const double step = ip.dt * norm(v);
-      if (step > ip.max_step) v = (ip.max_step / step) * v;
+  for (std::size_t chunk = begin; chunk < end; chunk += kChunk) {
+    const std::size_t count = end - chunk < kChunk ? end - chunk : kChunk;
+    for (std::size_t k = 0; k < count; ++k)
+      for (std::size_t d = 0; d < 3; ++d) {
+        force_sum[3 * k + d] = ball_ball_load_element(pair, kLoadRecord * (chunk + k) + d);
+        moment_sum[3 * k + d] = ball_ball_load_element(pair, kLoadRecord * (chunk + k) + 3 + d);
+      }
+    for (std::size_t k = 0; k < count; ++k) {
+      const auto i = static_cast<std::uint32_t>(chunk + k);
+      if (walls.row_begin[i] == walls.row_begin[i + 1] && meshes.row_begin[i] == meshes.row_begin[i + 1]) continue;
+      BodyLoad b;
+      b.force = {force_sum[3 * k], force_sum[3 * k + 1], force_sum[3 * k + 2]};
+      b.moment = {moment_sum[3 * k], moment_sum[3 * k + 1], moment_sum[3 * k + 2]};
+      add_wall_loads<false>(i, walls, wall, meshes, mesh, b);
+      force_sum[3 * k] = b.force.x; force_sum[3 * k + 1] = b.force.y; force_sum[3 * k + 2] = b.force.z;
+      moment_sum[3 * k] = b.moment.x; moment_sum[3 * k + 1] = b.moment.y; moment_sum[3 * k + 2] = b.moment.z;
     }
-    p.vx[i] = v.x; p.vy[i] = v.y; p.vz[i] = v.z;
-    p.wx[i] = w.x; p.wy[i] = w.y; p.wz[i] = w.z;
-    p.x[i] += ip.dt * v.x;
-    p.y[i] += ip.dt * v.y;
-    p.z[i] += ip.dt * v.z;
-    const double dx = p.x[i] - p.ref_x[i], dy = p.y[i] - p.ref_y[i], dz = p.z[i] - p.ref_z[i];
-    const double d2 = dx * dx + dy * dy + dz * dz;
-    if (d2 > max_disp2) max_disp2 = d2;
+    for (std::size_t k = 0; k < count; ++k) {
+      const std::size_t i = chunk + k;
+      const Vec3 force = Vec3{force_sum[3 * k], force_sum[3 * k + 1], force_sum[3 * k + 2]} + mass[i] * gravity;
+      const Vec3 moment{moment_sum[3 * k], moment_sum[3 * k + 1], moment_sum[3 * k + 2]};
+      Vec3 v{vx[i], vy[i], vz[i]}, w{wx[i], wy[i], wz[i]};
+      const Vec3 v_sign = v + (half * inv_mass[i]) * force, w_sign = w + (half * inv_inertia[i]) * moment;
+      v += (dt * inv_mass[i]) * locally_damped(force, v_sign, alpha);
+      w += (dt * inv_inertia[i]) * locally_damped(moment, w_sign, alpha);
+      // Explosion guard while overlapping clouds relax (physics.md §5.2); a select, so the loop vectorises.
+      const double step = dt * norm(v);
+      v = (max_step > 0.0 && step > max_step ? max_step / step : 1.0) * v;
+      vx[i] = v.x; vy[i] = v.y; vz[i] = v.z;
+      wx[i] = w.x; wy[i] = w.y; wz[i] = w.z;
+      x[i] += dt * v.x;
+      y[i] += dt * v.y;
+      z[i] += dt * v.z;
+      const double dx = x[i] - ref_x[i], dy = y[i] - ref_y[i], dz = z[i] - ref_z[i];
+      disp2[k] = dx * dx + dy * dy + dz * dz;
+    }
+    for (std::size_t k = 0; k < count; ++k) max_disp2 = disp2[k] > max_disp2 ? disp2[k] : max_disp2;
   }
   return max_disp2;
 }

@@ -52,6 +52,13 @@ GRAINLAB_SIMD_CLONES void plane_pass_dashpots(const ParticleView& p, const WallL
   ball_plane_force_pass<true>(p, l, planes, m, h, r, dt, b, e);
 }
 
+GRAINLAB_SIMD_CLONES double integrate_range(const ParticleView& p, const PairResultView& pair, const WallListView& wl,
+                                            const WallResultView& wr, const WallListView& ml,
+                                            const WallResultView& mr, const IntegrationParams& ip, std::uint32_t b,
+                                            std::uint32_t e) {
+  return gather_and_integrate(p, pair, wl, wr, ml, mr, ip, b, e);
+}
+
 }  // namespace
 
 void compute_ball_ball_forces(const ParticleView& p, const MaterialTableView& mat, bool with_dashpots,
@@ -103,8 +110,6 @@ void compute_ball_mesh_forces(const ParticleView& p, const MeshWalls& meshes, co
 
 double integrate_balls(const ParticleView& p, const BallBallContacts& pairs, const BallWallContacts& walls,
                        const BallMeshContacts& meshes, const IntegrationParams& params) {
-  const PairListView pl = pairs.pairs();
-  const PartnerListView pr = pairs.partners();
   const PairResultView res = pairs.results();
   const WallListView wl = walls.view();
   const WallResultView wres = walls.results();
@@ -113,8 +118,8 @@ double integrate_balls(const ParticleView& p, const BallBallContacts& pairs, con
   return deterministic_reduce(
       p.count, 0.0,
       [&](std::size_t b, std::size_t e) {
-        return gather_and_integrate(p, pl, pr, res, wl, wres, ml, mres, params, static_cast<std::uint32_t>(b),
-                                    static_cast<std::uint32_t>(e));
+        return integrate_range(p, res, wl, wres, ml, mres, params, static_cast<std::uint32_t>(b),
+                               static_cast<std::uint32_t>(e));
       },
       [](double a, double b) { return std::max(a, b); }, kBlock);
 }
