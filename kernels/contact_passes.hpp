@@ -8,18 +8,9 @@
 
 #include "kernels/contact_rolling_linear.hpp"
 #include "kernels/contact_stiffness.hpp"
+#include "kernels/prefetch.hpp"
 #include "kernels/triangle.hpp"
 #include "kernels/views.hpp"
-
-/// Hints that the cache line at `address` will soon be read / written. No effect on results; a no-op where
-/// the compiler has no prefetch builtin.
-#if defined(__GNUC__)
-#define GRAINLAB_PREFETCH(address) __builtin_prefetch((address), 0, 3)
-#define GRAINLAB_PREFETCH_FOR_WRITE(address) __builtin_prefetch((address), 1, 3)
-#else
-#define GRAINLAB_PREFETCH(address) ((void)(address))
-#define GRAINLAB_PREFETCH_FOR_WRITE(address) ((void)(address))
-#endif
 
 namespace grainlab {
 
