@@ -1,6 +1,7 @@
 // Local (Cundall) damping, physics.md §2.2: F_k − α |F_k| sign(v_k) per degree of freedom, with the sign taken
 // from the half-step velocity v(t−Δt/2) (PFC, the default) or from the predictor v(t−Δt/2) + ½Δt a (option).
 #include <cmath>
+#include <vector>
 
 #include "kernels/integrate.hpp"
 #include "runtime/simulation.hpp"
@@ -41,4 +42,46 @@ TEST_CASE("local damping takes its sign from the half-step velocity or, as an op
       INFO("predictor " << predictor << ", eps " << eps << " m/s");
       CHECK(dv == Approx(-(flips ? 1.0 - alpha : 1.0 + alpha) * g * dt).epsilon(1e-12));
     }
+}
+
+TEST_CASE("the step displacement cap scales |v| Δt down to the cap, keeps the direction and is off at 0",
+          "[physics][engine]") {
+  // 150 free balls (three chunks of the vectorised update, the last one partial), far apart, under gravity,
+  // undamped: v(t+Δt/2) = v0 + g Δt exactly unless |v| Δt exceeds the cap; then v is scaled onto the cap.
+  const double dt = 1e-4, g = 9.81, cap = 2e-5;  // cap / Δt = 0.2 m/s
+  for (const double max_step : {0.0, cap}) {
+    ParticleStore ps;
+    std::vector<Vec3> v0;
+    for (int i = 0; i < 150; ++i) {
+      ps.add({0.01 * i, 0.0, 0.0}, 1e-3, 2650.0);
+      const double speed = (i % 3 == 0) ? 5.0 : 0.01 * (i % 7);  // every third ball far above the cap
+      v0.push_back({speed * std::cos(0.1 * i), speed * std::sin(0.1 * i), 0.3 * speed});
+      ps.vx[i] = v0.back().x; ps.vy[i] = v0.back().y; ps.vz[i] = v0.back().z;
+    }
+    SimulationSettings s;
+    s.timestep = dt;
+    s.skin = 1e-4;
+    s.local_damping = 0.0;
+    s.gravity = {0.0, 0.0, -g};
+    s.max_step_displacement = max_step;
+    Simulation sim(std::move(ps), testing::fixed_stiffness_materials(1e5, 2e4, 0.5, 0.0), s);
+    sim.step();
+    const ParticleStore& p = sim.particles();
+    int capped = 0;
+    for (std::uint32_t i = 0; i < 150; ++i) {
+      const Vec3 free = v0[i] + Vec3{0.0, 0.0, -g * dt};
+      const Vec3 v = velocity(p.view(), i);
+      INFO("ball " << i << ", cap " << max_step << " m");
+      if (max_step > 0.0 && norm(free) * dt > max_step) {
+        ++capped;
+        CHECK(norm(v) * dt == Approx(max_step).epsilon(1e-12));
+        CHECK(norm(cross(v, free)) <= 1e-12 * norm(v) * norm(free));  // same direction ...
+        CHECK(dot(v, free) > 0.0);                                   // ... and sense
+      } else {
+        CHECK(norm(v - free) <= 1e-15 * norm(free) + 1e-18);
+      }
+      CHECK(p.x[i] == Approx(0.01 * i + dt * v.x).margin(1e-15));
+    }
+    CHECK(capped == (max_step > 0.0 ? 50 : 0));
+  }
 }
