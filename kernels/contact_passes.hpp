@@ -20,7 +20,7 @@ template <bool SingleMaterial, bool WithDashpots>
 inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pairs, const MaterialTableView& mat,
                                  double* __restrict__ h0, double* __restrict__ h1, double* __restrict__ h2,
                                  double* __restrict__ h3, double* __restrict__ h4, double* __restrict__ h5,
-                                 double* const (&ball_load)[3], double* __restrict__ partner_load,
+                                 double* const (&ball_load)[kLoadLanes], double* __restrict__ partner_load,
                                  double* __restrict__ overlap_out, double dt, std::uint32_t first_ball,
                                  std::uint32_t end_ball) {
   const double* __restrict__ x = p.x; const double* __restrict__ y = p.y; const double* __restrict__ z = p.z;

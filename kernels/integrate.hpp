@@ -64,15 +64,12 @@ inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, con
   load.moment = {ball_ball_load_element(pair, k + 3), ball_ball_load_element(pair, k + 4),
                  ball_ball_load_element(pair, k + 5)};
   if constexpr (WithMagnitudes) {
-    for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) {
+    auto add_contact = [&](std::uint32_t c) {
       load.force_magnitudes += norm(record_force(pair.partner_load, c));
       load.ball_contacts += pair.overlap[c] >= 0.0;
-    }
-    for (std::uint32_t k = partners.row_begin[i]; k < partners.row_begin[i + 1]; ++k) {
-      const std::uint32_t c = partners.contact[k];
-      load.force_magnitudes += norm(record_force(pair.partner_load, c));
-      load.ball_contacts += pair.overlap[c] >= 0.0;
-    }
+    };
+    for (std::uint32_t c = pairs.row_begin[i]; c < pairs.row_begin[i + 1]; ++c) add_contact(c);
+    for (std::uint32_t k = partners.row_begin[i]; k < partners.row_begin[i + 1]; ++k) add_contact(partners.contact[k]);
   }
   add_wall_loads<WithMagnitudes>(i, walls, wall, meshes, mesh, load);
   return load;

@@ -60,6 +60,10 @@ inline void store_history(const HistoryView& h, std::uint32_t c, const ContactHi
   h.column[3][c] = v.rolling_moment.x; h.column[4][c] = v.rolling_moment.y; h.column[5][c] = v.rolling_moment.z;
 }
 
+/// Lanes of PairResultView::ball_load, named by the slab whose force pass writes them, seen from the ball.
+constexpr int kLowerSlab = 0, kOwnSlab = 1, kUpperSlab = 2;
+constexpr std::size_t kLoadLanes = 3;
+
 /// Per-step results of the ball–ball contacts. Per ball, three sums of the loads of its ball–ball contacts
 /// (kLoadRecord doubles each: force (N), then moment (N·m)), one per slab whose force pass adds into it:
 /// `ball_load[kOwnSlab]` (its own owner row, summed in row order, and the partner sides of the contacts of
@@ -70,13 +74,10 @@ inline void store_history(const HistoryView& h, std::uint32_t c, const ContactHi
 /// per contact (force and moment on the partner) for diagnostics, outputs and checks; the step's gather
 /// reads neither. Open contacts contribute zeros.
 struct PairResultView {
-  double* ball_load[3] = {};       ///< per ball, kLoadRecord doubles each (lanes kLowerSlab, kOwnSlab, kUpperSlab)
+  double* ball_load[kLoadLanes] = {};  ///< per ball, kLoadRecord doubles each (lanes kLowerSlab, kOwnSlab, kUpperSlab)
   double* partner_load = nullptr;  ///< per contact, kLoadRecord doubles: F_c on the partner (N), moment (N·m); may be null
   double* overlap = nullptr;       ///< per contact, m (−1 if open)
 };
-
-/// Lanes of PairResultView::ball_load, named by the slab whose force pass writes them, seen from the ball.
-constexpr int kLowerSlab = 0, kOwnSlab = 1, kUpperSlab = 2;
 
 /// Doubles per load record (PairResultView::ball_load, ::partner_load): force x, y, z, then moment x, y, z.
 constexpr std::uint32_t kLoadRecord = 6;

@@ -492,7 +492,7 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   if (bw.history.contacts != bw.ball.size()) in.fail("ball-plane history does not match the contacts");
   if (bm.history.contacts != bm.ball.size() || bm.previous_normal.contacts != bm.ball.size())
     in.fail("ball-mesh history does not match the contacts");
-  if (bb.ball_load.size() != std::size_t{3} * kLoadRecord * bb.balls())
+  if (bb.ball_load.size() != kLoadLanes * kLoadRecord * bb.balls())
     in.fail("ball-ball load sums do not match the particles");
   if (bb.balls() > 0 && bb.slab_balls == 0) in.fail("ball-ball slab width is zero");
   for (std::size_t c = 0; c < bb.partner.size(); ++c)

@@ -48,7 +48,7 @@ std::uint32_t slab_width(const BallBallContacts& c) {
 void BallBallContacts::resize_results() {
   slab_balls = slab_width(*this);
   // Same size from build to build: re-used, not re-allocated (see resize_with_headroom).
-  resize_with_headroom(ball_load, std::size_t{3} * kLoadRecord * balls());
+  resize_with_headroom(ball_load, kLoadLanes * kLoadRecord * balls());
   fill_parallel(ball_load, 0.0);
   // These buffers are the previous history's and overlaps': re-used, not re-allocated (see resize_with_headroom).
   resize_with_headroom(partner_load, std::size_t{kLoadRecord} * size());

@@ -62,7 +62,7 @@ struct BallBallContacts {
   PartnerListView partners() const { return {partner_row_begin.data(), partner_contact.data()}; }
   PairResultView results() const {
     PairResultView v;
-    for (int lane = 0; lane < 3; ++lane)
+    for (std::size_t lane = 0; lane < kLoadLanes; ++lane)
       v.ball_load[lane] = const_cast<double*>(ball_load.data()) + std::size_t{kLoadRecord} * balls() * lane;
     v.partner_load = const_cast<double*>(partner_load.data());
     v.overlap = const_cast<double*>(overlap.data());
