@@ -126,7 +126,8 @@ inline double gather_and_integrate(const ParticleView& p, const PairResultView& 
     // prefetchers follow too late next to the other fifteen columns (≈ 3 % of a step at 100k, measured).
     if (const std::size_t ahead = chunk + 2 * kChunk; ahead + kChunk <= end)
       for (const double* lane : pair.ball_load)
-        for (std::size_t k = 0; k < kLoadRecord * kChunk; k += 8) GRAINLAB_PREFETCH(lane + kLoadRecord * ahead + k);
+        for (std::size_t k = 0; k < kLoadRecord * kChunk; k += kDoublesPerCacheLine)
+          GRAINLAB_PREFETCH(lane + kLoadRecord * ahead + k);
     for (std::size_t k = 0; k < count; ++k)
       for (std::size_t d = 0; d < 3; ++d) {
         force_sum[3 * k + d] = ball_ball_load_element(pair, kLoadRecord * (chunk + k) + d);
