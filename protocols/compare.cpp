@@ -64,8 +64,9 @@ const RunView kShearView{"simple shear",
                          {"gamma", 100.0},
                          {{"stress_ratio", 1.0}, {"void_ratio", 1.0}, {"sigma_v", 1e-3}},
                          label_shear_plots,
-                         {"e0", "peak_stress_ratio", "peak_gamma", "final_void_ratio", "inertial_number",
-                          "max_sigma_v_error", "vertical_stress", "grains", "wall_seconds"},
+                         {"e0", "peak_stress_ratio", "peak_gamma", "final_void_ratio", "e0_interior", "e0_sphere",
+                          "final_void_ratio_interior", "final_sigma_v", "max_sigma_v_drop", "inertial_number",
+                          "max_sigma_v_error", "vertical_stress", "vertical_control", "grains", "wall_seconds"},
                          {"compare_simple_shear.png", "compare_stress_ratio.png", "compare_void_ratio.png",
                           "compare_vertical_stress.png"}};
 

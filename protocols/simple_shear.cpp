@@ -252,7 +252,12 @@ SimpleShearTest::SimpleShearTest(Simulation& sim, const ShearCell& cell, const S
     sim.set_mesh_wall_fixed_axes(w, false, false, true);
   }
   set_laminar_shear(sim, cell, spec.shear_velocity);
-  cap_.emplace_back(sim, cell.top, spec.vertical_stress, constant_area(area()), spec.cap_servo);
+  if (spec.vertical_control == VerticalControl::stress)
+    cap_.emplace_back(sim, cell.top, spec.vertical_stress, constant_area(area()), spec.cap_servo);
+  else
+    sim.set_wall_velocity(cell.top, {0.0, 0.0, 0.0});  // held where the consolidation left it
+  state_.sigma_v0 = -dot(sim.wall_load(cell.top).force, sim.plane(cell.top).normal) / area();
+  state_.height0 = H;
   state_.x0_bottom = sim.plane(cell.bottom).point.x;
   state_.initial = grain_state(sim);
   state_.last_time = sim.time();
@@ -262,9 +267,20 @@ SimpleShearTest::SimpleShearTest(Simulation& sim, const ShearCell& cell, const S
                                  double density, const SimpleShearState& state)
     : sim_(sim), cell_(cell), spec_(spec), d50_(d50), density_(density), state_(state) {
   check_spec();  // the walls' kinematics come with the simulation; only the cap servo is rebuilt
-  cap_.emplace_back(sim, cell.top, spec.vertical_stress, constant_area(area()), spec.cap_servo);
-  cap_[0].restore(state.cap);
+  if (spec.vertical_control == VerticalControl::stress) {
+    cap_.emplace_back(sim, cell.top, spec.vertical_stress, constant_area(area()), spec.cap_servo);
+    cap_[0].restore(state.cap);
+  }
 }
+
+VerticalControl vertical_control_from_name(const std::string& name, const std::string& where) {
+  if (name == "stress") return VerticalControl::stress;
+  if (name == "height") return VerticalControl::height;
+  throw InputError(where + ": value \"" + name + "\" is not allowed: allowed \"stress\" (σ_v held by the cap servo) "
+                   "or \"height\" (cap fixed at the consolidated height: constant-volume simple shear)");
+}
+
+const char* vertical_control_name(VerticalControl c) { return c == VerticalControl::stress ? "stress" : "height"; }
 
 void SimpleShearTest::check_spec() const {
   const SimpleShearSpec& spec = spec_;
@@ -278,7 +294,7 @@ void SimpleShearTest::check_spec() const {
 }
 
 const SimpleShearState& SimpleShearTest::state() const {
-  state_.cap = cap_[0].state();
+  if (!cap_.empty()) state_.cap = cap_[0].state();
   return state_;
 }
 
@@ -315,6 +331,7 @@ ShearRecord SimpleShearTest::record() {
   r.tau_cap = sim_.wall_load(cell_.top).force.x / A;
   r.sigma_v = -dot(sim_.wall_load(cell_.top).force, sim_.plane(cell_.top).normal) / A;
   r.sigma_v_bottom = -dot(sim_.wall_load(cell_.bottom).force, sim_.plane(cell_.bottom).normal) / A;
+  r.sigma_v_change = state_.sigma_v0 - r.sigma_v;
   r.stress_ratio = r.sigma_v > 0.0 ? r.tau / r.sigma_v : NAN;
   for (std::uint32_t w : cell_.rings) r.ring_force_x += sim_.mesh_wall_load(w).force.x;
   r.grains_outside = grains_outside_cell(sim_, cell_, state_.radius);
@@ -333,6 +350,7 @@ ShearRecord SimpleShearTest::record() {
   const MeasurementSphere s = sphere();
   const SphereMeasurement m = measure_sphere(grains, contacts, s);
   r.sphere_porosity = m.porosity;
+  r.void_ratio_sphere = m.porosity < 1.0 ? m.porosity / (1.0 - m.porosity) : NAN;
   r.sphere_Z = m.coordination.coordination_with_walls;
   r.sphere_sigma_xx = m.stress.contact(0, 0);
   r.sphere_sigma_zz = m.stress.contact(2, 2);
@@ -358,7 +376,12 @@ ShearRecord SimpleShearTest::record() {
   r.fabric_anisotropy = f.deviatoric_invariant;
   const double z0 = sim_.plane(cell_.bottom).point.z;
   const ZoneProfile zones = zone_void_ratios(grains, z0, z0 + H, 6, state_.radius);
-  for (int k = 0; k < 6; ++k) r.zone_e[k] = zones.zones[k].normalised_void_ratio;
+  double interior_volume = 0.0, interior_solid = 0.0;
+  for (int k = 0; k < 6; ++k) {
+    r.zone_e[k] = zones.zones[k].normalised_void_ratio;
+    if (k > 0 && k < 5) interior_volume += zones.zones[k].zone_volume, interior_solid += zones.zones[k].solid_volume;
+  }
+  r.void_ratio_interior = interior_solid > 0.0 ? void_ratio(interior_volume, interior_solid) : NAN;
   const double dt = r.time - state_.last_time;
   r.inertial_number =
       dt > 0.0 ? (r.gamma - state_.last_gamma) / dt * d50_ / std::sqrt(std::max(r.sigma_v, 1.0) / density_) : 0.0;
@@ -394,8 +417,11 @@ const std::vector<ShearRecordField>& shear_record_fields() {
         {"tau_cap", "Pa", [](const ShearRecord& r) { return r.tau_cap; }},
         {"sigma_v", "Pa", [](const ShearRecord& r) { return r.sigma_v; }},
         {"sigma_v_bottom", "Pa", [](const ShearRecord& r) { return r.sigma_v_bottom; }},
+        {"sigma_v_change", "Pa", [](const ShearRecord& r) { return r.sigma_v_change; }},
         {"stress_ratio", "-", [](const ShearRecord& r) { return r.stress_ratio; }},
         {"void_ratio", "-", [](const ShearRecord& r) { return r.void_ratio; }},
+        {"void_ratio_interior", "-", [](const ShearRecord& r) { return r.void_ratio_interior; }},
+        {"void_ratio_sphere", "-", [](const ShearRecord& r) { return r.void_ratio_sphere; }},
         {"Z", "-", [](const ShearRecord& r) { return r.Z; }},
         {"Z_walls", "-", [](const ShearRecord& r) { return r.Z_walls; }},
         {"Z_mechanical", "-", [](const ShearRecord& r) { return r.Z_mechanical; }},

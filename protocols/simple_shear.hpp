@@ -4,7 +4,8 @@
 /// (n closed CGAL ring meshes stacked without gaps, a bottom plate and a top cap as planes), the specimen
 /// preparation inside it (cloud → frictionless rearrangement → isotropic consolidation with the cap servo and
 /// one common radial servo of all rings → the test's properties and the vertical stress on the cap, ring
-/// radius frozen), and the shear stage (laminar ring velocities, cap servo-held in z) with its records.
+/// radius frozen), and the shear stage (laminar ring velocities; the cap servo-held at σ_v in z, or held at its
+/// consolidated height: the constant-volume test) with its records.
 ///
 /// Geometry and signs: the cell axis is the z axis through the origin, the bottom plate is the plane z = 0
 /// (normal +z), the top cap the plane z = H (normal −z). Rings are numbered from the top as in the paper:
@@ -121,8 +122,16 @@ double ring_cell_solid_volume(const ShearCellSpec& cell, double void_ratio);
 
 // ---- shearing -------------------------------------------------------------------------------------------
 
+/// What the cap does during shear (physics.md §6.3 step 3 reads both ways: "the top wall … fixed").
+enum class VerticalControl {
+  stress,  ///< free in z, σ_v held by the servo (constant-load simple shear; H changes)
+  height,  ///< fixed in x, y and z at the consolidated height (constant-volume simple shear, NGI-type DSS /
+           ///< ASTM D6528; σ_v changes, Δu = σ_v0 − σ_v is the equivalent pore pressure of an undrained test)
+};
+
 struct SimpleShearSpec {
-  double vertical_stress = 200e3;     ///< σ_v held on the cap, Pa
+  VerticalControl vertical_control = VerticalControl::stress;
+  double vertical_stress = 200e3;     ///< σ_v held on the cap (stress control), Pa
   double shear_velocity = 0.0;        ///< V of the bottom plate, m/s (> 0)
   double max_shear_strain = 0.40;     ///< stop at this γ
   double record_strain_increment = 0.0025;  ///< one record per this Δγ (also the displacement-fit window, Q28)
@@ -142,8 +151,11 @@ struct ShearRecord {
   double tau_cap = 0;           ///< F_x(cap)/A, Pa
   double sigma_v = 0;           ///< cap stress, Pa
   double sigma_v_bottom = 0;    ///< bottom plate stress, Pa
+  double sigma_v_change = 0;    ///< σ_v0 − σ_v (σ_v0 when shearing started): Δu of a constant-height test, Pa
   double stress_ratio = 0;      ///< τ/σ_v
   double void_ratio = 0;        ///< e_tot over π R² H
+  double void_ratio_interior = 0;  ///< e of the middle zones 2–5 of 6 (without the end layers at plate and cap)
+  double void_ratio_sphere = 0;    ///< e = n/(1 − n) of the measurement sphere (no wall layer at all)
   double Z = 0, Z_walls = 0, Z_mechanical = 0, contacts_per_grain = 0;  ///< §7.4 (whole specimen)
   double sphere_porosity = 0, sphere_Z = 0;  ///< measurement sphere (Z_w of the grains inside, PFC C_n)
   double sphere_sigma_xx = 0, sphere_sigma_zz = 0, sphere_sigma_xz = 0;  ///< contact form, Pa
@@ -191,7 +203,9 @@ struct SimpleShearState {
   double last_gamma = 0.0, last_time = 0.0;  ///< γ and time (s) of the last record
   bool have_previous = false;    ///< `previous` holds the last record's grains
   GrainState previous, initial;
-  ServoState cap;                ///< the cap servo
+  ServoState cap;                ///< the cap servo (stress control)
+  double sigma_v0 = 0.0;         ///< cap stress when shearing started, Pa
+  double height0 = 0.0;          ///< cap–plate gap when shearing started, m
 };
 
 class SimpleShearTest {
@@ -205,7 +219,7 @@ class SimpleShearTest {
                   const SimpleShearState& state);
   const SimpleShearState& state() const;
 
-  void step();  ///< cap servo update, then one simulation step
+  void step();  ///< cap servo update (stress control), then one simulation step
   double shear_strain() const;
   /// The due tests also need the last step's contact records (step() asks for them near the next γ of each
   /// kind and at the end, so a measurement is at most one step late).
@@ -236,8 +250,12 @@ class SimpleShearTest {
   SimpleShearSpec spec_;
   double d50_, density_;
   mutable SimpleShearState state_;
-  std::vector<PlanarServo> cap_;
+  std::vector<PlanarServo> cap_;  ///< one servo under stress control, none under height control
 };
+
+/// "stress" / "height" and back; InputError naming the allowed values for any other name.
+VerticalControl vertical_control_from_name(const std::string& name, const std::string& where);
+const char* vertical_control_name(VerticalControl c);
 
 /// Bottom speed for a target inertial number: V = I sqrt(σ/ρ) H / d50 (γ̇ = V/H, physics.md §6.4).
 double shear_velocity_for_inertial_number(double inertial_number, double stress, double density, double d50,

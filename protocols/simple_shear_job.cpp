@@ -84,6 +84,8 @@ ShearJobInputs read_inputs(ConfigReader& cfg) {
 
   SimpleShearSpec& s = in.shear;
   s.vertical_stress = g.vertical_stress;
+  s.vertical_control = vertical_control_from_name(cfg.string("shear.vertical_control", "stress", {"stress", "height"}),
+                                                  cfg.source() + ": key 'shear.vertical_control'");
   s.max_shear_strain = cfg.number("shear.max_shear_strain", 0.40, Range{0.0, 2.0, false, true}, "-");
   s.record_strain_increment = cfg.number("shear.record_strain_increment", 0.0025, Range{0.0, 0.1, false, true}, "-");
   if (s.record_strain_increment >= s.max_shear_strain)
@@ -192,21 +194,32 @@ PreparedSpecimen decode_specimen(const std::string& bytes, const std::string& fi
   return p;
 }
 
+/// Layout versions of the shear stage's checkpoint records (a checkpoint of another version is refused, naming both).
+constexpr std::uint32_t kShearStateVersion = 2;   // 2: σ_v0 and H0 of the shear start (constant-height mode)
+constexpr std::uint32_t kShearRecordsVersion = 2;  // 2: σ_v change, interior and sphere void ratios
+
+void check_version(std::uint32_t found, std::uint32_t expected, const std::string& file, const char* what) {
+  if (found != expected)
+    throw InputError(file + ": simple shear " + what + " of format version " + std::to_string(found) +
+                     "; this grainlab reads version " + std::to_string(expected) +
+                     " (the checkpoint was written by another grainlab: rerun in a fresh output directory)");
+}
+
 std::string encode_state(const SimpleShearState& s) {
   BlobWriter w;
-  w.put(std::uint32_t{1});
+  w.put(kShearStateVersion);
   w.put(s.radius).put(s.x0_bottom).put(s.next_record).put(s.next_full).put(s.last_gamma).put(s.last_time);
   w.put_bool(s.have_previous);
   put_grains(w, s.previous);
   put_grains(w, s.initial);
   w.put_string(encode_servo_state(s.cap));
+  w.put(s.sigma_v0).put(s.height0);
   return w.bytes();
 }
 
 SimpleShearState decode_state(const std::string& bytes, const std::string& file) {
   BlobReader r(bytes, file + " simple_shear.state");
-  if (r.get<std::uint32_t>() != 1)
-    throw InputError(file + ": unknown simple shear state version (written by another grainlab)");
+  check_version(r.get<std::uint32_t>(), kShearStateVersion, file, "state");
   SimpleShearState s;
   s.radius = r.get<double>();
   s.x0_bottom = r.get<double>();
@@ -218,6 +231,8 @@ SimpleShearState decode_state(const std::string& bytes, const std::string& file)
   s.previous = get_grains(r);
   s.initial = get_grains(r);
   s.cap = decode_servo_state(r.get_string(), file + " simple shear cap servo");
+  s.sigma_v0 = r.get<double>();
+  s.height0 = r.get<double>();
   return s;
 }
 
@@ -229,7 +244,7 @@ constexpr std::size_t kRecordDoubles = sizeof(ShearRecord) / sizeof(double);
 
 std::string encode_records(const std::vector<ShearRecord>& records) {
   BlobWriter w;
-  w.put(static_cast<std::uint64_t>(kRecordDoubles)).put(static_cast<std::uint64_t>(records.size()));
+  w.put(kShearRecordsVersion).put(static_cast<std::uint64_t>(kRecordDoubles)).put(static_cast<std::uint64_t>(records.size()));
   for (const ShearRecord& rec : records) {
     double v[kRecordDoubles];
     std::memcpy(v, &rec, sizeof rec);
@@ -240,6 +255,9 @@ std::string encode_records(const std::vector<ShearRecord>& records) {
 
 std::vector<ShearRecord> decode_records(const std::string& bytes, const std::string& file) {
   BlobReader r(bytes, file + " simple_shear.records");
+  // version 1 had no version field and began with the record length (a uint64 of 45): read as version 1
+  const std::uint32_t version = r.get<std::uint32_t>();
+  check_version(version > 16 ? 1 : version, kShearRecordsVersion, file, "records");
   if (r.get<std::uint64_t>() != kRecordDoubles) throw InputError(file + ": simple shear records of another layout");
   std::vector<ShearRecord> out(r.get<std::uint64_t>());
   for (ShearRecord& rec : out) {
@@ -343,7 +361,8 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
       .set("grains", static_cast<std::int64_t>(in.genesis.diameters.size())).set("d50", d50).set("scale", in.scale)
       .set("truncate_low", in.truncate_low).set("rings", static_cast<std::int64_t>(in.genesis.cell.rings))
       .set("cell_radius", in.genesis.cell.radius).set("cell_height", in.genesis.cell.height)
-      .set("vertical_stress", in.shear.vertical_stress).set("max_shear_strain", in.shear.max_shear_strain);
+      .set("vertical_stress", in.shear.vertical_stress).set("max_shear_strain", in.shear.max_shear_strain)
+      .set("vertical_control", vertical_control_name(in.shear.vertical_control));
   auto write_manifest = [&]() { write_file_atomically(opt.out_dir + "/manifest.json", manifest.str()); };
   write_manifest();
   const auto t0 = JobClock::now();
@@ -506,7 +525,7 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
                            snapshots.size() < spec.full_records.size();
     if (last_full) full_record();
     const double shear_seconds = seconds_since(t_shear);
-    const ShearSummary sum = summarize_simple_shear(records, spec.vertical_stress);
+    const ShearSummary sum = summarize_simple_shear(records, spec.vertical_stress, spec.vertical_control);
     const std::vector<std::string> files =
         write_simple_shear_outputs(opt.out_dir, test, records, snapshots, sum, d50, in.outputs, manifest.str());
     char reason[160];
@@ -516,6 +535,10 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
         .set("exit_reason", out_of_time ? std::string(reason) : std::string("reached the maximum shear strain"))
         .set("final_gamma", test.shear_strain())
         .set("e0", sum.e0).set("final_void_ratio", sum.final_void_ratio)
+        .set("e0_interior", sum.e0_interior).set("final_void_ratio_interior", sum.final_void_ratio_interior)
+        .set("e0_sphere", sum.e0_sphere).set("final_void_ratio_sphere", sum.final_void_ratio_sphere)
+        .set("sigma_v0", sum.sigma_v0).set("final_sigma_v", sum.final_sigma_v).set("min_sigma_v", sum.min_sigma_v)
+        .set("max_sigma_v", sum.max_sigma_v).set("max_sigma_v_drop", sum.max_sigma_v_drop)
         .set("peak_stress_ratio", sum.peak_stress_ratio).set("peak_gamma", sum.peak_gamma)
         .set("Z0", sum.Z0).set("Z_final", sum.Z_final).set("inertial_number", sum.mean_inertial_number)
         .set("max_inertial_number", sum.max_inertial_number).set("max_sigma_v_error", sum.max_sigma_v_error)
@@ -566,9 +589,11 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
     status.progress = std::min(1.0, std::max(0.0, test.shear_strain() / spec.max_shear_strain));
     reporter.report(status);
     if (!out_of_time) checkpoint.remove();  // the finished run does not need it
-    std::fprintf(stderr, "[simple_shear] finished: %zu grains  e0 %.3f  e_end %.3f  max tau/sigma_v %.3f at gamma %.1f %%  "
-                         "I %.1e  prep %s  shear %s  -> %s\n",
-                 in.genesis.diameters.size(), sum.e0, sum.final_void_ratio, sum.peak_stress_ratio,
+    std::fprintf(stderr, "[simple_shear] finished: %zu grains  e0 %.3f (interior %.3f, sphere %.3f)  e_end %.3f (%.3f, %.3f)  "
+                         "sigma_v %.1f -> %.1f kPa  max tau/sigma_v %.3f at gamma %.1f %%  I %.1e  prep %s  shear %s  -> %s\n",
+                 in.genesis.diameters.size(), sum.e0, sum.e0_interior, sum.e0_sphere, sum.final_void_ratio,
+                 sum.final_void_ratio_interior, sum.final_void_ratio_sphere, sum.sigma_v0 / 1e3, sum.final_sigma_v / 1e3,
+                 sum.peak_stress_ratio,
                  100.0 * sum.peak_gamma, sum.mean_inertial_number, format_duration(prepared.seconds).c_str(),
                  format_duration(shear_seconds).c_str(), opt.out_dir.c_str());
     if (out_of_time) {

@@ -76,11 +76,25 @@ void force_chain_png(const std::string& path, const ShearSnapshot& s, bool front
 
 }  // namespace
 
-ShearSummary summarize_simple_shear(const std::vector<ShearRecord>& records, double vertical_stress) {
+ShearSummary summarize_simple_shear(const std::vector<ShearRecord>& records, double vertical_stress,
+                                    VerticalControl control) {
   ShearSummary s;
   if (records.empty()) return s;
-  s.e0 = records.front().void_ratio;
-  s.final_void_ratio = records.back().void_ratio;
+  const ShearRecord &first = records.front(), &last = records.back();
+  s.e0 = first.void_ratio;
+  s.final_void_ratio = last.void_ratio;
+  s.e0_interior = first.void_ratio_interior;
+  s.final_void_ratio_interior = last.void_ratio_interior;
+  s.e0_sphere = first.void_ratio_sphere;
+  s.final_void_ratio_sphere = last.void_ratio_sphere;
+  s.sigma_v0 = first.sigma_v;
+  s.final_sigma_v = last.sigma_v;
+  s.min_sigma_v = s.max_sigma_v = first.sigma_v;
+  for (const ShearRecord& r : records) {
+    s.min_sigma_v = std::min(s.min_sigma_v, r.sigma_v);
+    s.max_sigma_v = std::max(s.max_sigma_v, r.sigma_v);
+    s.max_sigma_v_drop = std::max(s.max_sigma_v_drop, r.sigma_v_change);
+  }
   s.Z0 = records.front().Z;
   s.Z_final = records.back().Z;
   std::vector<double> g, tau, nc, ts;
@@ -97,6 +111,7 @@ ShearSummary summarize_simple_shear(const std::vector<ShearRecord>& records, dou
     }
   }
   s.mean_inertial_number = n_i ? sum_i / static_cast<double>(n_i) : 0.0;
+  if (control == VerticalControl::height) s.max_sigma_v_error = NAN;
   for (int k = 0; k < 5; ++k) {
     s.tau_at[k] = interpolate(g, tau, kShearSummaryStrains[k]);
     s.non_coaxiality_at[k] = interpolate(g, nc, kShearSummaryStrains[k]);
@@ -164,6 +179,14 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
       hdf5::Group s = f.group("summary");
       s.set_attribute("e0", summary.e0);
       s.set_attribute("final_void_ratio", summary.final_void_ratio);
+      s.set_attribute("e0_interior", summary.e0_interior);
+      s.set_attribute("final_void_ratio_interior", summary.final_void_ratio_interior);
+      s.set_attribute("e0_sphere", summary.e0_sphere);
+      s.set_attribute("final_void_ratio_sphere", summary.final_void_ratio_sphere);
+      s.set_attribute("vertical_control", vertical_control_name(test.spec().vertical_control));
+      s.set_attribute("sigma_v0_Pa", summary.sigma_v0);
+      s.set_attribute("final_sigma_v_Pa", summary.final_sigma_v);
+      s.set_attribute("max_sigma_v_drop_Pa", summary.max_sigma_v_drop);
       s.set_attribute("peak_stress_ratio", summary.peak_stress_ratio);
       s.set_attribute("peak_gamma", summary.peak_gamma);
       s.set_attribute("gamma_at", std::vector<double>(std::begin(kShearSummaryStrains), std::end(kShearSummaryStrains)));
@@ -239,7 +262,20 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
     one("sigma_v_gamma.png", "Vertical stress", "σ_v", "kPa",
         {{"top cap", field(records, &ShearRecord::sigma_v, 1e-3)},
          {"bottom plate", field(records, &ShearRecord::sigma_v_bottom, 1e-3)}});
-    one("void_ratio_gamma.png", "Void ratio (whole specimen)", "e_tot", "-", {{"e_tot", field(records, &ShearRecord::void_ratio)}});
+    if (test.spec().vertical_control == VerticalControl::height)
+      one("sigma_v_change_gamma.png", "Vertical stress change (constant height)", "σ_v0 - σ_v", "kPa",
+          {{"equivalent pore pressure Δu", field(records, &ShearRecord::sigma_v_change, 1e-3)}});
+    {  // stress path τ against σ_v (cap)
+      plot::LinePlot p;
+      p.title("Stress path").x_label("σ_v", "kPa").y_label("τ", "kPa").grid();
+      p.add_line("bottom plate τ", field(records, &ShearRecord::sigma_v, 1e-3), field(records, &ShearRecord::tau, 1e-3));
+      p.write_png(dir + "/stress_path.png");
+      files.push_back("stress_path.png");
+    }
+    one("void_ratio_gamma.png", "Void ratio", "e", "-",
+        {{"e_tot (whole cell)", field(records, &ShearRecord::void_ratio)},
+         {"zones 2-5 (interior)", field(records, &ShearRecord::void_ratio_interior)},
+         {"measurement sphere", field(records, &ShearRecord::void_ratio_sphere)}});
     one("coordination_gamma.png", "Coordination numbers", "coordination", "-",
         {{"Z = 2C/N", field(records, &ShearRecord::Z)}, {"Z_w (walls)", field(records, &ShearRecord::Z_walls)},
          {"Z_m (mechanical)", field(records, &ShearRecord::Z_mechanical)},

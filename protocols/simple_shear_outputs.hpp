@@ -23,18 +23,24 @@ struct ShearOutputOptions {
 
 /// Summary numbers of a test (also in the manifest).
 struct ShearSummary {
-  double e0 = 0, final_void_ratio = 0;
+  double e0 = 0, final_void_ratio = 0;           ///< e_tot (the whole cell, wall layers included)
+  double e0_interior = 0, final_void_ratio_interior = 0;  ///< zones 2–5 (without the end layers)
+  double e0_sphere = 0, final_void_ratio_sphere = 0;      ///< measurement sphere (no wall layer)
+  double sigma_v0 = 0, final_sigma_v = 0, min_sigma_v = 0, max_sigma_v = 0;  ///< cap stress, Pa
+  double max_sigma_v_drop = 0;  ///< max (σ_v0 − σ_v) over the records, Pa (Δu of a constant-height test)
   double peak_stress_ratio = 0, peak_gamma = 0;  ///< max τ/σ_v and its γ
   double tau_at[5] = {NAN, NAN, NAN, NAN, NAN};  ///< τ at γ = 5, 10, 15, 20, 40 % (interpolated; NaN if not reached)
   double non_coaxiality_at[5] = {NAN, NAN, NAN, NAN, NAN};  ///< Δθ (increment-based) at the same γ, deg
   double theta_sigma_at[5] = {NAN, NAN, NAN, NAN, NAN};     ///< θ_σ (sphere) at the same γ, deg
   double Z0 = 0, Z_final = 0;
   double mean_inertial_number = 0, max_inertial_number = 0;
-  double max_sigma_v_error = 0;  ///< max |σ_v − target|/target over records after the first
+  double max_sigma_v_error = 0;  ///< max |σ_v − target|/target over records after the first (stress control; NaN
+                                 ///< under height control, where σ_v is an output)
 };
 /// The γ values of ShearSummary's *_at arrays.
 inline constexpr double kShearSummaryStrains[5] = {0.05, 0.10, 0.15, 0.20, 0.40};
-ShearSummary summarize_simple_shear(const std::vector<ShearRecord>& records, double vertical_stress);
+ShearSummary summarize_simple_shear(const std::vector<ShearRecord>& records, double vertical_stress,
+                                    VerticalControl control = VerticalControl::stress);
 
 /// Particle columns of physics.md §7.6: 4 lines on the x axis at x = −R/2, −R/6, R/6, R/2 (y = 0).
 std::vector<ColumnLine> default_column_lines(double radius);

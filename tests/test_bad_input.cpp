@@ -55,6 +55,9 @@ TEST_CASE("bad inputs: each exits with code 2, names file, key or line and what 
   write_text(dir.file("genesis.toml"), genesis_config());
   write_text(dir.file("triaxial.toml"), triaxial_config());
   write_text(dir.file(kSand), sand_text());
+  write_text(dir.file("simple_shear.toml"),
+             replaced(read_text(std::string(GRAINLAB_SOURCE_DIR) + "/assets/simple_shear/tiny.toml"),
+                      "\"../cuxhaven_sand.toml\"", "\"" + std::string(kSand) + "\""));
   write_text(dir.file("sweep.toml"), "[sweep]\nconfig = \"box.toml\"\ndesign = \"grid\"\n"
                                      "[sweep.parameters.v]\nkey = \"box.wall_speed\"\nvalues = [0.01, 0.02]\n");
   // Broken side files.
@@ -134,6 +137,9 @@ TEST_CASE("bad inputs: each exits with code 2, names file, key or line and what 
       {"measured curve in percent", "triaxial", "--set 'measured.files=[\"percent.tsv\"]'", {"percent.tsv:2:", "not percent"}},
       {"measured strain going back", "triaxial", "--set 'measured.files=[\"backwards.tsv\"]'", {"backwards.tsv:3:", "must increase"}},
       {"negative checkpoint interval", "triaxial", "--set output.checkpoint_interval=-1", {"output.checkpoint_interval", "[0, "}},
+      // simple shear job
+      {"unknown vertical control of the cap", "simple_shear", "--set shear.vertical_control=volume",
+       {"simple_shear.toml", "shear.vertical_control", "\"volume\"", "choose one of \"stress\", \"height\""}},
       // sweep plans and the command line
       {"sweep plan without a config", "sweep_nocfg.toml", "", {"sweep_nocfg.toml", "sweep.config", "is required"}},
       {"sweep plan with an unknown design", "sweep_design.toml", "", {"sweep_design.toml", "sweep.design", "\"sobol\""}},

@@ -10,6 +10,7 @@
 #include "runtime/grain_size.hpp"
 #include <sstream>
 
+#include "runtime/analysis/principal.hpp"
 #include "runtime/output/hdf5.hpp"
 #include "tests/test_files.hpp"
 
@@ -25,6 +26,25 @@ MaterialPair linear_pair(double emod, double friction) {
   m.kratio = 5.0;
   m.friction = friction;
   return m;
+}
+
+/// The small ring cell of the protocol tests (~440 grains ×5, D = 16 mm, 4 rings; as assets/simple_shear/tiny.toml).
+RingGenesisSpec tiny_ring_genesis(const SandAsset& sand, double packing_friction) {
+  RingGenesisSpec g;
+  g.cell.radius = 0.008;
+  g.cell.height = 0.008;
+  g.cell.rings = 4;
+  g.cell.ring_width = 0.002;
+  g.cell.facets_around = 32;
+  g.diameters = sample_diameters(sand.gsd, ring_cell_solid_volume(g.cell, 0.95), 5.0, 0.2, sand.sampling.trunc_hi, 3);
+  g.density = sand.density;
+  g.packing_friction = packing_friction;
+  g.ball_ball = sand.ball_ball;
+  g.ball_ring = linear_pair(1.5e9, 0.1);
+  g.ball_cap = linear_pair(1.5e9, 0.42);
+  g.ratio_limit = 1e-3;
+  g.overlap_ratio_limit = 0.02;
+  return g;
 }
 
 }  // namespace
@@ -102,20 +122,7 @@ TEST_CASE("simple shear: inertial-number rate and record fields", "[shear]") {
 
 TEST_CASE("simple shear: consolidation holds the stresses, shear follows the laminar kinematics", "[shear][protocol]") {
   const SandAsset sand = load_sand_asset(std::string(GRAINLAB_SOURCE_DIR) + "/assets/cuxhaven_sand.toml");
-  RingGenesisSpec g;
-  g.cell.radius = 0.008;
-  g.cell.height = 0.008;
-  g.cell.rings = 4;
-  g.cell.ring_width = 0.002;
-  g.cell.facets_around = 32;
-  g.diameters = sample_diameters(sand.gsd, ring_cell_solid_volume(g.cell, 0.95), 5.0, 0.2, sand.sampling.trunc_hi, 3);
-  g.density = sand.density;
-  g.packing_friction = 0.1;
-  g.ball_ball = sand.ball_ball;
-  g.ball_ring = linear_pair(1.5e9, 0.1);
-  g.ball_cap = linear_pair(1.5e9, 0.42);
-  g.ratio_limit = 1e-3;
-  g.overlap_ratio_limit = 0.02;
+  const RingGenesisSpec g = tiny_ring_genesis(sand, 0.1);
   RingSpecimen sp = build_ring_specimen(g);
   INFO("grains " << g.diameters.size());
   std::string stages;
@@ -180,6 +187,73 @@ TEST_CASE("simple shear: consolidation holds the stresses, shear follows the lam
   }
   CHECK(std::abs(theta_sum / static_cast<double>(rec.size() - 1) - 45.0) < 15.0);
   CHECK(rec.back().gamma >= 0.03);
+}
+
+TEST_CASE("simple shear at constant height: H held exactly, σ_v rises for a dense and falls for a loose specimen, "
+          "strain at 45°", "[shear][protocol]") {
+  const SandAsset sand = load_sand_asset(std::string(GRAINLAB_SOURCE_DIR) + "/assets/cuxhaven_sand.toml");
+  struct Case {
+    const char* name;
+    double packing_friction;
+    bool dense;
+  };
+  for (const Case c : {Case{"dense (packed frictionless)", 0.0, true}, Case{"loose (packed at mu 0.5)", 0.5, false}}) {
+    INFO(c.name);
+    RingSpecimen sp = build_ring_specimen(tiny_ring_genesis(sand, c.packing_friction));
+    REQUIRE(sp.ok);
+    Simulation& sim = *sp.simulation;
+    const double d50 = sample_gradation(tiny_ring_genesis(sand, c.packing_friction).diameters).d50;
+    SimpleShearSpec s;
+    s.vertical_control = VerticalControl::height;
+    s.shear_velocity = shear_velocity_for_inertial_number(1e-3, 200e3, sand.density, d50, sp.height);
+    s.max_shear_strain = 0.04;
+    s.record_strain_increment = 0.005;
+    s.full_records = {};
+    s.sphere_radius = 0.5 * sp.height;
+    SimpleShearTest test(sim, sp.cell, s, d50, sand.density);
+    const double H0 = shear_cell_height(sim, sp.cell), cap_z = sim.plane(sp.cell.top).point.z;
+    std::vector<ShearRecord> rec{test.record()};
+    while (!test.finished()) {
+      test.step();
+      REQUIRE(shear_cell_height(sim, sp.cell) == H0);  // the cap does not move: H to the last bit
+      if (test.record_due()) rec.push_back(test.record());
+    }
+    CHECK(sim.plane(sp.cell.top).point.z == cap_z);
+    CHECK(sim.plane(sp.cell.top).point.x == 0.0);
+    CHECK(sim.plane(sp.cell.top).point.y == 0.0);
+    REQUIRE(rec.size() >= 8);
+    const double s0 = rec.front().sigma_v;
+    CHECK(s0 == Approx(200e3).epsilon(0.02));  // consolidated under the servo
+    double lowest = s0, highest = s0;
+    for (const ShearRecord& r : rec) {
+      CHECK(r.height == H0);
+      CHECK(r.void_ratio == Approx(rec.front().void_ratio).epsilon(1e-6));  // constant volume (up to the lenses)
+      CHECK(r.sigma_v_change == Approx(s0 - r.sigma_v).margin(1e-9));
+      lowest = std::min(lowest, r.sigma_v);
+      highest = std::max(highest, r.sigma_v);
+    }
+    INFO("sigma_v0 " << s0 << " lowest " << lowest << " highest " << highest << " end " << rec.back().sigma_v);
+    // Measured (seed 3): dense 200 -> 1020 kPa (a dilative specimen held at constant volume: σ_v grows), loose
+    // 198 -> 46 kPa (a contractive one: σ_v drops, as in an undrained test). Both by far more than ±50 %.
+    if (c.dense) {
+      CHECK(rec.back().sigma_v > 1.5 * s0);
+      CHECK(lowest > 0.9 * s0);
+    } else {
+      CHECK(rec.back().sigma_v < 0.5 * s0);
+      CHECK(highest < 1.1 * s0);
+    }
+    // the strain of the whole shear in the measurement sphere: constant volume and frozen rings leave ε_xz = γ/2
+    // with ε_xx = ε_zz = 0 — the major compression at 45° from z towards x (45° + γ/4 rad for finite γ)
+    const GradientFit fit = displacement_gradient(test.initial_state(), grain_state(sim), test.sphere());
+    REQUIRE(fit.valid);
+    const double theta = 180.0 / M_PI * major_principal_angle_xz(fit.strain_compression());
+    INFO("theta " << theta << " deg, eps_xx " << fit.strain(0, 0) << " eps_zz " << fit.strain(2, 2) << " eps_xz "
+                  << fit.strain(0, 2) << " gamma " << test.shear_strain());
+    // measured: dense 47.1°, loose 47.8° (ε_xx, ε_zz of the ~200 grains inside stay below 0.005 against
+    // ε_xz = 0.02); a reversed shear sense (−45°), a halved or doubled angle or a dilating cell fail
+    CHECK(std::abs(theta - 45.0) < 4.0);
+    CHECK(2.0 * -fit.strain(0, 2) == Approx(test.shear_strain()).epsilon(0.25));
+  }
 }
 
 TEST_CASE("simple shear job: the tiny preset runs the whole procedure and writes every output", "[shear][cli]") {
