@@ -1,11 +1,12 @@
 #pragma once
 /// @file bench_common.hpp
 /// @brief Shared set-up of the Google Benchmark programs: the dense-box throughput case
-/// (shared/bench/README.md) built exactly as protocols/box_job.cpp builds it, warmed up once per
+/// (bench/README.md) built exactly as protocols/box_job.cpp builds it, warmed up once per
 /// process and per particle count, and handed to the benchmarks as a read-only prototype.
 ///
 /// Packings: `dense_<N>.txt` is looked up in $GRAINLAB_BENCH_DATA (if set), then
-/// <source>/assets/bench, then <source>/../shared/bench. A missing file makes the benchmark
+/// <source>/assets/bench, then the benchmark data directory that the project's machines keep beside the
+/// source tree (find_packing; bench/README.md). A missing file makes the benchmark
 /// SkipWithError, never fail the process.
 #include <benchmark/benchmark.h>
 
@@ -107,7 +108,7 @@ inline const DenseBox* dense_box(std::int64_t n, benchmark::State& state) {
   const std::string file = find_packing(n);
   if (file.empty()) {
     error = "packing dense_" + std::to_string(n) +
-            ".txt not found (set GRAINLAB_BENCH_DATA to its directory, or put it in ../shared/bench)";
+            ".txt not found (set GRAINLAB_BENCH_DATA to its directory, or put it in assets/bench)";
   } else {
     try {
       auto box = std::make_unique<DenseBox>();

@@ -4,7 +4,7 @@
 ///
 /// BM_Step runs a fixed number of steps from a copy of the warmed-up prototype, so every run does the
 /// same deterministic work (same neighbour rebuilds, whatever the thread count); items = particle-steps,
-/// so items_per_second is the particle-steps per second of shared/bench/README.md.
+/// so items_per_second is the particle-steps per second of bench/README.md.
 #include <benchmark/benchmark.h>
 
 #include "bench/bench_common.hpp"

@@ -89,7 +89,7 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
       if constexpr (!SingleMaterial) pair_material[k] = material[i] * n_materials + material[j];
       // Prefetches (no effect on results). At 100k balls the partners' lines miss the caches: the hardware
       // prefetchers cannot follow the partner indices, and without these hints the loads stall this loop
-      // and the third one (about 20 % of a whole step at 100k, measured; within noise at 10k). The
+      // and the third one (measured cost: bench/README.md, "Measured notes"). The
       // partner's load sum, which the third loop adds into after the contact law (its record may straddle
       // two lines) ...
       const double* sum = partner_sum(j);
@@ -155,7 +155,7 @@ inline void ball_ball_force_loop(const ParticleView& p, const PairListView& pair
 /// its partner record unless result.partner_load is null) and the load sums of PairResultView::ball_load
 /// that belong to this slab (own-slab lane of its balls, the lanes of the neighbouring slabs' balls that it
 /// feeds), so no other slab writes the same memory. Open contacts (δ < 0) get their history reset
-/// (physics.md Q23), zero results and overlap −1.
+/// (docs/physics.md Q23), zero results and overlap −1.
 /// @tparam SingleMaterial  every ball has material 0 (the property table is then one entry, broadcast)
 /// @tparam WithDashpots    some material pair has βn or βs > 0
 template <bool SingleMaterial, bool WithDashpots>
@@ -244,7 +244,7 @@ inline void ball_plane_force_loop(const ParticleView& p, const WallListView& wal
   }
 }
 
-/// Ball–plane force pass for wall contacts [begin, end) (physics.md §3.3, §3.6): the same contact law
+/// Ball–plane force pass for wall contacts [begin, end) (docs/physics.md §3.3, §3.6): the same contact law
 /// with the wall as piece 2 (arm2 = 0, no spin; a plane only translates, so its normal never tilts).
 template <bool WithDashpots>
 inline void ball_plane_force_pass(const ParticleView& p, const WallListView& walls, const PlaneWall* planes,

@@ -1,8 +1,8 @@
 #pragma once
 /// @file contact_rolling_linear.hpp
-/// @brief PFC `linear` and `rrlinear` contact laws (physics.md §1.1–1.4) as stateless inline functions.
+/// @brief PFC `linear` and `rrlinear` contact laws (docs/physics.md §1.1–1.4) as stateless inline functions.
 ///
-/// Conventions (physics.md §0): piece 1 and piece 2 (ball–ball: owner and partner; ball–wall: ball is
+/// Conventions (docs/physics.md §0): piece 1 and piece 2 (ball–ball: owner and partner; ball–wall: ball is
 /// piece 1, wall piece 2); the unit normal n points from piece 1 to piece 2; overlap δ ≥ 0 in compression;
 /// the contact force F_c acts on piece 2 and −F_c on piece 1; the rolling moment M_r acts on piece 2 and
 /// −M_r on piece 1. The `linear` model is `rrlinear` with μr = 0 (then M_r ≡ 0), so both share one code path.
@@ -15,7 +15,7 @@
 
 namespace grainlab {
 
-/// Dashpot modes of the PFC linear model (physics.md §1.2).
+/// Dashpot modes of the PFC linear model (docs/physics.md §1.2).
 enum DashpotMode : int {
   kDashpotFull = 0,          ///< both dashpots always act
   kDashpotNoTension = 1,     ///< total normal force clipped to ≥ 0
@@ -60,7 +60,7 @@ struct ContactForces {
   bool rolling_slip;           ///< rolling spring at its limit
 };
 
-/// Rotation vector that carries the contact frame over one step (physics.md §1.1): the tilt of the
+/// Rotation vector that carries the contact frame over one step (docs/physics.md §1.1): the tilt of the
 /// normal, n_old × n_new, plus the mean spin of the pair about the new normal, φ n.
 inline Vec3 frame_rotation(const Vec3& normal, const Vec3& tilt, double twist) { return tilt + twist * normal; }
 
@@ -79,7 +79,7 @@ inline void transport_to_contact_plane(Vec3& v, const Vec3& normal, const Vec3& 
   transport_to_contact_plane(v, normal, frame_rotation(normal, tilt, twist));
 }
 
-/// Relative velocity of piece 2 with respect to piece 1 at the contact point (physics.md §1.1).
+/// Relative velocity of piece 2 with respect to piece 1 at the contact point (docs/physics.md §1.1).
 /// For a wall, pass its surface velocity at the contact point as `v2` and zero `w2`.
 inline Vec3 contact_relative_velocity(const ContactGeometry& g, const Vec3& v1, const Vec3& w1, const Vec3& v2,
                                       const Vec3& w2) {
@@ -96,7 +96,7 @@ inline bool limit_magnitude(Vec3& v, double limit) {
   return slip;
 }
 
-/// rrlinear force–displacement update for one active contact (physics.md §1.2, §1.4; order as in the
+/// rrlinear force–displacement update for one active contact (docs/physics.md §1.2, §1.4; order as in the
 /// PFC-API plug-in: normal force → shear force with slip → rolling moment with the spring normal force →
 /// dashpots). History must already be transported into the current contact plane.
 /// @param rel_velocity  U̇ from contact_relative_velocity, m/s (half-step velocities)
@@ -124,7 +124,7 @@ inline ContactForces rolling_linear_update(const RollingLinearParams& p, const C
   out.rolling_slip =
       limit_magnitude(h.rolling_moment, p.rolling_friction * p.rolling_radius * fn_spring) && p.rolling_friction > 0.0;
 
-  // Dashpots (physics.md §1.2, modes 0–3) as selects, without branches.
+  // Dashpots (docs/physics.md §1.2, modes 0–3) as selects, without branches.
   double fn_total = fn_spring;
   Vec3 fs_total = h.shear_force;
   if constexpr (WithDashpots) {

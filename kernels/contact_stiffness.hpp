@@ -1,7 +1,7 @@
 #pragma once
 /// @file contact_stiffness.hpp
 /// @brief Per-material-pair contact properties and their resolution into per-contact parameters:
-/// stiffness given directly (kn, ks) or from PFC's deformability method (E*, κ*; physics.md §1.3).
+/// stiffness given directly (kn, ks) or from PFC's deformability method (E*, κ*; docs/physics.md §1.3).
 #include <cmath>
 
 #include "kernels/contact_rolling_linear.hpp"

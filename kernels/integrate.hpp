@@ -1,7 +1,7 @@
 #pragma once
 /// @file integrate.hpp
 /// @brief Fixed-order gather of contact loads per particle, PFC local damping and the half-step
-/// (leap-frog) update of physics.md §2.1–2.2.
+/// (leap-frog) update of docs/physics.md §2.1–2.2.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -78,7 +78,7 @@ inline BodyLoad gather_body_load(std::uint32_t i, const PairListView& pairs, con
 /// sign(v) with sign(0) = 0, branch-free.
 inline double sign_or_zero(double v) { return static_cast<double>((v > 0.0) - (v < 0.0)); }
 
-/// Cundall's local damping per degree of freedom: F_k − α |F_k| sign(v_k) (physics.md §2.2).
+/// Cundall's local damping per degree of freedom: F_k − α |F_k| sign(v_k) (docs/physics.md §2.2).
 inline Vec3 locally_damped(const Vec3& f, const Vec3& v, double alpha) {
   return {f.x - alpha * std::fabs(f.x) * sign_or_zero(v.x), f.y - alpha * std::fabs(f.y) * sign_or_zero(v.y),
           f.z - alpha * std::fabs(f.z) * sign_or_zero(v.z)};
@@ -89,7 +89,7 @@ struct IntegrationParams {
   double local_damping = 0.0;  ///< α, 0 ≤ α < 1
   Vec3 gravity;                ///< m/s² (acts on the gravitational mass)
   double max_step = 0.0;       ///< cap on |v| Δt, m (0: off)
-  bool damping_predictor = false;  ///< damping opposes v + ½Δt a instead of the half-step v (physics.md §2.2)
+  bool damping_predictor = false;  ///< damping opposes v + ½Δt a instead of the half-step v (docs/physics.md §2.2)
 };
 
 /// Gather + damping + velocity and position update for balls [begin, end).
@@ -123,7 +123,7 @@ inline double gather_and_integrate(const ParticleView& p, const PairResultView& 
   for (std::size_t chunk = begin; chunk < end; chunk += kChunk) {
     const std::size_t count = end - chunk < kChunk ? end - chunk : kChunk;
     // The load sums of the chunk after next: three streams of six doubles per ball, which the hardware
-    // prefetchers follow too late next to the other fifteen columns (≈ 3 % of a step at 100k, measured).
+    // prefetchers follow too late next to the other fifteen columns (measured: bench/README.md).
     if (const std::size_t ahead = chunk + 2 * kChunk; ahead + kChunk <= end)
       for (const double* lane : pair.ball_load)
         for (std::size_t k = 0; k < kLoadRecord * kChunk; k += kDoublesPerCacheLine)
@@ -151,7 +151,7 @@ inline double gather_and_integrate(const ParticleView& p, const PairResultView& 
       const Vec3 v_sign = v + (half * inv_mass[i]) * force, w_sign = w + (half * inv_inertia[i]) * moment;
       v += (dt * inv_mass[i]) * locally_damped(force, v_sign, alpha);
       w += (dt * inv_inertia[i]) * locally_damped(moment, w_sign, alpha);
-      // Explosion guard while overlapping clouds relax (physics.md §5.2); a select, so the loop vectorises.
+      // Explosion guard while overlapping clouds relax (docs/physics.md §5.2); a select, so the loop vectorises.
       const double step = dt * norm(v);
       v = (max_step > 0.0 && step > max_step ? max_step / step : 1.0) * v;
       vx[i] = v.x; vy[i] = v.y; vz[i] = v.z;

@@ -1,6 +1,6 @@
 #pragma once
 /// @file timestep.hpp
-/// @brief PFC stiffness-based timestep estimate per body (physics.md §2.3).
+/// @brief PFC stiffness-based timestep estimate per body (docs/physics.md §2.3).
 #include <cmath>
 #include <cstdint>
 

@@ -1,7 +1,7 @@
 #pragma once
 /// @file triangle.hpp
 /// @brief Closest point on a triangle with its Voronoi feature (face, edge, vertex), and the ball–mesh
-/// contact rule of physics.md §3.5: ownership of shared edges and vertices, face precedence, and the
+/// contact rule of docs/physics.md §3.5: ownership of shared edges and vertices, face precedence, and the
 /// combination of the accepted hits of one (ball, wall) pair into one contact.
 #include <cmath>
 #include <cstdint>
@@ -59,7 +59,7 @@ inline bool facet_has_vertex(const FacetRef& f, std::uint32_t v) {
   return f.vertex[0] == v || f.vertex[1] == v || f.vertex[2] == v;
 }
 
-/// Combined contact of one ball with one mesh wall (physics.md §3.5 rule 4: a wall that approximates one
+/// Combined contact of one ball with one mesh wall (docs/physics.md §3.5 rule 4: a wall that approximates one
 /// smooth surface keeps one contact, keyed by (ball, wall)). Its overlap is the deepest accepted hit and its
 /// normal the overlap-weighted mean of the accepted hit directions: both are continuous as the ball moves
 /// over faces, edges and vertices, hits entering with zero weight, and a ball in a shallow concave junction

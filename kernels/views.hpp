@@ -137,7 +137,7 @@ struct WallResultView {
   double* kn = nullptr;
 };
 
-/// An infinite one-sided plane (physics.md §3.3); the normal points into the sample.
+/// An infinite one-sided plane (docs/physics.md §3.3); the normal points into the sample.
 struct PlaneWall {
   Vec3 point;
   Vec3 normal;

@@ -1,13 +1,13 @@
 #pragma once
 /// @file genesis.hpp
-/// @brief Specimen genesis by boundary contraction in a cubical or cylindrical vessel (physics.md §5, Itasca
+/// @brief Specimen genesis by boundary contraction in a cubical or cylindrical vessel (docs/physics.md §5, Itasca
 /// MMSP style): stage A an overlapping grain cloud at a chosen porosity, stage B frictionless rearrangement
 /// until the overlap ratio is ≤ 0.25, stage C servo contraction to the target with the packing friction,
 /// stage D the test's contact properties installed and the specimen re-equilibrated. Each stage ends on its
 /// criterion (or fails with a message at its step limit), never on a fixed step count alone. Stages B–D are
 /// one code path for both vessels; only the cloud, the walls and the servos differ:
 /// * cube: six planes, three symmetric pair servos to the isotropic target;
-/// * cylinder (oedometer ring, physics.md §5.3, §6.2): a rigid side wall of fixed radius (CGAL-meshed
+/// * cylinder (oedometer ring, docs/physics.md §5.3, §6.2): a rigid side wall of fixed radius (CGAL-meshed
 ///   cylinder, mesh wall 0), a fixed bottom plane (plane 0) and the top plane (plane 1), which alone servos
 ///   to the axial seating stress.
 #include <cstdint>
@@ -55,7 +55,7 @@ struct CubeGenesisSpec : GenesisSpec {
 };
 
 /// A rigid cylindrical ring of fixed radius on a fixed bottom plate; the top plate contracts the cloud
-/// axially to the seating stress (the paper keeps bottom and side fixed, physics.md §5.3; Q10: 10 kPa).
+/// axially to the seating stress (the paper keeps bottom and side fixed, docs/physics.md §5.3; Q10: 10 kPa).
 struct CylinderGenesisSpec : GenesisSpec {
   double radius = 0.05;              ///< inner radius of the ring, m (the circumscribed circle of the facets)
   double seating_stress = 10e3;      ///< axial target of stages C and D on the top plate, Pa
@@ -76,7 +76,7 @@ struct CylinderCell {
   double height(const Simulation& sim) const;
   /// Compressive stress on a plate (F · (−n)/A), Pa.
   double plate_stress(const Simulation& sim, std::uint32_t plane) const;
-  /// Radial stress on the side wall: Σ F·e_r / (2π R H) (physics.md §4.3; mesh_wall_load radial force), Pa.
+  /// Radial stress on the side wall: Σ F·e_r / (2π R H) (docs/physics.md §4.3; mesh_wall_load radial force), Pa.
   double radial_stress(const Simulation& sim) const;
 };
 
@@ -130,7 +130,7 @@ VoidRatioSearch build_cube_specimen_at_void_ratio(CubeGenesisSpec spec, const Vo
 /// for a non-positive radius, a seating stress ≤ 0, or a grain that does not fit the ring.
 GenesisResult build_cylinder_specimen(const CylinderGenesisSpec& spec, const GenesisProgress& progress = {});
 
-/// Target-height mode of the cylinder (physics.md §6.2: H after seating ≈ H0): the grains fill
+/// Target-height mode of the cylinder (docs/physics.md §6.2: H after seating ≈ H0): the grains fill
 /// V_s = A H0/(1 + e_guess), drawn by `sample(V_s)`; if the seated height misses H0 by more than
 /// `height_tolerance` (relative), V_s is corrected once by H0/H (the factor kept within [1/1.3, 1.3]) and the
 /// specimen rebuilt with newly drawn grains. `heights` lists the seated height of each build.

@@ -1,3 +1,4 @@
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -5,7 +6,10 @@
 #include "protocols/job_common.hpp"
 #include "protocols/specimen.hpp"
 #include "runtime/checkpoint.hpp"
+#include "runtime/analysis/measurement_sphere.hpp"
+#include "runtime/analysis/snapshot.hpp"
 #include "runtime/diagnostics.hpp"
+#include "runtime/grain_size.hpp"
 
 namespace grainlab {
 
@@ -29,8 +33,27 @@ GenesisProgress genesis_progress_reporter(ProgressReporter& reporter, JobClock::
   };
 }
 
+InteriorVoidRatio interior_void_ratio(const GenesisResult& r) {
+  InteriorVoidRatio out;
+  if (!r.simulation || r.simulation->particles().size() == 0) return out;
+  const GrainState grains = grain_state(*r.simulation);
+  std::vector<double> d;
+  Vec3 centre{0.0, 0.0, 0.0};
+  for (std::size_t k = 0; k < grains.size(); ++k) d.push_back(2.0 * grains.radius[k]), centre = centre + grains.position[k];
+  centre = (1.0 / static_cast<double>(grains.size())) * centre;  // a full cell's centroid lies at its centre
+  const double half = 0.5 * std::min({r.edge[0], r.edge[1], r.edge[2]});
+  out.radius = half - 2.0 * sample_gradation(d).d50;
+  if (!(out.radius > 0.0)) return out;  // a cell under 4 d50 across has no interior
+  const SphereMeasurement m = measure_sphere(grains, contact_list(*r.simulation), MeasurementSphere{centre, out.radius});
+  out.void_ratio = m.porosity / (1.0 - m.porosity);
+  out.grains = m.grains;
+  out.coordination = m.coordination.coordination_with_walls;
+  return out;
+}
+
 void record_specimen(JsonObject& manifest, const SpecimenBuild& b, const SandAsset& sand) {
   const GenesisResult& r = b.specimen;
+  const InteriorVoidRatio interior = interior_void_ratio(r);
   const double dr_lab = (sand.e_max - r.void_ratio) / (sand.e_max - sand.e_min);
   const double dr_sim = (sand.sim_e_max - r.void_ratio) / (sand.sim_e_max - sand.sim_e_min);
   manifest.set("packing_friction", b.packing_friction)
@@ -41,7 +64,9 @@ void record_specimen(JsonObject& manifest, const SpecimenBuild& b, const SandAss
       .set("mean_stress", r.mean_stress)
       .set("sigma_xx", r.wall_stress[0]).set("sigma_yy", r.wall_stress[1]).set("sigma_zz", r.wall_stress[2])
       .set("edge_x", r.edge[0]).set("edge_y", r.edge[1]).set("edge_z", r.edge[2])
-      .set("max_overlap_ratio_rearrangement", r.max_overlap_ratio);
+      .set("max_overlap_ratio_rearrangement", r.max_overlap_ratio)
+      .set("void_ratio_sphere", interior.void_ratio).set("sphere_radius", interior.radius)
+      .set("sphere_grains", static_cast<std::int64_t>(interior.grains)).set("sphere_Z", interior.coordination);
   if (b.target_mode) {
     std::string tried;
     for (const auto& [mu, e] : b.tried) {
@@ -110,8 +135,10 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
   status.progress = 1.0;
   status.last_error = b.ok() ? "" : b.failure();
   reporter.report(status);
-  std::fprintf(stderr, "[genesis] %s: e = %.4f, p = %.4g Pa, %zu grains, Z = %.2f, %s\n", b.ok() ? "finished" : "FAILED",
-               b.specimen.void_ratio, b.specimen.mean_stress, in.spec.diameters.size(), d.coordination,
+  const InteriorVoidRatio interior = interior_void_ratio(b.specimen);
+  std::fprintf(stderr, "[genesis] %s: e = %.4f (walls; measurement sphere of %u grains: %.4f), p = %.4g Pa, %zu grains, "
+               "Z = %.2f, %s\n", b.ok() ? "finished" : "FAILED", b.specimen.void_ratio, interior.grains,
+               interior.void_ratio, b.specimen.mean_stress, in.spec.diameters.size(), d.coordination,
                opt.out_dir.c_str());
   return b.ok() ? 0 : 4;
 }

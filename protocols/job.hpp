@@ -17,7 +17,7 @@ struct JobOptions {
 };
 
 /// The dense-box job: a packing in a box of six planar walls with prescribed inward speed
-/// (shared/bench/README.md). Returns the process exit code.
+/// (bench/README.md). Returns the process exit code.
 int run_box_job(ConfigReader& cfg, const JobOptions& options);
 
 /// Specimen genesis in a cube (protocols/genesis.hpp) from a sand asset: writes the run directory's

@@ -90,6 +90,32 @@ std::string config_relative_path(const ConfigReader& cfg, const std::string& pat
   return (fs::path(cfg.base_directory()) / path).string();
 }
 
+SandAsset load_job_sand(ConfigReader& cfg, std::string& path) {
+  path = config_relative_path(cfg, cfg.string("sand.file", "cuxhaven_sand.toml"));
+  SandAsset sand = load_sand_asset(path);
+  if (cfg.has("sand.uniformity_coefficient")) {  // read only when given: the asset's curve stays the default
+    const double cu = cfg.number("sand.uniformity_coefficient", 2.0, Range{1.0, 20.0, false, true}, "- (d60/d10)");
+    sand.gsd = with_uniformity_coefficient(sand.gsd, cu);
+  }
+  return sand;
+}
+
+std::string read_compaction_contact(ConfigReader& cfg, const std::string& prefix, const MaterialPair& test,
+                                    double& friction, double& rolling_friction, const std::string& extra_conflict) {
+  const std::string key = prefix + ".compaction_contact";
+  const std::string choice = cfg.string(key, "packing", {"packing", "test"});
+  if (choice == "test") {
+    for (const std::string& k : {prefix + ".packing_friction", prefix + ".packing_rolling_friction", extra_conflict})
+      if (!k.empty() && cfg.has(k))
+        throw InputError(cfg.source() + ": key '" + k + "' is given, but key '" + key + "' = \"test\" compacts with " +
+                         "the test's contact set (friction " + std::to_string(test.friction) + ", rolling friction " +
+                         std::to_string(test.rolling_friction) + "): remove one of them");
+    friction = test.friction;
+    rolling_friction = test.rolling_friction;
+  }
+  return choice;
+}
+
 void write_resolved_config(const ConfigReader& cfg, const std::string& dir) {
   fs::create_directories(dir);
   std::ostringstream s;

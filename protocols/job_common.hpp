@@ -14,6 +14,7 @@
 #include "protocols/job.hpp"
 #include "runtime/checkpoint.hpp"
 #include "runtime/config.hpp"
+#include "runtime/grain_size.hpp"
 #include "runtime/health.hpp"
 #include "runtime/run_directory.hpp"
 
@@ -40,6 +41,20 @@ bool report_if_finished(const std::string& dir, const ConfigReader& cfg);
 
 /// A path from the config: absolute as given, relative ones against the config file's folder.
 std::string config_relative_path(const ConfigReader& cfg, const std::string& path);
+
+/// The sand of a job config: the asset named by `sand.file` (relative to the config; its path returned in
+/// `path`), its grain size curve stretched to `sand.uniformity_coefficient` (Cu = d60/d10, (1, 20]) when that
+/// key is given (runtime/grain_size.hpp with_uniformity_coefficient).
+SandAsset load_job_sand(ConfigReader& cfg, std::string& path);
+
+/// `<prefix>.compaction_contact`: the ball–ball contact set of the servo (compaction) stage of a preparation.
+/// "packing" (default): `<prefix>.packing_friction` and `.packing_rolling_friction` (μ_pack, μr: the MMSP way of
+/// setting the density, docs/physics.md §5.3); "test": the test's own set `test` (the study's simple-shear text:
+/// compacted "after … contact model assignment"), which then replaces μ_pack and μr in `friction` and
+/// `rolling_friction`. With "test", giving a packing friction key (or `extra_conflict`, e.g. a void-ratio target
+/// that searches μ_pack) is an InputError: it would be ignored. Returns the choice.
+std::string read_compaction_contact(ConfigReader& cfg, const std::string& prefix, const MaterialPair& test,
+                                    double& friction, double& rolling_friction, const std::string& extra_conflict = "");
 
 /// Create the run directory and write `config.resolved.toml` (defaults included).
 void write_resolved_config(const ConfigReader& cfg, const std::string& dir);

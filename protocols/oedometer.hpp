@@ -1,6 +1,6 @@
 #pragma once
 /// @file oedometer.hpp
-/// @brief One-dimensional compression in a rigid cylindrical ring (physics.md §6.2, §4.4): bottom plate
+/// @brief One-dimensional compression in a rigid cylindrical ring (docs/physics.md §6.2, §4.4): bottom plate
 /// and side wall fixed, the top plate servos (PlanarServo, §4.1) to each stage's axial stress. A stage ends
 /// when |σ_top − σ_target|/σ_target ≤ tolerance (paper: 0.01) and R_avg ≤ limit (paper: 1e-3), or fails with
 /// a message at its step limit; the run stops at the first failed stage.
@@ -88,7 +88,7 @@ struct OedometerProgressState {
 };
 
 /// The loading stages on a seated specimen (from build_cylinder_specimen), one step at a time so that a job
-/// can checkpoint between any two steps (physics.md §6.2; `run_oedometer` runs it to the end).
+/// can checkpoint between any two steps (docs/physics.md §6.2; `run_oedometer` runs it to the end).
 class OedometerTest {
  public:
   /// Measure the seated state (stage −1) and start the first stage. `solid_volume` is V_s.

@@ -1,4 +1,4 @@
-// The oedometer job (job.kind = "oedometer", physics.md §6.2): cylinder genesis at the target height, then
+// The oedometer job (job.kind = "oedometer", docs/physics.md §6.2): cylinder genesis at the target height, then
 // the loading stages; run directory with manifest.json, config.resolved.toml, series.tsv and stages.tsv.
 // Resumable: a checkpoint is written as soon as the specimen is seated (so a rerun never rebuilds it), then
 // periodically during loading and on SIGTERM/SIGINT (exit code 75); a stop during genesis ends without one.
@@ -164,10 +164,8 @@ OedometerProgressState decode_progress(const std::string& bytes, const std::stri
 int run_oedometer_job(ConfigReader& cfg, const JobOptions& opt) {
   // ---- read and validate everything first
   const auto seed = static_cast<std::uint64_t>(cfg.integer("job.seed", 1, 0, INT64_MAX));
-  std::string sand_file = cfg.string("sand.file", "cuxhaven_sand.toml");
-  if (fs::path(sand_file).is_relative() && !cfg.base_directory().empty())
-    sand_file = (fs::path(cfg.base_directory()) / sand_file).string();
-  const SandAsset sand = load_sand_asset(sand_file);
+  std::string sand_file;
+  const SandAsset sand = load_job_sand(cfg, sand_file);
 
   const double diameter = cfg.number("oedometer.diameter", 0.1, Range::positive(), "m");
   const double height = cfg.number("oedometer.height", 0.03, Range::positive(), "m");
@@ -218,6 +216,7 @@ int run_oedometer_job(ConfigReader& cfg, const JobOptions& opt) {
   validate_oedometer_spec(spec, cfg.source());  // names the key, e.g. a stage ≤ 0 Pa
   // Test contact set: the sand's calibrated set; ring and plates linear, E*_w 700 MPa, κ 5, μ_w 0 (Q11).
   gen.ball_ball = cfg.has("contact.ball_ball") ? read_material_pair(cfg, "contact.ball_ball", "rrlinear", sand.ball_ball) : sand.ball_ball;
+  read_compaction_contact(cfg, "oedometer", gen.ball_ball, gen.packing_friction, gen.packing_rolling_friction);
   MaterialPair wall_default;
   wall_default.emod = 700e6;
   wall_default.kratio = 5.0;

@@ -1,6 +1,6 @@
 #pragma once
 /// @file simple_shear.hpp
-/// @brief Stacked-ring (laminar) simple shear (physics.md §6.3, §4.3, §4.4, §7; Q11–Q24, Q28): the ring cell
+/// @brief Stacked-ring (laminar) simple shear (docs/physics.md §6.3, §4.3, §4.4, §7; Q11–Q24, Q28): the ring cell
 /// (n closed CGAL ring meshes stacked without gaps, a bottom plate and a top cap as planes), the specimen
 /// preparation inside it (cloud → frictionless rearrangement → isotropic consolidation with the cap servo and
 /// one common radial servo of all rings → the test's properties and the vertical stress on the cap, ring
@@ -27,7 +27,7 @@
 
 namespace grainlab {
 
-/// The ring cell (physics.md §6.3, Q20).
+/// The ring cell (docs/physics.md §6.3, Q20).
 struct ShearCellSpec {
   double radius = 0.035;       ///< R_in of every ring = specimen radius, m
   double height = 0.0286;      ///< H of the ring stack (and initial cap height), m
@@ -54,7 +54,7 @@ struct ShearCell {
 ShearCell add_shear_cell(Simulation& sim, const ShearCellSpec& spec, std::uint32_t ring_material,
                          std::uint32_t cap_material);
 
-/// Prescribe the laminar shear kinematics of physics.md §6.3 step 3 at bottom speed `v` (m/s): ring k (index
+/// Prescribe the laminar shear kinematics of docs/physics.md §6.3 step 3 at bottom speed `v` (m/s): ring k (index
 /// k−1) at ((k−1)/(n−1) v, 0, 0), bottom plate at (v, 0, 0), the cap's x and y velocity 0 (its z velocity is
 /// kept: the cap servo sets it).
 void set_laminar_shear(Simulation& sim, const ShearCell& cell, double v);
@@ -122,7 +122,7 @@ double ring_cell_solid_volume(const ShearCellSpec& cell, double void_ratio);
 
 // ---- shearing -------------------------------------------------------------------------------------------
 
-/// What the cap does during shear (physics.md §6.3 step 3 reads both ways: "the top wall … fixed").
+/// What the cap does during shear (docs/physics.md §6.3 step 3 reads both ways: "the top wall … fixed").
 enum class VerticalControl {
   stress,  ///< free in z, σ_v held by the servo (constant-load simple shear; H changes)
   height,  ///< fixed in x, y and z at the consolidated height (constant-volume simple shear, NGI-type DSS /
@@ -257,7 +257,7 @@ class SimpleShearTest {
 VerticalControl vertical_control_from_name(const std::string& name, const std::string& where);
 const char* vertical_control_name(VerticalControl c);
 
-/// Bottom speed for a target inertial number: V = I sqrt(σ/ρ) H / d50 (γ̇ = V/H, physics.md §6.4).
+/// Bottom speed for a target inertial number: V = I sqrt(σ/ρ) H / d50 (γ̇ = V/H, docs/physics.md §6.4).
 double shear_velocity_for_inertial_number(double inertial_number, double stress, double density, double d50,
                                           double height);
 

@@ -48,8 +48,7 @@ MaterialPair wall_pair(ConfigReader& cfg, const std::string& name, double emod, 
 
 ShearJobInputs read_inputs(ConfigReader& cfg) {
   ShearJobInputs in;
-  in.sand_file = config_relative_path(cfg, cfg.string("sand.file", "cuxhaven_sand.toml"));
-  in.sand = load_sand_asset(in.sand_file);
+  in.sand = load_job_sand(cfg, in.sand_file);
   RingGenesisSpec& g = in.genesis;
   ShearCellSpec& c = g.cell;
   c.radius = cfg.number("shear.radius", 0.035, Range::positive(), "m");
@@ -77,6 +76,7 @@ ShearJobInputs read_inputs(ConfigReader& cfg) {
   g.local_damping = cfg.number("damping.local", 0.7, Range::half_open(0.0, 1.0), "-");
   g.max_steps_per_stage = static_cast<std::uint64_t>(cfg.integer("shear.max_steps_per_stage", 2000000, 1, INT64_MAX));
   g.ball_ball = cfg.has("contact.ball_ball") ? read_material_pair(cfg, "contact.ball_ball", "rrlinear", in.sand.ball_ball) : in.sand.ball_ball;
+  read_compaction_contact(cfg, "shear", g.ball_ball, g.packing_friction, g.packing_rolling_friction);
   g.ball_ring = wall_pair(cfg, "ring", 1.5e9, 0.1);
   g.ball_cap = wall_pair(cfg, "cap", 1.5e9, 0.42);
   g.diameters = sample_diameters(in.sand.gsd, ring_cell_solid_volume(c, in.cloud_void_ratio), in.scale, in.truncate_low,

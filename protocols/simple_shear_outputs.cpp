@@ -173,7 +173,7 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
 
   if (options.hdf5) {
     hdf5::File f = create_results_file(
-        dir, "stacked-ring simple shear (physics.md 6.3)", manifest_json, fields, records, "SI; angles in degrees",
+        dir, "stacked-ring simple shear (docs/physics.md 6.3)", manifest_json, fields, records, "SI; angles in degrees",
         "compression positive; tau = sigma_xz = -F_x(bottom plate)/(pi R^2); angles from +z towards +x");
     {
       hdf5::Group s = f.group("summary");

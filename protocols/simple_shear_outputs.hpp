@@ -42,11 +42,11 @@ inline constexpr double kShearSummaryStrains[5] = {0.05, 0.10, 0.15, 0.20, 0.40}
 ShearSummary summarize_simple_shear(const std::vector<ShearRecord>& records, double vertical_stress,
                                     VerticalControl control = VerticalControl::stress);
 
-/// Particle columns of physics.md §7.6: 4 lines on the x axis at x = −R/2, −R/6, R/6, R/2 (y = 0).
+/// Particle columns of docs/physics.md §7.6: 4 lines on the x axis at x = −R/2, −R/6, R/6, R/2 (y = 0).
 std::vector<ColumnLine> default_column_lines(double radius);
 
 /// The 4 columns tagged when shearing started (tag radius spec.column_radius, or d50), and the shape of
-/// their displacement profiles u_x(z) in a snapshot (window 2 d50, physics.md §7.6).
+/// their displacement profiles u_x(z) in a snapshot (window 2 d50, docs/physics.md §7.6).
 ParticleColumns shear_columns(const SimpleShearTest& test, double d50);
 std::vector<ColumnShape> column_shapes(const SimpleShearTest& test, const ParticleColumns& columns,
                                        const ShearSnapshot& snapshot, double d50);

@@ -18,8 +18,7 @@ namespace grainlab {
 
 CubeGenesisInputs read_cube_genesis_inputs(ConfigReader& cfg, double default_confining_stress) {
   CubeGenesisInputs in;
-  in.sand_file = config_relative_path(cfg, cfg.string("sand.file", "cuxhaven_sand.toml"));
-  in.sand = load_sand_asset(in.sand_file);
+  in.sand = load_job_sand(cfg, in.sand_file);
   const SandAsset& sand = in.sand;
   CubeGenesisSpec& spec = in.spec;
   spec.seed = static_cast<std::uint64_t>(cfg.integer("job.seed", 1, 0, INT64_MAX));
@@ -61,6 +60,8 @@ CubeGenesisInputs read_cube_genesis_inputs(ConfigReader& cfg, double default_con
   wall_default.emod = 700e6;
   wall_default.kratio = 5.0;
   spec.ball_wall = cfg.has("contact.ball_wall") ? read_material_pair(cfg, "contact.ball_wall", "linear", wall_default) : wall_default;
+  read_compaction_contact(cfg, "genesis", spec.ball_ball, spec.packing_friction, spec.packing_rolling_friction,
+                          "genesis.target_void_ratio");
   const double edge = in.final_edge;
   const double solid = solid_volume_at_void_ratio(edge * edge * edge, in.expected_void_ratio);
   const auto g = [](double v) {
@@ -203,7 +204,7 @@ void write_specimen(const std::string& path, const SpecimenBuild& b, const CubeG
       serialize_checkpoint(sim, {{kSpecimenRecord, encode_record(b, in.sand.name)}, {kSpecimenFingerprint, fingerprint}});
   hdf5::File f = hdf5::File::create_pending(path);  // appears at `path` only complete (commit below)
   {
-    hdf5::set_provenance(f, "grainlab specimen (boundary contraction in a cube, physics.md §5)");
+    hdf5::set_provenance(f, "grainlab specimen (boundary contraction in a cube, docs/physics.md §5)");
     f.set_attribute("fingerprint", fingerprint);
     f.set_attribute("sand", in.sand.name);
     f.set_attribute("gsd_assumed", static_cast<std::int64_t>(in.sand.gsd.assumed));

@@ -1,6 +1,6 @@
 #pragma once
 /// @file triaxial.hpp
-/// @brief (True) triaxial test in a cubical cell of six frictionless planes (physics.md §6.1): the axial (z)
+/// @brief (True) triaxial test in a cubical cell of six frictionless planes (docs/physics.md §6.1): the axial (z)
 /// walls move towards each other at a constant speed (strain control), the lateral walls servo to σ3 (x) and
 /// σ2 (y; fixed, or from a b-value), stresses and strains from the walls. Plus the curve analysis
 /// (peak, critical state, dilatancy, E50) and the misfit against measured curves.
@@ -38,7 +38,7 @@ struct TriaxialRecord {
   double void_ratio = 0;
   double phi_mob_deg = 0;       ///< mobilised friction angle
   double b_value = 0;           ///< (σ2 − σ3)/(σ1 − σ3) (0 while σ1 = σ3)
-  double Z = 0, Z_mechanical = 0, Z_walls = 0;  ///< coordination numbers (physics.md §7.4)
+  double Z = 0, Z_mechanical = 0, Z_walls = 0;  ///< coordination numbers (docs/physics.md §7.4)
   double ratio_average = 0;     ///< R_avg
   double inertial_number = 0;   ///< I = γ̇ d50 / sqrt(p/ρ) with γ̇ = ε̇_1 − ε̇_3 over the last interval
   double kinetic_energy = 0;    ///< J
@@ -102,7 +102,7 @@ class TriaxialTest {
   std::vector<PlanarServo> servos_;  ///< x pair (σ3), y pair (σ2)
 };
 
-/// Axial strain rate for a target inertial number: ε̇_a = I sqrt(p/ρ) / (1.5 d) (physics.md §6.4, γ̇ ≈ 1.5 ε̇_a).
+/// Axial strain rate for a target inertial number: ε̇_a = I sqrt(p/ρ) / (1.5 d) (docs/physics.md §6.4, γ̇ ≈ 1.5 ε̇_a).
 double strain_rate_for_inertial_number(double inertial_number, double mean_stress, double density, double d50);
 
 /// Curve analysis of a test.

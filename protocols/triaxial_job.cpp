@@ -178,7 +178,7 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
   const std::string run_specimen = opt.out_dir + "/specimen.h5";
   const std::string series_path = opt.out_dir + "/series.tsv";
   const std::string cache_path = in.cache_dir.empty() ? "" : in.cache_dir + "/specimen-" + specimen_fp + ".h5";
-  // d50 and ρ of the grains fix the loading rate and the inertial number (physics.md §6.4).
+  // d50 and ρ of the grains fix the loading rate and the inertial number (docs/physics.md §6.4).
   const double d50 = sample_gradation(in.genesis.spec.diameters).d50;
   const double density = in.genesis.spec.density;
   TriaxialSpec& spec = in.spec;

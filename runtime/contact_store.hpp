@@ -12,8 +12,8 @@ namespace grainlab {
 
 /// Resize `v` to n entries. A buffer too small is replaced by one 5 % larger than needed, not doubled as
 /// std::vector would grow it, and not exactly n either: contact counts creep up from rebuild to rebuild,
-/// and every fresh buffer costs a page fault per 4 KiB the first time it is written (≈ 10 ms for the 17 MB
-/// of a 100k-ball list, serial in the kernel). Entries kept or added are unspecified.
+/// and every fresh buffer costs a page fault per 4 KiB the first time it is written (serial in the kernel;
+/// measured cost in bench/README.md). Entries kept or added are unspecified.
 void resize_with_headroom(std::vector<double>& v, std::size_t n);
 
 /// History columns of a contact list (F_s x, y, z, then M_r x, y, z), one entry per contact, stored one

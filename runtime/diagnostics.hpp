@@ -1,6 +1,6 @@
 #pragma once
 /// @file diagnostics.hpp
-/// @brief State measures: energies, equilibrium ratios (physics.md §5.5), coordination numbers (§7.4),
+/// @brief State measures: energies, equilibrium ratios (docs/physics.md §5.5), coordination numbers (§7.4),
 /// solid volume and void ratio (§5.6), overlap ratios. Read-only; computed from the last force pass.
 #include <cstdint>
 
@@ -30,7 +30,7 @@ struct Diagnostics {
 
 Diagnostics compute_diagnostics(const Simulation& sim);
 
-/// Lens volume of two spheres overlapping at centre distance d (physics.md §5.6), m³.
+/// Lens volume of two spheres overlapping at centre distance d (docs/physics.md §5.6), m³.
 double lens_volume(double r1, double r2, double d);
 
 /// e = (V_cell − V_s)/V_s.

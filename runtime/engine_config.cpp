@@ -3,7 +3,7 @@
 namespace grainlab {
 
 MaterialPair read_material_pair(ConfigReader& cfg, const std::string& prefix, const std::string& default_model) {
-  // Deformability method (physics.md §1.3); the generic defaults are the paper's calibrated stiffness (Table 3, Q11).
+  // Deformability method (docs/physics.md §1.3); the generic defaults are the paper's calibrated stiffness (Table 3, Q11).
   MaterialPair generic;
   generic.emod = 700e6;
   generic.kratio = 5.0;

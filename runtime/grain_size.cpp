@@ -342,6 +342,20 @@ SandAsset read_sand_asset(ConfigReader& cfg) {
   return s;
 }
 
+double uniformity_coefficient(const SieveTable& t) {
+  return size_at_passing(t, 0.60) / size_at_passing(t, 0.10);
+}
+
+SieveTable with_uniformity_coefficient(const SieveTable& t, double cu) {
+  if (!(std::isfinite(cu) && cu > 1.0))
+    throw InputError("grain size curve: uniformity coefficient " + fmt(cu) + " is not allowed: must be > 1");
+  const double d50 = size_at_passing(t, 0.50), w = std::log(cu) / std::log(uniformity_coefficient(t));
+  SieveTable out = t;
+  for (double& d : out.size) d = d50 * std::pow(d / d50, w);
+  out.provenance += (out.provenance.empty() ? "" : "; ") + std::string("stretched in log size about d50 to Cu ") + fmt(cu);
+  return out;
+}
+
 SandAsset load_sand_asset(const std::string& path) {
   ConfigReader cfg = ConfigReader::from_file(path);
   SandAsset s = read_sand_asset(cfg);

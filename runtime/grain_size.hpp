@@ -1,6 +1,6 @@
 #pragma once
 /// @file grain_size.hpp
-/// @brief Grain size distributions (physics.md §5.1, §8.3): a sieve table read from a config or the sand
+/// @brief Grain size distributions (docs/physics.md §5.1, §8.3): a sieve table read from a config or the sand
 /// asset, truncation at passing fractions, a particle scale factor, and a seeded sampler that fills each
 /// sieve bin with its mass fraction of the solid volume. The sampler draws from a counter-based generator
 /// keyed by (seed, purpose, bin, index), so its result depends on nothing but its arguments.
@@ -42,12 +42,21 @@ double size_at_passing(const SieveTable& table, double fraction);
 double passing_at_size(const SieveTable& table, double size);
 
 /// The table between the passing fractions `lo` < `hi` (clamped to the table's own range): end rows at
-/// the interpolated sizes, inner rows kept, passing renormalised to 0..1. Default 2–98 % (physics.md §8.3);
+/// the interpolated sizes, inner rows kept, passing renormalised to 0..1. Default 2–98 % (docs/physics.md §8.3);
 /// a fine-tail cut (e.g. at d20 for simple shear, §10 Q12) is `lo = 0.20`.
 SieveTable truncate_sieve_table(const SieveTable& table, double lo = 0.02, double hi = 0.98);
 
 /// Every size multiplied by `factor` (> 0): the particle scale factor (×5 for simple shear, §10 Q12).
 SieveTable scale_sieve_table(const SieveTable& table, double factor);
+
+/// Uniformity coefficient Cu = d60/d10 of a table (sizes at 60 % and 10 % passing, log-interpolated).
+double uniformity_coefficient(const SieveTable& table);
+
+/// The table stretched in log(size) about its d50 so that its Cu becomes `cu` (> 1): every size
+/// d → d50 (d/d50)^w with w = ln(cu)/ln(Cu of the table); the passing column, d50 and the curve's shape in
+/// log size are kept. For a log-normal curve this is the log-normal of the same median and the new Cu. The
+/// study's curve is known only as a figure, so its width is an input (docs/physics.md §8.3).
+SieveTable with_uniformity_coefficient(const SieveTable& table, double cu);
 
 /// How a specimen draws from a sieve table: scale factor and truncation (passing fractions).
 struct GsdSampling {
@@ -65,7 +74,7 @@ GsdSampling read_gsd_sampling(ConfigReader& cfg, const std::string& prefix);
 /// grains with diameters uniform in the bin until its volume is f_k V_s within half of one grain (a grain
 /// is kept while it brings the bin's volume closer to its target). Grain (bin k, index i) uses the
 /// counter-based draw (seed, kPurposeDiameter, k, i): the result is a function of the arguments only.
-/// Returned largest first (physics.md §5.1), ties impossible to tell apart, so the order is deterministic.
+/// Returned largest first (docs/physics.md §5.1), ties impossible to tell apart, so the order is deterministic.
 std::vector<double> sample_diameters(const SieveTable& table, double solid_volume_m3, double scale,
                                      double trunc_lo, double trunc_hi, std::uint64_t seed);
 

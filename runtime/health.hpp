@@ -7,7 +7,7 @@
 /// 1. **Non-finite state**: Δt, positions, velocities, spins of every particle (by id), then the per-step
 ///    force and moment results of every ball–ball, ball–plane and ball–mesh contact.
 /// 2. **Timestep**: for every ball with active contacts, the PFC bound Δt_b = min(sqrt(m/k_tran),
-///    sqrt(I/k_rot)) (physics.md §2.3, inertial masses, i.e. after density scaling) from the stiffnesses of
+///    sqrt(I/k_rot)) (docs/physics.md §2.3, inertial masses, i.e. after density scaling) from the stiffnesses of
 ///    the last force pass; fault when Δt > timestep_margin · min_b Δt_b. The automatic timestep is
 ///    f_s · min_b Δt_b (f_s ≤ 1), so it passes with the default margin 1; a fixed Δt fails once it is beyond
 ///    the stability estimate itself.

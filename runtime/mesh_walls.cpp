@@ -23,7 +23,7 @@ std::uint32_t MeshWalls::add(const std::vector<Vec3>& verts, const std::vector<s
   vertices.insert(vertices.end(), verts.begin(), verts.end());
   const auto id = static_cast<std::uint32_t>(walls.size());
   // Ownership: the first facet (lowest index) that uses an edge or a vertex owns it, so a ball at a
-  // shared edge or vertex gets that feature's force once (physics.md §3.5 rule 2).
+  // shared edge or vertex gets that feature's force once (docs/physics.md §3.5 rule 2).
   std::vector<std::tuple<std::uint32_t, std::uint32_t, std::uint32_t, int>> edges;  // (lo, hi, facet, local edge)
   std::vector<std::uint32_t> vertex_owner(verts.size(), UINT32_MAX);
   for (std::uint32_t t = 0; t < tris.size(); ++t) {

@@ -1,6 +1,6 @@
 #pragma once
 /// @file mesh_walls.hpp
-/// @brief Triangle-mesh walls as kinematic rigid groups (physics.md §3.5): vertices, facets with edge and
+/// @brief Triangle-mesh walls as kinematic rigid groups (docs/physics.md §3.5): vertices, facets with edge and
 /// vertex ownership, group motion (translation plus an optional radial rate about an axis), and the facet
 /// grid through which facets enter the neighbour search.
 #include <array>

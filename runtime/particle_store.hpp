@@ -23,7 +23,7 @@ class ParticleStore {
   /// Reorder every per-particle array so that new index k holds old index new_to_old[k].
   void permute(const std::vector<std::uint32_t>& new_to_old);
 
-  /// Inertial mass and moment of inertia of index i, kg and kg m² (may be scaled, physics.md §2.4).
+  /// Inertial mass and moment of inertia of index i, kg and kg m² (may be scaled, docs/physics.md §2.4).
   void set_inertial_mass(std::uint32_t i, double inertial_mass);
 
   double moment_of_inertia(std::uint32_t i) const { return 0.4 * mass[i] * radius[i] * radius[i]; }

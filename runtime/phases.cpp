@@ -10,7 +10,7 @@ namespace grainlab {
 namespace {
 
 // One clone per instruction set: the kernel is inlined into each and vectorised for it (AVX-512: eight
-// lanes and 32 registers, so the contact law spills far less; ≈ 14 % faster whole steps at 100k on Zen 4).
+// lanes and 32 registers, so the contact law spills far less; measured gain in bench/README.md).
 // All clones perform the same IEEE operations (-ffp-contract=off: no FMA), so their results are identical.
 // Not under ThreadSanitizer: the clones' ifunc resolvers run during relocation, before the TSan runtime is
 // up, and crash the binary at start.

@@ -1,7 +1,7 @@
 #pragma once
 /// @file phases.hpp
 /// @brief The parallel phases of one cycle, each a kernel driven over index blocks. Simulation::step()
-/// calls them in the order of physics.md §2.1; benchmarks call them one by one.
+/// calls them in the order of docs/physics.md §2.1; benchmarks call them one by one.
 #include <vector>
 
 #include "kernels/integrate.hpp"

@@ -1,11 +1,11 @@
 #pragma once
 /// @file servo.hpp
-/// @brief Servo control of planar walls to a target normal stress (physics.md §4.1–4.2, §10 Q29), of the
+/// @brief Servo control of planar walls to a target normal stress (docs/physics.md §4.1–4.2, §10 Q29), of the
 /// radius of mesh walls to a target radial stress (§4.3), and a runner for servo stages with the stop criteria of §4.1/§5.3/§5.5 (stress tolerance on every servo wall
 /// and the equilibrium ratio R_avg).
 ///
 /// Use, once per cycle: `for (auto& s : servos) s.update(sim); sim.step();` — the wall velocities of a
-/// cycle come from the wall loads of the previous cycle (physics.md §2.1, step 1). `run_servo_stage` does
+/// cycle come from the wall loads of the previous cycle (docs/physics.md §2.1, step 1). `run_servo_stage` does
 /// exactly this until the stop criterion holds or a step limit is reached.
 ///
 /// Sign conventions: stresses are compressive positive; a plane's normal points into the sample, so the
@@ -123,7 +123,7 @@ class PlanarServo : public ServoBase {
   AreaFunction area_;
 };
 
-/// Servo of the radius of one or more mesh walls (physics.md §4.3) with the grains on the axis side (inner
+/// Servo of the radius of one or more mesh walls (docs/physics.md §4.3) with the grains on the axis side (inner
 /// face of an oedometer cylinder or of the shear rings): all walls expand or contract at one common rate Ṙc.
 ///   σ_r = Σ_c F_c · e_r(x_c) / (2π Rc H)      over the active contacts of all its walls (F_c on the wall)
 ///   Ṙc  = G_r (σ_r − σ_target),   G_r = α 2π Rc H / (Σ_c kn,c Δt),   |Ṙc| ≤ v_max

@@ -258,7 +258,7 @@ double Simulation::kinematic_timestep() const {
 }
 
 double Simulation::automatic_timestep() const {
-  // physics.md §2.3: the stiffness constraint and the kinematic one, max |v| Δt ≤ skin/4 (a ball may not
+  // docs/physics.md §2.3: the stiffness constraint and the kinematic one, max |v| Δt ≤ skin/4 (a ball may not
   // cross a large part of the skin in one step, or it could reach a partner the neighbour list lacks).
   return std::min(critical_timestep_estimate(), kinematic_timestep());
 }

@@ -1,7 +1,7 @@
 #pragma once
 /// @file simulation.hpp
 /// @brief The stepping engine: owns particles, walls, contact lists and the order of operations of one
-/// cycle (physics.md §2.1). Protocols drive it through this public API only.
+/// cycle (docs/physics.md §2.1). Protocols drive it through this public API only.
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -20,18 +20,18 @@ namespace grainlab {
 /// Engine settings (SI units).
 struct SimulationSettings {
   double timestep = 0.0;            ///< s; used as is unless auto_timestep
-  bool auto_timestep = false;       ///< PFC stiffness-based estimate (physics.md §2.3)
+  bool auto_timestep = false;       ///< PFC stiffness-based estimate (docs/physics.md §2.3)
   double safety_factor = 0.8;       ///< f_s of the automatic timestep and of density scaling
   std::uint32_t timestep_interval = 100;  ///< steps between automatic timestep / density-scaling updates
-  bool density_scaling = false;     ///< per-body inertial mass scaling to `timestep` (physics.md §2.4)
-  double local_damping = 0.7;       ///< α (physics.md §2.2, Q3)
-  /// Velocity whose sign local damping opposes: false, the half-step velocity v(t−Δt/2) (PFC; physics.md §2.2
+  bool density_scaling = false;     ///< per-body inertial mass scaling to `timestep` (docs/physics.md §2.4)
+  double local_damping = 0.7;       ///< α (docs/physics.md §2.2, Q3)
+  /// Velocity whose sign local damping opposes: false, the half-step velocity v(t−Δt/2) (PFC; docs/physics.md §2.2
   /// recommends it); true, the predictor v(t−Δt/2) + ½Δt F/m (YADE), per degree of freedom and for spins.
   bool damping_predictor = false;
   Vec3 gravity;                     ///< m/s² (off by default, Q19)
   double skin = 0.0;                ///< neighbour skin, m (> 0)
   std::uint32_t reorder_interval = 8;  ///< permute particles into cell order every this many rebuilds (0: never)
-  double max_step_displacement = 0.0;  ///< cap on |v| Δt per step, m (0: off; genesis stage B, physics.md §5.2)
+  double max_step_displacement = 0.0;  ///< cap on |v| Δt per step, m (0: off; genesis stage B, docs/physics.md §5.2)
 };
 
 /// Contact properties by material pair, resolved at setup.
@@ -94,8 +94,8 @@ class Simulation {
   }
   /// The next step() also writes one record per ball–ball contact (force and moment on the partner,
   /// BallBallContacts::partner_load), which diagnostics, contact lists and the health checks read. Steps
-  /// skip them otherwise: the integration needs only per-ball sums, and the records cost ≈ 10 % of the
-  /// ball–ball force pass (100k dense box: 11.5–12.2 against 10.7 ms). Call it before the step after which
+  /// skip them otherwise: the integration needs only per-ball sums, and the records are a measurable part of
+  /// the ball–ball force pass (bench/README.md, "Measured notes"). Call it before the step after which
   /// records are read.
   void request_contact_records() { records_requested_ = true; }
   /// Whether the ball–ball contact records describe the last step (true before the first step: all zero).
@@ -124,14 +124,14 @@ class Simulation {
   double timestep() const { return dt_; }
   std::uint64_t rebuild_count() const { return rebuilds_; }
 
-  /// Stiffness bound of the stable timestep, f_s · min_b Δt_b (physics.md §2.3) over the current contacts;
+  /// Stiffness bound of the stable timestep, f_s · min_b Δt_b (docs/physics.md §2.3) over the current contacts;
   /// a ball without contacts counts as one contact with an equal ball (the bound is updated only every
   /// `timestep_interval` steps, and a free grain may collide before the next update), s.
   double critical_timestep_estimate() const;
   /// The same bound with every ball in one contact with an equal ball (the automatic timestep before any
   /// contact exists), s.
   double single_contact_timestep() const;
-  /// Kinematic constraint of physics.md §2.3: skin / (4 max |v|) over the balls' current velocities; +inf
+  /// Kinematic constraint of docs/physics.md §2.3: skin / (4 max |v|) over the balls' current velocities; +inf
   /// when nothing moves, s.
   double kinematic_timestep() const;
 

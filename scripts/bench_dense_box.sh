@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Dense-box throughput case (shared/bench/README.md): runs the whole `grainlab run` job R times at
+# Dense-box throughput case (bench/README.md): runs the whole `grainlab run` job R times at
 # 1 and 2 threads, for 10k spheres and (if its packing exists) 100k spheres, and prints median / min /
 # max of particle_steps_per_second and peak_resident_bytes (plus bytes per particle) from the run
 # manifests; then runs the Google Benchmark programs and saves their JSON.
@@ -12,7 +12,8 @@
 #   --no-jobs       skip the whole-job runs        --no-gbench   skip the Google Benchmark programs
 #   --gbench-args   extra arguments for every benchmark binary (e.g. "--benchmark_filter=Step")
 # env: BUILD_DIR (default build/release; any other dir is built with `cmake --build`, not the preset),
-#      GRAINLAB_BENCH_DATA (directory holding dense_100000.txt; default ../shared/bench next to the repo),
+#      GRAINLAB_BENCH_DATA (directory holding dense_100000.txt, which is not in the repository; searched
+#      first, then assets/bench, then the project machines' data directory ../shared/bench),
 #      RESULTS_DIR (default build/bench-results).
 # Results: RESULTS_DIR/<UTC stamp>/{jobs.tsv,summary.txt,bench_*.json}. Exit status != 0 if any run failed.
 set -euo pipefail
@@ -55,9 +56,10 @@ if [ "$DO_BUILD" = 1 ]; then
 fi
 [ -x "$GRAINLAB" ] || { echo "bench_dense_box.sh: $GRAINLAB not built" >&2; exit 2; }
 
-# ---- 100k packing: $GRAINLAB_BENCH_DATA, then ../shared/bench
+# ---- 100k packing: $GRAINLAB_BENCH_DATA, then assets/bench in the repo, then ../shared/bench (the data
+# directory of the project's machines). Not found: the 100k case is skipped with a message.
 LARGE=""
-for d in "${GRAINLAB_BENCH_DATA:-}" "$ROOT/../shared/bench"; do
+for d in "${GRAINLAB_BENCH_DATA:-}" "$ROOT/assets/bench" "$ROOT/../shared/bench"; do
   if [ -n "$d" ] && [ -f "$d/dense_100000.txt" ]; then LARGE="$(cd "$d" && pwd)/dense_100000.txt"; break; fi
 done
 
@@ -82,7 +84,7 @@ if [ "$DO_JOBS" = 1 ]; then
   if [ -n "$LARGE" ]; then
     CASES+=("100k|assets/bench/dense_box.toml|--set packing.file=$LARGE --set job.steps=500 --set job.warmup_steps=100")
   else
-    echo "# dense_100000.txt not found (GRAINLAB_BENCH_DATA or ../shared/bench): 100k case skipped" | tee -a "$OUT/summary.txt"
+    echo "# dense_100000.txt not found (set GRAINLAB_BENCH_DATA to its directory, or put it in assets/bench; see bench/README.md): 100k case skipped" | tee -a "$OUT/summary.txt"
   fi
   printf 'case\tthreads\trun\tparticles\tparticle_steps_per_second\tpeak_resident_bytes\tfinal_Z\tneighbor_rebuilds\ttimed_seconds\n' > "$OUT/jobs.tsv"
   for c in "${CASES[@]}"; do
@@ -134,7 +136,7 @@ fi
 
 # ---- Google Benchmark programs
 if [ "$DO_GBENCH" = 1 ]; then
-  # The binaries find assets/bench and ../shared/bench themselves; GRAINLAB_BENCH_DATA, if set, goes first.
+  # The binaries look for the packings themselves (GRAINLAB_BENCH_DATA, then assets/bench, then ../shared/bench).
   for b in "${BENCHES[@]}"; do
     exe="$BUILD_DIR/bench/$b"
     if [ ! -x "$exe" ]; then

@@ -1,4 +1,4 @@
-// Micro-mechanical analyses (physics.md §7) against closed forms: partial volumes, stress of a hand-built
+// Micro-mechanical analyses (docs/physics.md §7) against closed forms: partial volumes, stress of a hand-built
 // contact set and of an equilibrated packing against its wall stress, exact gradient fits, principal angles of
 // rotated tensors, coordination numbers, zone slices, fabric, particle columns and force chains.
 #include <cmath>
@@ -328,7 +328,7 @@ TEST_CASE("principal angle of rotated tensors in the x-z plane, from z towards +
 }
 
 TEST_CASE("simple shear with the bottom moving +x: strain direction +45 deg, non-coaxiality 45 deg at K0", "[analysis]") {
-  // v_x = V (1 − z/H): α_xz = −V/H; ε̇c = −sym(α) has xz = +V/(2H) > 0, so θ_ε = +45° (physics.md §7.3)
+  // v_x = V (1 − z/H): α_xz = −V/H; ε̇c = −sym(α) has xz = +V/(2H) > 0, so θ_ε = +45° (docs/physics.md §7.3)
   const double V = 1e-3, H = 20e-3;
   GrainState g;
   for (int k = 0; k < 200; ++k) {

@@ -1,6 +1,6 @@
-// Kernel-level verification of the contact law (physics.md §0, §1.1–1.4, §9 (a)–(c)).
+// Kernel-level verification of the contact law (docs/physics.md §0, §1.1–1.4, §9 (a)–(c)).
 //
-// Every expected value is computed here from the formulas of physics.md, never copied from an output of
+// Every expected value is computed here from the formulas of docs/physics.md, never copied from an output of
 // the code. Conventions (§0): n points from piece 1 to piece 2; F_c and M_r act on piece 2, −F_c and −M_r
 // on piece 1; overlap δ > 0 in compression; U̇ = velocity of piece 2 relative to piece 1 at x_c.
 #include <cmath>
@@ -34,7 +34,7 @@ constexpr double kRho = 2650.0;
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------------------
-// 1. Deformability method (physics.md §1.3): kn = π r̄² E*/L, ks = kn/κ*, kr = ks R̄².
+// 1. Deformability method (docs/physics.md §1.3): kn = π r̄² E*/L, ks = kn/κ*, kr = ks R̄².
 // ---------------------------------------------------------------------------------------------------------
 TEST_CASE("deformability method gives kn = pi E* rbar^2 / L, ks = kn/kratio, kr = ks Rbar^2", "[physics][contact]") {
   MaterialPair m;
@@ -57,7 +57,7 @@ TEST_CASE("deformability method gives kn = pi E* rbar^2 / L, ks = kn/kratio, kr 
     CHECK(p.kr == Approx(ks * rbar * rbar).epsilon(1e-13));
     CHECK(p.friction == 0.42);
     CHECK(p.rolling_friction == 0.36);
-    // physics.md §1.3 table, R = 0.15 mm: kn = 1.65e5 N/m, ks = 3.30e4 N/m, kr = 1.86e-4 N m/rad (3 digits).
+    // docs/physics.md §1.3 table, R = 0.15 mm: kn = 1.65e5 N/m, ks = 3.30e4 N/m, kr = 1.86e-4 N m/rad (3 digits).
     CHECK(p.kn == Approx(1.65e5).epsilon(5e-3));
     CHECK(p.ks == Approx(3.30e4).epsilon(5e-3));
     CHECK(p.kr == Approx(1.86e-4).epsilon(5e-3));
@@ -108,7 +108,7 @@ TEST_CASE("deformability method gives kn = pi E* rbar^2 / L, ks = kn/kratio, kr 
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// Relative velocity at the contact point (physics.md §1.1):
+// Relative velocity at the contact point (docs/physics.md §1.1):
 //   U̇ = [v2 + ω2 × (x_c − x2)] − [v1 + ω1 × (x_c − x1)],  x_c = x1 + arm1 n = x2 − arm2 n.
 // ---------------------------------------------------------------------------------------------------------
 TEST_CASE("contact relative velocity is that of piece 2 relative to piece 1 at the contact point", "[physics][contact]") {
@@ -134,7 +134,7 @@ TEST_CASE("contact relative velocity is that of piece 2 relative to piece 1 at t
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// 2. Shear spring with the Coulomb limit (physics.md §1.2, §9 (b)).
+// 2. Shear spring with the Coulomb limit (docs/physics.md §1.2, §9 (b)).
 // ---------------------------------------------------------------------------------------------------------
 TEST_CASE("shear force grows as ks u up to mu P, then slides at mu P opposing the motion of piece 2",
           "[physics][contact]") {
@@ -225,7 +225,7 @@ TEST_CASE("ball-wall shear: the wall force opposes the wall's motion, moment on 
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// 3. Rolling resistance (physics.md §1.4, §9 (c)): M_r = −kr θ_b until μr R̄ F_n^l, then slips at the limit.
+// 3. Rolling resistance (docs/physics.md §1.4, §9 (c)): M_r = −kr θ_b until μr R̄ F_n^l, then slips at the limit.
 // ---------------------------------------------------------------------------------------------------------
 TEST_CASE("rolling moment grows as ks Rbar^2 theta up to mu_r Rbar Fn and opposes w2 - w1", "[physics][contact]") {
   MaterialPair m;
@@ -310,7 +310,7 @@ TEST_CASE("rolling moment grows as ks Rbar^2 theta up to mu_r Rbar Fn and oppose
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// 4. Transport of the history vectors through a rigid rotation of the pair (physics.md §1.1, Q2).
+// 4. Transport of the history vectors through a rigid rotation of the pair (docs/physics.md §1.1, Q2).
 // ---------------------------------------------------------------------------------------------------------
 TEST_CASE("transport keeps |Fs|, |Mr|, keeps them in the contact plane and rotates them with the pair",
           "[physics][contact]") {
@@ -323,8 +323,8 @@ TEST_CASE("transport keeps |Fs|, |Mr|, keeps them in the contact plane and rotat
     Vec3 axis;
   };
   const Vec3 perp = unit(cr(n0, Vec3{1.0, 0.0, 0.0}));
-  // Step angles: 1e-5 and 2e-4 rad (quasi-static range) and 2e-3 rad (physics.md §1.1 asks for an exact
-  // rotation above |a| = 1e-3, so the result must stay accurate there too).
+  // Step angles: 1e-5 and 2e-4 rad (quasi-static range) and 2e-3 rad (beyond |a| = 1e-3, where a first-order
+  // transport would need an exact rotation; the second-order one of docs/physics.md §1.1 must stay accurate).
   for (const double step_angle : {1e-5, 2e-4, 2e-3}) {
     for (const Case& c : {Case{"tilt only (axis in the contact plane)", perp}, Case{"twist only (axis = n)", n0},
                           Case{"general axis", unit(Vec3{0.7, 0.4, -0.2})}}) {
@@ -382,7 +382,7 @@ TEST_CASE("transport: zero vector stays zero; a vector along the tilt axis is un
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// 5. Dashpots (physics.md §1.2): cn = 2 βn sqrt(m_c kn), cs = 2 βs sqrt(m_c ks); F_n = kn δ − cn U̇_n.
+// 5. Dashpots (docs/physics.md §1.2): cn = 2 βn sqrt(m_c kn), cs = 2 βs sqrt(m_c ks); F_n = kn δ − cn U̇_n.
 // ---------------------------------------------------------------------------------------------------------
 TEST_CASE("dashpots: cn = 2 beta_n sqrt(m_c kn), Fn = kn delta - cn un, mode 1 clips tension", "[physics][contact]") {
   MaterialPair m;

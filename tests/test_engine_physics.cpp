@@ -1,8 +1,8 @@
-// Engine-level physics verification (physics.md §1–2, §9): whole Simulation steps against closed-form
+// Engine-level physics verification (docs/physics.md §1–2, §9): whole Simulation steps against closed-form
 // solutions. Expected values are derived in the comments and computed here, never copied from the code.
 //
 // Notes on the engine used below (runtime/simulation.hpp): step() evaluates the contact forces at x^t with
-// the half-step velocities v^{t−Δt/2}, then sets v^{t+Δt/2} and x^{t+Δt} (leap-frog, physics.md §2.1).
+// the half-step velocities v^{t−Δt/2}, then sets v^{t+Δt/2} and x^{t+Δt} (leap-frog, docs/physics.md §2.1).
 // Particles may be permuted into cell order at a neighbour rebuild, so every access goes through the
 // stable id (index_of_id).
 #include <algorithm>
@@ -80,13 +80,13 @@ Snapshot snapshot(const Simulation& sim) {
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------------------
-// 6. Static overlaps under gravity with local damping 0.7 (physics.md §9 (a), §1.3, §2.2).
+// 6. Static overlaps under gravity with local damping 0.7 (docs/physics.md §9 (a), §1.3, §2.2).
 // ---------------------------------------------------------------------------------------------------------
 TEST_CASE("balls resting under gravity settle at delta = P/kn with kn = pi E* R/2 (ball-ball), pi E* R (wall)",
           "[physics][engine]") {
   // A stack of two equal balls (radius R) on a floor, and a lone ball (radius R3) on the same floor.
   // Equilibrium: floor–bottom-ball force P = 2 m g, ball–ball force m g, floor–lone-ball force m3 g;
-  // δ = P/kn with kn_bb = π E* R/2 (equal balls) and kn_bw = π E* R (physics.md §1.3).
+  // δ = P/kn with kn_bb = π E* R/2 (equal balls) and kn_bw = π E* R (docs/physics.md §1.3).
   const double R = 1e-3, R3 = 1.5e-3, E = 1e6;
   MaterialPair m;
   m.emod = E;
@@ -125,7 +125,7 @@ TEST_CASE("balls resting under gravity settle at delta = P/kn with kn = pi E* R/
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// 7. A ball rolling on a plane with rolling resistance (physics.md §9 (d), PFC rrlinear verification set-up).
+// 7. A ball rolling on a plane with rolling resistance (docs/physics.md §9 (d), PFC rrlinear verification set-up).
 // ---------------------------------------------------------------------------------------------------------
 //
 // Derivation. Ball of mass m, radius R, I = 0.4 m R², on a horizontal floor (normal +z), moving along +x with
@@ -151,7 +151,7 @@ TEST_CASE("a ball rolling on a plane with mu_r > 0 stops after s = 0.7 v0^2 / (m
   bw.rolling_friction = mur;
   const double mass = sphere_mass(R), kn = kPi * E * R;
   const double d0 = mass * kG / kn;  // start at the static overlap: no vertical bounce
-  const double arm = R - 0.5 * d0;   // contact point at x_b − arm ẑ (physics.md §1.1)
+  const double arm = R - 0.5 * d0;   // contact point at x_b − arm ẑ (docs/physics.md §1.1)
 
   auto run_roll = [&](double rolling_friction, double t_end, double* stop_x, double* stop_t) {
     MaterialPair wall = bw;
@@ -202,7 +202,7 @@ TEST_CASE("a ball rolling on a plane with mu_r > 0 stops after s = 0.7 v0^2 / (m
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// Engine-level shear at a wall (physics.md §9 (b)) with a neighbour rebuild every step.
+// Engine-level shear at a wall (docs/physics.md §9 (b)) with a neighbour rebuild every step.
 // ---------------------------------------------------------------------------------------------------------
 TEST_CASE("a plane sliding under a pressed ball: Fs = ks u up to mu P, then mu P, history kept across rebuilds",
           "[physics][engine]") {
@@ -251,10 +251,10 @@ TEST_CASE("a plane sliding under a pressed ball: Fs = ks u up to mu P, then mu P
 
 TEST_CASE("a ball drilling on a plane turns its stored shear force at half its spin (mean pair spin)",
           "[physics][engine]") {
-  // physics.md §1.1: the contact frame turns about n by φ = ½ Δt (ω1 + ω2)·n per step; a plane has ω2 = 0,
+  // docs/physics.md §1.1: the contact frame turns about n by φ = ½ Δt (ω1 + ω2)·n per step; a plane has ω2 = 0,
   // so a ball spinning at Ω about the floor normal turns the stored F_s by ½ Ω t (same sense as the spin),
   // and keeps |F_s| (drilling moves the contact point along n × n = 0: no shear increment). This pins the
-  // specification's choice for walls (physics.md Q2); the sign of the twist is what a mistake would flip.
+  // choice for walls of docs/physics.md §1.1 (Q2); the sign of the twist is what a mistake would flip.
   const double R = 1e-3, E = 1e6, d0 = 1e-6, dt = 1e-6, V = 0.01;
   MaterialPair m;
   m.emod = E;
@@ -300,7 +300,7 @@ TEST_CASE("a ball drilling on a plane turns its stored shear force at half its s
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// 8. Energy conservation with μ = μr = 0, no damping, no gravity (physics.md §9 (e)).
+// 8. Energy conservation with μ = μr = 0, no damping, no gravity (docs/physics.md §9 (e)).
 // ---------------------------------------------------------------------------------------------------------
 //
 // Energy measure. After step n the engine holds x^{n+1} and v^{n+1/2}; KE from a half-step velocity lags the
@@ -497,7 +497,7 @@ TEST_CASE("the energy error of a collision is O(dt^2): halving dt divides it by 
 }
 
 // ---------------------------------------------------------------------------------------------------------
-// 9. Rigid rotation of a loaded pair through the engine (physics.md §1.1 transport, Q2).
+// 9. Rigid rotation of a loaded pair through the engine (docs/physics.md §1.1 transport, Q2).
 // ---------------------------------------------------------------------------------------------------------
 TEST_CASE("a loaded pair rotated rigidly keeps |Fs| and |Mr| and carries them with the pair", "[physics][engine]") {
   // Two equal balls A and B overlapping by δ0, driven kinematically: positions, velocities and spins are

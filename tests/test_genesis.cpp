@@ -1,4 +1,4 @@
-// Specimen genesis by boundary contraction (physics.md §5) at small size: criteria met on every stage,
+// Specimen genesis by boundary contraction (docs/physics.md §5) at small size: criteria met on every stage,
 // final wall stresses within tolerance, e grows with the packing friction, same result for 1 and 2 threads.
 #include <unistd.h>
 

@@ -1,5 +1,5 @@
 // Grain size distributions: the Cuxhaven sand asset, sieve-table input checks, truncation, scaling and the
-// seeded bin-by-bin sampler (physics.md §5.1, §8.3).
+// seeded bin-by-bin sampler (docs/physics.md §5.1, §8.3).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -148,6 +148,39 @@ TEST_CASE("Scale factor multiplies every diameter", "[gsd]") {
   for (std::size_t i = 0; i < t.size.size(); ++i) CHECK(s.size[i] == Approx(5.0 * t.size[i]));
 }
 
+TEST_CASE("A curve stretched to another Cu keeps d50 and its shape; a sample follows the new width", "[gsd]") {
+  const SieveTable t = cuxhaven();
+  CHECK(uniformity_coefficient(t) == Approx(2.0).epsilon(0.02));  // the assumed log-normal (physics.md §8.3)
+  for (double cu : {1.5, 2.5, 3.0}) {
+    INFO("Cu " << cu);
+    const SieveTable w = with_uniformity_coefficient(t, cu);
+    CHECK(uniformity_coefficient(w) == Approx(cu).epsilon(1e-9));
+    CHECK(size_at_passing(w, 0.5) == Approx(size_at_passing(t, 0.5)).epsilon(1e-12));
+    CHECK(w.passing == t.passing);
+    // log-normal stays log-normal: ln(d/d50) scales by one factor at every passing fraction
+    const double k = std::log(cu) / std::log(uniformity_coefficient(t));
+    for (double f : {0.05, 0.16, 0.30, 0.84, 0.95})
+      CHECK(std::log(size_at_passing(w, f) / size_at_passing(w, 0.5)) ==
+            Approx(k * std::log(size_at_passing(t, f) / size_at_passing(t, 0.5))).epsilon(1e-9));
+    // a sample's d60/d10 (by mass) follows the table's (bins of uniform diameters: within a few percent)
+    std::vector<double> d = sample_diameters(w, 2e-7, 1.0, 0.02, 0.98, 5);
+    std::sort(d.begin(), d.end());
+    auto size_at_mass = [&](double f) {
+      const double total = solid_volume_of(d);
+      double acc = 0.0;
+      for (double x : d)
+        if ((acc += vol(x)) >= f * total) return x;
+      return d.back();
+    };
+    // measured 1.47 / 2.39 / 2.83 for Cu 1.5 / 2.5 / 3: inside a sieve bin the sampler draws diameters uniformly,
+    // not log-uniformly as the table interpolates, which narrows a stretched curve's wide bins a little
+    INFO("sample Cu " << size_at_mass(0.6) / size_at_mass(0.1));
+    CHECK(size_at_mass(0.6) / size_at_mass(0.1) == Approx(cu).epsilon(0.08));
+  }
+  CHECK_THROWS_AS(with_uniformity_coefficient(t, 1.0), InputError);
+  CHECK_THROWS_AS(with_uniformity_coefficient(t, NAN), InputError);
+}
+
 TEST_CASE("Truncation removes grains outside the cut sizes", "[gsd]") {
   const SieveTable t = cuxhaven();
   for (double lo : {0.02, 0.20}) {
@@ -195,7 +228,7 @@ TEST_CASE("Same seed gives the same diameters, another seed other diameters", "[
   CHECK(mean / 100000 == Approx(0.5).margin(0.005));
 }
 
-TEST_CASE("Grain counts of the paper's specimens (physics.md 8.3)", "[gsd]") {
+TEST_CASE("Grain counts of the paper's specimens (docs/physics.md 8.3)", "[gsd]") {
   const SieveTable t = cuxhaven();
   const double n_cube = expected_grain_count(t, kCubeSolid, 1.0, 0.02, 0.98);
   const auto d = sample_diameters(t, kCubeSolid, 1.0, 0.02, 0.98, 1);

@@ -1,4 +1,4 @@
-// Local (Cundall) damping, physics.md §2.2: F_k − α |F_k| sign(v_k) per degree of freedom, with the sign taken
+// Local (Cundall) damping, docs/physics.md §2.2: F_k − α |F_k| sign(v_k) per degree of freedom, with the sign taken
 // from the half-step velocity v(t−Δt/2) (PFC, the default) or from the predictor v(t−Δt/2) + ½Δt a (option).
 #include <cmath>
 #include <vector>

@@ -1,4 +1,4 @@
-// Ball–mesh contacts (physics.md §3.5): closest-point features, edge/vertex ownership, one contact per
+// Ball–mesh contacts (docs/physics.md §3.5): closest-point features, edge/vertex ownership, one contact per
 // (ball, wall) at shared edges and vertices, force against a faceted cylinder, continuous shear across facets.
 #include <array>
 #include <map>

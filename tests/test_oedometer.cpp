@@ -1,4 +1,4 @@
-// Cylinder genesis and the oedometer protocol (physics.md §5.3, §6.2) at small size: seating stress and
+// Cylinder genesis and the oedometer protocol (docs/physics.md §5.3, §6.2) at small size: seating stress and
 // plate force balance, the radial stress against a by-hand contact sum, the height correction, and a small
 // oedometer run through the command line (monotonic compression, stiffer unloading, K0 range, both stage
 // criteria, M = Δσ_a/Δε_a), plus bad configurations rejected with exit code 2 naming the key.

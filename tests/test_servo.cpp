@@ -1,4 +1,4 @@
-// Servo control of planar walls (physics.md §4.1–4.2) and the servo stage runner (§4.1, §5.3, §5.5).
+// Servo control of planar walls (docs/physics.md §4.1–4.2) and the servo stage runner (§4.1, §5.3, §5.5).
 //
 // The sample: 512 frictional rrlinear balls (R uniform in [0.8, 1.2] mm, kn = 1e5 N/m given directly, so
 // Σkn of a wall is exactly its contact count × 1e5 N/m) on an open jittered lattice (porosity ≈ 0.7) in a

@@ -1,4 +1,4 @@
-// The automatic timestep (physics.md §2.3): stiffness constraint over the balls' contacts, one contact with an
+// The automatic timestep (docs/physics.md §2.3): stiffness constraint over the balls' contacts, one contact with an
 // equal ball for a ball without contacts, and the kinematic constraint max |v| Δt ≤ skin/4.
 #include <algorithm>
 #include <cmath>

@@ -115,7 +115,7 @@ TEST_CASE("triaxial: loading rate from the inertial number", "[triaxial]") {
   const double I = 1e-4, p = 300e3, rho = 2650.0, d = 0.3e-3;
   const double rate = strain_rate_for_inertial_number(I, p, rho, d);
   CHECK(1.5 * rate * d / std::sqrt(p / rho) == Approx(I).epsilon(1e-12));
-  CHECK(rate == Approx(2.366).epsilon(1e-3));  // physics.md §6.4: γ̇ ≈ 3.5 s⁻¹ ↔ ε̇_a ≈ 2.4 s⁻¹
+  CHECK(rate == Approx(2.366).epsilon(1e-3));  // docs/physics.md §6.4: γ̇ ≈ 3.5 s⁻¹ ↔ ε̇_a ≈ 2.4 s⁻¹
 }
 
 TEST_CASE("triaxial: a dense specimen dilates, a loose one contracts first, and the lateral servo holds sigma3",

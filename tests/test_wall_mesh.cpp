@@ -220,7 +220,7 @@ TEST_CASE("annulus and disk: counts, polygon areas, normals up or down", "[mesh]
 }
 
 TEST_CASE("shear ring: closed, consistently and outward oriented, polygonal annulus volume", "[mesh]") {
-  // Paper geometry (physics.md §6.3): R_in = 35 mm, w = 5 mm, h_r = H/10 = 2.86 mm.
+  // Paper geometry (docs/physics.md §6.3): R_in = 35 mm, w = 5 mm, h_r = H/10 = 2.86 mm.
   ShearRingSpec spec;
   spec.base = {0.001, 0.002, 0.0143};
   spec.inner_radius = 0.035;

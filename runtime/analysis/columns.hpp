@@ -1,6 +1,6 @@
 #pragma once
 /// @file columns.hpp
-/// @brief Particle columns (physics.md §7.6): grains tagged at γ = 0 inside vertical cylinders around lines
+/// @brief Particle columns (docs/physics.md §7.6): grains tagged at γ = 0 inside vertical cylinders around lines
 /// at chosen (x, y), their later positions, and a straightness / kink measure of each column.
 #include <cstdint>
 #include <vector>

@@ -1,6 +1,6 @@
 #pragma once
 /// @file coordination.hpp
-/// @brief The four coordination numbers of physics.md §7.4 (Q14), from counts (shared with
+/// @brief The four coordination numbers of docs/physics.md §7.4 (Q14), from counts (shared with
 /// compute_diagnostics) or from a contact list, optionally for a subset of grains (a measurement sphere).
 #include <cstdint>
 #include <vector>

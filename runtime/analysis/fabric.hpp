@@ -1,6 +1,6 @@
 #pragma once
 /// @file fabric.hpp
-/// @brief Contact fabric (physics.md §7.7): φ = ⟨n ⊗ n⟩ over ball–ball contact normals, its deviatoric
+/// @brief Contact fabric (docs/physics.md §7.7): φ = ⟨n ⊗ n⟩ over ball–ball contact normals, its deviatoric
 /// invariant, and rose histograms of the normals in the front (x–z) or top (x–y) plane.
 #include <cstdint>
 #include <vector>

@@ -1,6 +1,6 @@
 #pragma once
 /// @file force_chains.hpp
-/// @brief Force-chain data (physics.md §7.7): one centre-to-centre segment per selected ball–ball contact,
+/// @brief Force-chain data (docs/physics.md §7.7): one centre-to-centre segment per selected ball–ball contact,
 /// with its normal and shear force, for the VTP/PNG writers (this module draws nothing).
 #include <cstdint>
 #include <vector>

@@ -1,6 +1,6 @@
 #pragma once
 /// @file measurement_sphere.hpp
-/// @brief Measurement sphere (physics.md §7.1, §7.2, Q15, Q16, Q28): porosity from exact partial volumes,
+/// @brief Measurement sphere (docs/physics.md §7.1, §7.2, Q15, Q16, Q28): porosity from exact partial volumes,
 /// coordination numbers of the grains inside, stress in the contact form (PFC 5+) and the particle form with
 /// the porosity correction (PFC 4), and best-fit velocity gradient / displacement-increment gradient.
 /// Compression positive for stress; strain tensors of GradientFit are tension positive (continuum sign).

@@ -1,6 +1,6 @@
 #pragma once
 /// @file principal.hpp
-/// @brief Principal directions in the x–z shear plane and non-coaxiality (physics.md §7.3). Angles in rad,
+/// @brief Principal directions in the x–z shear plane and non-coaxiality (docs/physics.md §7.3). Angles in rad,
 /// measured from the +z axis towards +x, in (−π/2, π/2]. Pass compression-positive tensors: stress as the
 /// analyses return it, strain as GradientFit::strain_compression() (ε̇c = −½(α + αᵀ)).
 #include "runtime/analysis/tensor.hpp"

@@ -1,6 +1,6 @@
 #pragma once
 /// @file snapshot.hpp
-/// @brief Plain inputs of the micro-mechanical analyses (physics.md §7): grains in stable-id order and the
+/// @brief Plain inputs of the micro-mechanical analyses (docs/physics.md §7): grains in stable-id order and the
 /// active contacts, built by hand in tests or copied from a Simulation by the adapters below.
 #include <cstdint>
 #include <vector>
@@ -21,7 +21,7 @@ struct GrainState {
   std::uint32_t size() const { return static_cast<std::uint32_t>(position.size()); }
 };
 
-/// One active ball–ball contact (physics.md §0): grain1 is piece 1, grain2 piece 2 (indices into GrainState).
+/// One active ball–ball contact (docs/physics.md §0): grain1 is piece 1, grain2 piece 2 (indices into GrainState).
 struct BallContact {
   std::uint32_t grain1 = 0, grain2 = 0;
   Vec3 point;   ///< contact point x_c = x1 + (R1 − δ/2) n, m

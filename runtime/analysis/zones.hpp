@@ -1,6 +1,6 @@
 #pragma once
 /// @file zones.hpp
-/// @brief Zone void ratio along the height (physics.md §7.5, Q17): n horizontal slabs of a cylindrical cell
+/// @brief Zone void ratio along the height (docs/physics.md §7.5, Q17): n horizontal slabs of a cylindrical cell
 /// of radius R, the solid of each grain split between slabs by exact spherical slices.
 #include <cstdint>
 #include <vector>

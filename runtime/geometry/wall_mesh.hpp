@@ -1,12 +1,12 @@
 #pragma once
 /// @file wall_mesh.hpp
-/// @brief Triangle meshes of the curved walls (physics.md §3.5, §6.3): cylinder, cone frustum, annulus, disk
+/// @brief Triangle meshes of the curved walls (docs/physics.md §3.5, §6.3): cylinder, cone frustum, annulus, disk
 /// and the closed shear ring, built with CGAL::Surface_mesh and checked with CGAL Polygon_mesh_processing in
 /// wall_mesh.cpp, the one translation unit that includes CGAL (style.md §7 rule 11). This header is CGAL-free:
 /// a mesh is plain arrays that a kernel can read. VTP and ASCII STL writers live in mesh_io.cpp.
 ///
 /// Geometry conventions (all lengths in m):
-/// * Every builder revolves a profile about the vertical axis through `base` (direction +z, physics.md §0).
+/// * Every builder revolves a profile about the vertical axis through `base` (direction +z, docs/physics.md §0).
 ///   Heights h are measured along the axis from `base` (a vertex sits at base + (ρ cos θ, ρ sin θ, h)), and
 ///   facet k around spans θ ∈ [2πk/n, 2π(k+1)/n], the first vertex at θ = 0 (+x).
 /// * Vertices lie ON the circles (the polygon is inscribed): an n-facet cylinder of radius R and height H has
@@ -81,7 +81,7 @@ TriangleMesh make_annulus_mesh(const Vec3& base, double r_in, double r_out, doub
 TriangleMesh make_disk_mesh(const Vec3& base, double radius, double h, Facing facing, std::uint32_t facets_around,
                             std::uint32_t facets_radial);
 
-/// One ring of the stacked-ring simple shear cell (physics.md §6.3): a closed rigid wall group.
+/// One ring of the stacked-ring simple shear cell (docs/physics.md §6.3): a closed rigid wall group.
 struct ShearRingSpec {
   Vec3 base;                        ///< point on the axis at the ring's bottom face, m
   double inner_radius = 0.035;      ///< R_in = sample radius, m
