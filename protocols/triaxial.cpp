@@ -6,6 +6,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "runtime/analysis/measurement_sphere.hpp"
+#include "runtime/analysis/snapshot.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/errors.hpp"
 
@@ -57,6 +59,9 @@ const std::vector<RecordField>& triaxial_record_fields() {
       {"secant_modulus", "Pa", &R::secant_modulus},
       {"tangent_modulus", "Pa", &R::tangent_modulus},
       {"dilatancy_angle", "deg", &R::dilatancy_angle_deg},
+      {"void_ratio_sphere", "-", &R::void_ratio_sphere},
+      {"p_sphere", "Pa", &R::p_sphere},
+      {"q_sphere", "Pa", &R::q_sphere},
   };
   return fields;
 }
@@ -152,6 +157,20 @@ TriaxialRecord TriaxialTest::measure() const {
   double err = 0.0;
   for (const PlanarServo& s : servos_) err = std::max(err, std::fabs(s.stress(sim_) - s.target_stress()) / s.target_stress());
   r.lateral_stress_error = err;
+  {  // the interior: sphere at the centre of the walls, 2 d50 inside the nearest one
+    const double radius = 0.5 * std::min({L[0], L[1], L[2]}) - 2.0 * d50_;
+    r.void_ratio_sphere = r.p_sphere = r.q_sphere = NAN;
+    if (radius > 0.0) {
+      const Vec3 c{0.5 * (sim_.plane(kBox.wall[0][0]).point.x + sim_.plane(kBox.wall[0][1]).point.x),
+                   0.5 * (sim_.plane(kBox.wall[1][0]).point.y + sim_.plane(kBox.wall[1][1]).point.y),
+                   0.5 * (sim_.plane(kBox.wall[2][0]).point.z + sim_.plane(kBox.wall[2][1]).point.z)};
+      const SphereMeasurement m = measure_sphere(grain_state(sim_), contact_list(sim_), MeasurementSphere{c, radius});
+      r.void_ratio_sphere = m.porosity / (1.0 - m.porosity);
+      const Tensor3& t = m.stress.contact;
+      r.p_sphere = (t(0, 0) + t(1, 1) + t(2, 2)) / 3.0;
+      r.q_sphere = t(2, 2) - 0.5 * (t(0, 0) + t(1, 1));
+    }
+  }
   r.secant_modulus = r.tangent_modulus = r.dilatancy_angle_deg = NAN;
   if (state_.has_record) {
     const double dea = r.eps_a - state_.last_record_eps_a, dev = r.eps_v - state_.last_record_eps_v;
@@ -204,6 +223,16 @@ TriaxialSummary summarize_triaxial(const std::vector<TriaxialRecord>& rec, doubl
   for (const auto& r : rec)
     if (r.eps_a >= critical_from) phi_sum += r.phi_mob_deg, ++tail;
   s.phi_cs_deg = tail > 0 ? phi_sum / static_cast<double>(tail) : NAN;
+  {
+    double e = 0, p = 0, es = 0, ps = 0;
+    for (const auto& r : rec)
+      if (r.eps_a >= critical_from) e += r.void_ratio, p += r.p, es += r.void_ratio_sphere, ps += r.p_sphere;
+    const double n_tail = static_cast<double>(tail);
+    s.e_cs = tail ? e / n_tail : NAN;
+    s.p_cs = tail ? p / n_tail : NAN;
+    s.e_cs_sphere = tail ? es / n_tail : NAN;
+    s.p_cs_sphere = tail ? ps / n_tail : NAN;
+  }
   // Dilatancy: slopes of ε_v(ε_a) over a window of ±w/2 about each record.
   std::vector<double> ea(n), ev(n);
   for (std::size_t i = 0; i < n; ++i) ea[i] = rec[i].eps_a, ev[i] = rec[i].eps_v;

@@ -46,6 +46,10 @@ struct TriaxialRecord {
   double secant_modulus = 0;   ///< (q − q_0)/ε_a, Pa (NaN at the first record)
   double tangent_modulus = 0;  ///< Δq/Δε_a since the previous record, Pa (NaN at the first record)
   double dilatancy_angle_deg = 0;  ///< ψ from the increments since the previous record, sin ψ = −Δε_v/(2Δε_a − Δε_v)
+  // The interior, without the loose layer along the six walls: a measurement sphere at the cell's centre whose
+  // surface stays 2 d50 inside the nearest wall (docs/physics.md §7.1; the measure for a critical state line).
+  double void_ratio_sphere = 0;  ///< n/(1 − n) of the sphere
+  double p_sphere = 0, q_sphere = 0;  ///< contact-form stress of the sphere: trace/3 and σ_zz − ½(σ_xx + σ_yy), Pa
 };
 
 /// Names and SI units of the record fields, in TriaxialRecord's order (series columns, HDF5 attributes).
@@ -121,6 +125,9 @@ struct TriaxialSummary {
   double mean_inertial_number = 0, max_inertial_number = 0;
   double max_lateral_stress_error = 0;  ///< over all records after the first
   double critical_state_dilatancy_deg = 0;  ///< mean ψ over ε_a ≥ critical_from (≈ 0 at critical state)
+  /// Means over ε_a ≥ critical_from of e and p, from the walls and from the measurement sphere: the critical
+  /// state point of the test (the last records, where ψ ≈ 0).
+  double e_cs = 0, p_cs = 0, e_cs_sphere = 0, p_cs_sphere = 0;
 };
 TriaxialSummary summarize_triaxial(const std::vector<TriaxialRecord>& records, double critical_from = 0.15,
                                    double dilatancy_window = 0.01);

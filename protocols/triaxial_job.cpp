@@ -375,6 +375,8 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
         .set("max_contraction", sum.max_contraction)
         .set("contraction_to_dilation_axial_strain", sum.contraction_to_dilation_strain)
         .set("critical_state_dilatancy_deg", sum.critical_state_dilatancy_deg)
+        .set("e_cs", sum.e_cs).set("p_cs", sum.p_cs).set("e_cs_sphere", sum.e_cs_sphere).set("p_cs_sphere", sum.p_cs_sphere)
+        .set("e0_sphere", records.front().void_ratio_sphere)
         .set("final_void_ratio", sum.final_void_ratio).set("inertial_number", sum.mean_inertial_number)
         .set("max_inertial_number", sum.max_inertial_number)
         .set("max_lateral_stress_error", sum.max_lateral_stress_error).set("final_Z", d.coordination)
