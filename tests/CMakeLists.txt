@@ -6,3 +6,14 @@ target_compile_definitions(grainlab_tests PRIVATE GRAINLAB_SOURCE_DIR="${CMAKE_S
   GRAINLAB_BINARY="$<TARGET_FILE:grainlab>")
 add_dependencies(grainlab_tests grainlab)
 catch_discover_tests(grainlab_tests)
+
+# Differential test against LAMMPS (GRANULAR package; tests/lammps/, docs/lammps_differential.md): the box job
+# and LAMMPS on the same packings and wall motion; a frictionless phase must agree to 1e-7, and with friction and
+# rolling resistance the mean wall-stress curves of 6 microscopically perturbed packings per code must agree
+# within max(3 standard errors of the measured chaos spread, 1 %). About 10-25 s on 2 cores. Skipped (exit 77)
+# only when the lmp binary is absent (scripts/install-deps.sh installs the Debian package `lammps`).
+add_test(NAME lammps_differential
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/lammps/lammps_differential.py
+          --grainlab $<TARGET_FILE:grainlab> --work ${CMAKE_CURRENT_BINARY_DIR}/lammps_differential
+          --json ${CMAKE_CURRENT_BINARY_DIR}/lammps_differential/result.json)
+set_tests_properties(lammps_differential PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS "lammps;differential")
