@@ -22,6 +22,7 @@ find_package(CGAL REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(ZLIB REQUIRED)
 find_package(tomlplusplus 3 REQUIRED)
+find_package(CLI11 2 REQUIRED)
 if(GRAINLAB_BUILD_TESTS)
   find_package(Catch2 2 REQUIRED)
 endif()
@@ -86,7 +87,7 @@ add_library(grainlab_geometry STATIC ${GRAINLAB_GEOMETRY_SOURCES})
 target_link_libraries(grainlab_geometry PUBLIC grainlab_kernels PRIVATE CGAL::CGAL)
 
 # runtime/: storage, neighbour search, stepping, walls, I/O, config.
-# Subfolders (analysis/, output/, batch/) belong to the runtime library too; geometry/ and cli/ do not.
+# Subfolders (analysis/, output/, batch/) belong to the runtime library too; geometry/ does not.
 file(GLOB GRAINLAB_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/runtime/*.cpp ${CMAKE_SOURCE_DIR}/runtime/analysis/*.cpp
   ${CMAKE_SOURCE_DIR}/runtime/output/*.cpp ${CMAKE_SOURCE_DIR}/runtime/batch/*.cpp)
 add_library(grainlab_runtime STATIC ${GRAINLAB_RUNTIME_SOURCES})
@@ -99,8 +100,10 @@ file(GLOB GRAINLAB_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/protoc
 add_library(grainlab_protocols STATIC ${GRAINLAB_PROTOCOL_SOURCES})
 target_link_libraries(grainlab_protocols PUBLIC grainlab_runtime)
 
-add_executable(grainlab runtime/cli/main.cpp)
-target_link_libraries(grainlab PRIVATE grainlab_protocols)
+# app/: the command line (command table, CLI11 option parsing), the only code that sees every other layer.
+file(GLOB GRAINLAB_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/app/*.cpp)
+add_executable(grainlab ${GRAINLAB_APP_SOURCES})
+target_link_libraries(grainlab PRIVATE grainlab_protocols CLI11::CLI11)
 target_compile_definitions(grainlab PRIVATE GRAINLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 if(GRAINLAB_BUILD_TESTS)

@@ -527,43 +527,18 @@ std::string misfit_definition(const MisfitWeights& w) {
          " * mean over f in {" + levels + "} of ln^2(E_f,sim / E_f,measured), E_f the secant modulus at f * measured peak q";
 }
 
-int positive_int(const std::string& option, const std::string& v) {
-  char* end = nullptr;
-  const long x = std::strtol(v.c_str(), &end, 10);
-  if (v.empty() || *end != '\0' || x < 1 || x > 4096) throw InputError(option + " '" + v + "': expected an integer in [1, 4096]");
-  return static_cast<int>(x);
-}
-
 }  // namespace
 
-int calibrate_command(const std::vector<std::string>& args) {
-  std::string plan_file, out;
-  int jobs = 0, threads = 0;
-  bool quiet = false;
-  for (std::size_t k = 0; k < args.size(); ++k) {
-    const std::string& a = args[k];
-    auto value = [&]() -> const std::string& {
-      if (k + 1 >= args.size()) throw InputError("calibrate: option " + a + " needs a value");
-      return args[++k];
-    };
-    if (a == "--out") out = value();
-    else if (a == "--jobs") jobs = positive_int(a, value());
-    else if (a == "--threads") threads = positive_int(a, value());
-    else if (a == "--quiet") quiet = true;
-    else if (!a.empty() && a[0] == '-') throw InputError("calibrate: unknown option '" + a + "'");
-    else if (plan_file.empty()) plan_file = a;
-    else throw InputError("calibrate: more than one plan given");
-  }
-  if (plan_file.empty()) throw InputError("calibrate: a plan file is required (grainlab calibrate PLAN.toml)");
-  Plan plan = read_plan(plan_file);
-  if (!out.empty()) plan.out_dir = fs::absolute(out).lexically_normal().string();
-  if (jobs > 0) plan.jobs = jobs;
-  if (threads > 0) plan.threads = threads;
+int calibrate_command(const CalibrateOptions& o) {
+  Plan plan = read_plan(o.plan_file);
+  if (!o.out_dir.empty()) plan.out_dir = fs::absolute(o.out_dir).lexically_normal().string();
+  if (o.jobs > 0) plan.jobs = o.jobs;
+  if (o.threads > 0) plan.threads = o.threads;
   fs::create_directories(plan.out_dir);
   const std::string binary = batch::self_executable();
   const std::size_t d = plan.parameters.size(), nc = plan.curves.size();
   const auto log = [&](const std::string& s) {
-    if (!quiet) std::fprintf(stderr, "[calibrate] %s\n", s.c_str());
+    if (!o.quiet) std::fprintf(stderr, "[calibrate] %s\n", s.c_str());
   };
   // Parameter sets per iteration: keep the pool full (a multiple of jobs runs), at least 2 (step + refresh).
   int batch_sets = plan.batch;

@@ -135,8 +135,16 @@ void model_quadratic(const CurveModel& m, const std::vector<Curve>& curves, cons
 std::vector<double> minimise_model(const CurveModel& m, const std::vector<Curve>& curves, const MisfitWeights& weights,
                                    double radius);
 
+struct CalibrateOptions {
+  std::string plan_file;
+  std::string out_dir;  ///< replaces the plan's calibration.out when not empty
+  int jobs = 0;         ///< runs at once; 0: the plan's
+  int threads = 0;      ///< threads per run; 0: the plan's
+  bool quiet = false;
+};
+
 /// `grainlab calibrate PLAN.toml [--out DIR] [--jobs K] [--threads T] [--quiet]`: writes DIR/calibration.tsv,
 /// DIR/result.json, DIR/fit_<curve>.png. 0: done; 3: a run of the best set failed; 75: stopped by a signal.
-int calibrate_command(const std::vector<std::string>& args);
+int calibrate_command(const CalibrateOptions& options);
 
 }  // namespace grainlab::calibration

@@ -1,6 +1,7 @@
-/// `grainlab compare RUN_OR_SWEEP_DIR... [--out DIR] [--measured FILE]...`: the curves of several triaxial runs
-/// (and measured curves), or of several simple shear runs, on one set of plots, and their summaries side by
-/// side in one table. The kind is read from each run's series.tsv columns; all runs must be of one kind.
+/// `grainlab compare RUN_OR_SWEEP_DIR... [--out DIR] [--measured FILE]...` (its options are parsed in app/): the
+/// curves of several triaxial runs (and measured curves), or of several simple shear runs, on one set of plots,
+/// and their summaries side by side in one table. The kind is read from each run's series.tsv columns; all runs
+/// must be of one kind.
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -22,13 +23,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using SeriesColumns = std::map<std::string, std::vector<double>>;  ///< as batch::read_series_file returns it
-
-constexpr const char* kCompareUsage =
-    "usage: grainlab compare RUN_DIR|SWEEP_DIR... [--out DIR] [--measured FILE]...\n"
-    "Triaxial runs: draws q, eps_v and phi_mob against eps_a of every run (a sweep directory stands for its\n"
-    "runs/*) with the measured curves (columns eps_a q eps_v) as markers. Simple shear runs: draws tau/sigma_v,\n"
-    "the void ratio and sigma_v against gamma (no measured curves). Figures go to DIR/compare_*.png (default:\n"
-    "the first directory), each run's summary to DIR/compare_summary.tsv. All runs must be of one kind.\n";
 
 /// A series column drawn against the abscissa: its name and the factor to the plotted unit.
 struct Curve {
@@ -105,28 +99,14 @@ std::vector<fs::path> run_directories(const fs::path& dir) {
 
 }  // namespace
 
-int compare_runs_command(const std::vector<std::string>& args) {
+int compare_runs_command(const CompareOptions& o) {
   std::vector<fs::path> dirs;
-  std::vector<std::string> measured_files;
-  std::string out;
-  for (std::size_t k = 0; k < args.size(); ++k) {
-    const std::string& a = args[k];
-    auto value = [&]() -> const std::string& {
-      if (k + 1 >= args.size()) throw InputError("option " + a + " needs a value\n" + kCompareUsage);
-      return args[++k];
-    };
-    if (a == "--out") out = value();
-    else if (a == "--measured") measured_files.push_back(value());
-    else if (a == "--help" || a == "-h") {
-      std::fputs(kCompareUsage, stdout);
-      return 0;
-    } else if (!a.empty() && a[0] == '-') throw InputError("compare: unknown option '" + a + "'\n" + kCompareUsage);
-    else for (const fs::path& d : run_directories(a)) dirs.push_back(d);
-  }
-  if (dirs.empty()) throw InputError(std::string("compare: no run directory given\n") + kCompareUsage);
+  for (const std::string& a : o.dirs)
+    for (const fs::path& d : run_directories(a)) dirs.push_back(d);
+  if (dirs.empty()) throw InputError("compare: no run directory given");
   std::vector<MeasuredCurve> measured;
-  for (const std::string& f : measured_files) measured.push_back(read_measured_curve(f));
-  if (out.empty()) out = fs::is_directory(args[0]) ? args[0] : dirs.front().string();
+  for (const std::string& f : o.measured) measured.push_back(read_measured_curve(f));
+  const std::string out = o.out_dir.empty() ? o.dirs.front() : o.out_dir;
   fs::create_directories(out);
 
   std::vector<SeriesColumns> series;

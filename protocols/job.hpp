@@ -28,9 +28,15 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& options);
 /// to the target axial strain with lateral servos, summary and outputs. Returns the exit code.
 int run_triaxial_job(ConfigReader& cfg, const JobOptions& options);
 
+struct CompareOptions {
+  std::vector<std::string> dirs;      ///< run directories, or sweep directories (standing for their runs/*)
+  std::string out_dir;                ///< "": the first directory
+  std::vector<std::string> measured;  ///< measured triaxial curves (eps_a q eps_v), drawn as markers
+};
+
 /// `grainlab compare DIR... [--out DIR] [--measured FILE]...`: several triaxial runs, or several simple shear
 /// runs, on one set of plots with their summaries in one table.
-int compare_runs_command(const std::vector<std::string>& args);
+int compare_runs_command(const CompareOptions& options);
 
 /// Oedometer (protocols/oedometer.hpp): cylinder genesis at the target height, then the loading stages;
 /// writes manifest.json, series.tsv and stages.tsv. Returns 0, or 4 when a stage does not converge.

@@ -427,7 +427,7 @@ TEST_CASE("compare: simple shear runs share one figure and one summary table; ki
   const std::string b = run_dir("fast", shear_header, "0 0 0 0.58 200000\n10 0.1 0.42 0.63 210000\n",
                                 R"({"e0": 0.58, "peak_stress_ratio": 0.42, "grains": 1000})");
   const std::string out = tmp.file("cmp");
-  REQUIRE(grainlab::compare_runs_command({a, b, "--out", out}) == 0);
+  REQUIRE(grainlab::compare_runs_command({{a, b}, out, {}}) == 0);
   for (const char* f : {"compare_simple_shear.png", "compare_stress_ratio.png", "compare_void_ratio.png",
                         "compare_vertical_stress.png", "compare_summary.tsv"})
     CHECK(fs::file_size(fs::path(out) / f) > 0);
@@ -442,13 +442,13 @@ TEST_CASE("compare: simple shear runs share one figure and one summary table; ki
   CHECK(!std::getline(table, extra));
 
   const std::string tri = run_dir("tri", "# step eps_a q eps_v phi_mob\n", "0 0 0 0 0\n1 0.01 1e5 0.001 20\n", "{}");
-  CHECK(contains(input_error([&] { grainlab::compare_runs_command({a, tri, "--out", out}); }), "not the same kind"));
+  CHECK(contains(input_error([&] { grainlab::compare_runs_command({{a, tri}, out, {}}); }), "not the same kind"));
   write_text(tmp.file("measured.tsv"), "# eps_a q eps_v\n0 0 0\n0.01 1e5 0.001\n");
-  CHECK(contains(input_error([&] { grainlab::compare_runs_command({a, "--measured", tmp.file("measured.tsv")}); }),
+  CHECK(contains(input_error([&] { grainlab::compare_runs_command({{a}, "", {tmp.file("measured.tsv")}}); }),
                  "--measured"));
   const std::string odd = run_dir("odd", "# step time kinetic_energy\n", "0 0 0\n", "{}");
-  CHECK(contains(input_error([&] { grainlab::compare_runs_command({odd}); }), "neither a triaxial series"));
+  CHECK(contains(input_error([&] { grainlab::compare_runs_command({{odd}, "", {}}); }), "neither a triaxial series"));
   // A triaxial run alone still draws the triaxial figures.
-  REQUIRE(grainlab::compare_runs_command({tri, "--out", out}) == 0);
+  REQUIRE(grainlab::compare_runs_command({{tri}, out, {}}) == 0);
   CHECK(fs::file_size(fs::path(out) / "compare_q.png") > 0);
 }

@@ -1,7 +1,6 @@
 #include "runtime/batch/commands.hpp"
 
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 
 #include "runtime/batch/collect.hpp"
@@ -16,22 +15,7 @@ namespace grainlab::batch {
 
 namespace fs = std::filesystem;
 
-const char* const kBatchUsage =
-    "       grainlab sweep PLAN.toml [--out DIR] [--jobs K] [--threads T] [--emit slurm|parallel] [--throttle N]\n"
-    "                      [--dry-run] [--quiet]\n"
-    "       grainlab collect DIR [--sim COL,COL,...] [--sim-dir D]\n"
-    "       grainlab sensitivity DIR [--metrics NAME,NAME,...]\n"
-    "       grainlab calibrate PLAN.toml [--out DIR] [--jobs K] [--threads T] [--quiet]\n";
-
 namespace {
-
-int positive_int(const std::string& option, const std::string& v) {
-  char* end = nullptr;
-  const long x = std::strtol(v.c_str(), &end, 10);
-  if (v.empty() || *end != '\0' || x < 1 || x > 4096)
-    throw InputError(option + " '" + v + "': expected an integer in [1, 4096]");
-  return static_cast<int>(x);
-}
 
 std::vector<PoolJob> pool_jobs(const std::vector<RunSpec>& runs, const std::string& binary) {
   std::vector<PoolJob> jobs;
@@ -47,55 +31,34 @@ void write_collect(const std::string& dir) {
 
 }  // namespace
 
-int sweep_command(const std::vector<std::string>& args) {
-  std::string plan_file, out, emit;
-  int jobs = 0, threads = 0, throttle = 0;
-  bool dry = false, quiet = false;
-  for (std::size_t k = 0; k < args.size(); ++k) {
-    const std::string& a = args[k];
-    auto value = [&]() -> const std::string& {
-      if (k + 1 >= args.size()) throw InputError("sweep: option " + a + " needs a value");
-      return args[++k];
-    };
-    if (a == "--out") out = value();
-    else if (a == "--jobs") jobs = positive_int(a, value());
-    else if (a == "--threads") threads = positive_int(a, value());
-    else if (a == "--throttle") throttle = positive_int(a, value());
-    else if (a == "--emit") {
-      emit = value();
-      if (emit != "slurm" && emit != "parallel") throw InputError("--emit '" + emit + "': choose slurm or parallel");
-    } else if (a == "--dry-run") dry = true;
-    else if (a == "--quiet") quiet = true;
-    else if (!a.empty() && a[0] == '-') throw InputError("sweep: unknown option '" + a + "'");
-    else if (plan_file.empty()) plan_file = a;
-    else throw InputError("sweep: more than one plan given ('" + plan_file + "', '" + a + "')");
-  }
-  if (plan_file.empty()) throw InputError("sweep: a plan file is required (grainlab sweep PLAN.toml)");
-  SweepPlan plan = read_sweep_plan(plan_file);
-  if (!out.empty()) plan.out_dir = fs::absolute(out).lexically_normal().string();
-  if (jobs > 0) plan.jobs = jobs;
-  if (threads > 0) plan.threads = threads;
+int sweep_command(const SweepOptions& o) {
+  if (!o.emit.empty() && o.emit != "slurm" && o.emit != "parallel")
+    throw InputError("--emit '" + o.emit + "': choose slurm or parallel");
+  SweepPlan plan = read_sweep_plan(o.plan_file);
+  if (!o.out_dir.empty()) plan.out_dir = fs::absolute(o.out_dir).lexically_normal().string();
+  if (o.jobs > 0) plan.jobs = o.jobs;
+  if (o.threads > 0) plan.threads = o.threads;
   const RunTable table = expand_plan(plan);
   write_or_check_run_table(plan, table);
   const std::string binary = self_executable();
-  if (!emit.empty()) {
-    const auto files = emit == "slurm" ? emit_slurm(plan, table, binary, throttle > 0 ? throttle : plan.jobs)
+  if (!o.emit.empty()) {
+    const auto files = o.emit == "slurm" ? emit_slurm(plan, table, binary, o.throttle > 0 ? o.throttle : plan.jobs)
                                        : emit_parallel(plan, table, binary);
     for (const auto& f : files) std::printf("%s\n", f.c_str());
     return 0;
   }
   write_command_lists(plan, table, binary);
-  if (!quiet)
+  if (!o.quiet)
     std::fprintf(stderr, "[sweep] %s: %zu runs%s, %d at once x %d thread(s), %zu CPU(s) allowed, in %s\n",
                  plan.name.c_str(), table.runs.size(),
                  table.specimens.empty() ? "" : (" on " + std::to_string(table.specimens.size()) + " specimen(s)").c_str(),
                  plan.jobs, plan.threads, allowed_cpus().size(), plan.out_dir.c_str());
-  if (dry) return 0;
+  if (o.dry_run) return 0;
   std::vector<bool> specimen_ok(table.specimens.size(), true);
   bool stopped = false;
   int failed = 0, skipped = 0, finished = 0;
   if (!table.specimens.empty()) {
-    const PoolReport r = run_pool(pool_jobs(table.specimens, binary), plan.jobs, quiet);
+    const PoolReport r = run_pool(pool_jobs(table.specimens, binary), plan.jobs, o.quiet);
     for (std::size_t i = 0; i < r.outcomes.size(); ++i)
       specimen_ok[i] = r.outcomes[i] == JobOutcome::finished || r.outcomes[i] == JobOutcome::skipped_finished;
     stopped = r.stopped;
@@ -116,14 +79,14 @@ int sweep_command(const std::vector<std::string>& args) {
   }
   for (const auto& wave : waves) {
     if (stopped) break;
-    const PoolReport r = run_pool(pool_jobs(wave, binary), plan.jobs, quiet);
+    const PoolReport r = run_pool(pool_jobs(wave, binary), plan.jobs, o.quiet);
     stopped = r.stopped;
     failed += r.failed;
     skipped += r.skipped;
     finished += r.finished;
   }
   write_collect(plan.out_dir);
-  if (!quiet)
+  if (!o.quiet)
     std::fprintf(stderr, "[sweep] %s: %d finished now, %d were finished before (skipped), %d failed%s; %s/collect.tsv\n",
                  plan.name.c_str(), finished, skipped, failed, stopped ? ", stopped by a signal (rerun to resume)" : "",
                  plan.out_dir.c_str());
@@ -131,36 +94,12 @@ int sweep_command(const std::vector<std::string>& args) {
   return failed > 0 ? 3 : 0;
 }
 
-int collect_command(const std::vector<std::string>& args) {
-  std::string dir, sim, sim_dir;
-  for (std::size_t k = 0; k < args.size(); ++k) {
-    const std::string& a = args[k];
-    auto value = [&]() -> const std::string& {
-      if (k + 1 >= args.size()) throw InputError("collect: option " + a + " needs a value");
-      return args[++k];
-    };
-    if (a == "--sim") sim = value();
-    else if (a == "--sim-dir") sim_dir = value();
-    else if (!a.empty() && a[0] == '-') throw InputError("collect: unknown option '" + a + "'");
-    else if (dir.empty()) dir = a;
-    else throw InputError("collect: more than one directory given");
-  }
-  if (dir.empty()) throw InputError("collect: a sweep directory is required (grainlab collect DIR)");
-  write_collect(dir);
-  std::printf("%s\n", (fs::path(dir) / "collect.tsv").string().c_str());
-  if (!sim.empty()) {
-    std::vector<std::string> cols;
-    std::size_t start = 0;
-    while (start <= sim.size()) {
-      const auto comma = sim.find(',', start);
-      const std::string c = sim.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-      if (c.empty()) throw InputError("--sim '" + sim + "': empty column name");
-      cols.push_back(c);
-      if (comma == std::string::npos) break;
-      start = comma + 1;
-    }
-    const std::string d = sim_dir.empty() ? (fs::path(dir) / "grainlearning").string() : sim_dir;
-    const std::size_t n = write_grainlearning_files(dir, cols, d);
+int collect_command(const CollectOptions& o) {
+  write_collect(o.dir);
+  std::printf("%s\n", (fs::path(o.dir) / "collect.tsv").string().c_str());
+  if (!o.sim_columns.empty()) {
+    const std::string d = o.sim_dir.empty() ? (fs::path(o.dir) / "grainlearning").string() : o.sim_dir;
+    const std::size_t n = write_grainlearning_files(o.dir, o.sim_columns, d);
     std::fprintf(stderr, "[collect] %zu GrainLearning file pair(s) in %s\n", n, d.c_str());
   }
   return 0;

@@ -1,22 +1,36 @@
 #pragma once
 /// @file commands.hpp
-/// @brief The batch sub-commands of the grainlab CLI; each takes the words after its name and returns the
-/// process exit code (InputError propagates: the CLI maps it to 2).
+/// @brief The work of the batch commands of the grainlab CLI (`sweep`, `collect`); app/ parses their options
+/// into these structs. Each returns the process exit code (InputError propagates: the CLI maps it to 2).
 #include <string>
 #include <vector>
 
 namespace grainlab::batch {
 
-/// `grainlab sweep PLAN.toml [--out DIR] [--jobs K] [--threads T] [--emit slurm|parallel] [--throttle N]
-/// [--dry-run] [--quiet]`: expand the plan into DIR/runs.tsv and DIR/commands.txt, then run it with the
+struct SweepOptions {
+  std::string plan_file;
+  std::string out_dir;   ///< replaces the plan's sweep.out when not empty
+  std::string emit;      ///< "", "slurm" or "parallel": write the scripts instead of running
+  int jobs = 0;          ///< runs at once; 0: the plan's
+  int threads = 0;       ///< threads per run; 0: the plan's
+  int throttle = 0;      ///< Slurm array throttle; 0: jobs
+  bool dry_run = false;  ///< write runs.tsv and commands.txt only
+  bool quiet = false;
+};
+
+/// `grainlab sweep PLAN.toml`: expand the plan into DIR/runs.tsv and DIR/commands.txt, then run it with the
 /// local pool (skipping finished runs), then write DIR/collect.tsv. 0: all runs finished; 3: some failed;
 /// 75: stopped by SIGTERM/SIGINT (forwarded to the runs; rerun the same command to resume).
-int sweep_command(const std::vector<std::string>& args);
+int sweep_command(const SweepOptions& options);
 
-/// `grainlab collect DIR [--sim COL,COL,…] [--sim-dir D]`: DIR/collect.tsv; with --sim also the
-/// GrainLearning `<description>_sim.txt` / `_param.txt` files (in D, default DIR/grainlearning).
-int collect_command(const std::vector<std::string>& args);
+struct CollectOptions {
+  std::string dir;                       ///< sweep directory
+  std::vector<std::string> sim_columns;  ///< series columns of the GrainLearning files; none: no files
+  std::string sim_dir;                   ///< where they go; "": DIR/grainlearning
+};
 
-extern const char* const kBatchUsage;
+/// `grainlab collect DIR`: DIR/collect.tsv (and collect.h5); with sim_columns also the GrainLearning
+/// `<description>_sim.txt` / `_param.txt` files.
+int collect_command(const CollectOptions& options);
 
 }  // namespace grainlab::batch

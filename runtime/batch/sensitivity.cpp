@@ -85,27 +85,15 @@ std::string format_sensitivity_tsv(const std::vector<SensitivityRow>& rows) {
   return s.str();
 }
 
-int sensitivity_command(const std::vector<std::string>& args) {
-  std::string dir, metrics_arg;
-  for (std::size_t k = 0; k < args.size(); ++k) {
-    if (args[k] == "--metrics") {
-      if (k + 1 >= args.size()) throw InputError("sensitivity: option --metrics needs a value");
-      metrics_arg = args[++k];
-    } else if (!args[k].empty() && args[k][0] == '-') throw InputError("sensitivity: unknown option '" + args[k] + "'");
-    else if (dir.empty()) dir = args[k];
-    else throw InputError("sensitivity: more than one directory given");
-  }
-  if (dir.empty()) throw InputError("sensitivity: a sweep directory is required (grainlab sensitivity DIR)");
+int sensitivity_command(const SensitivityOptions& o) {
+  const std::string& dir = o.dir;
   const CollectTable t = collect_sweep(dir);
   const ParameterTable runs = read_parameter_table((fs::path(dir) / "runs.tsv").string());
-  std::vector<std::string> metrics;
-  if (metrics_arg.empty()) {
+  std::vector<std::string> metrics = o.metrics;
+  if (metrics.empty()) {
     for (const char* m : {"e50_pa", "phi_peak_deg", "phi_cs_deg", "dilatancy_angle_deg", "e0"})
       if (t.find(m)) metrics.emplace_back(m);
     if (metrics.empty()) throw InputError("sensitivity: " + dir + " has none of the default metrics; name them with --metrics");
-  } else {
-    std::istringstream in(metrics_arg);
-    for (std::string m; std::getline(in, m, ',');) metrics.push_back(m);
   }
   const auto rows = linear_sensitivity(t, runs.parameters, metrics);
   const std::string file = (fs::path(dir) / "sensitivity.tsv").string();

@@ -33,8 +33,12 @@ std::vector<std::string> write_sensitivity_plots(const CollectTable& table, cons
 
 std::string format_sensitivity_tsv(const std::vector<SensitivityRow>& rows);
 
-/// `grainlab sensitivity DIR [--metrics a,b,…]`: DIR/sensitivity.tsv and the plots (default metrics: e50_pa,
-/// phi_peak_deg, phi_cs_deg, dilatancy_angle_deg, e0, those present).
-int sensitivity_command(const std::vector<std::string>& args);
+struct SensitivityOptions {
+  std::string dir;                   ///< sweep directory
+  std::vector<std::string> metrics;  ///< none: e50_pa, phi_peak_deg, phi_cs_deg, dilatancy_angle_deg, e0, those present
+};
+
+/// `grainlab sensitivity DIR`: DIR/sensitivity.tsv and the plots.
+int sensitivity_command(const SensitivityOptions& options);
 
 }  // namespace grainlab::batch
