@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "runtime/analysis/measurement_sphere.hpp"
+#include "runtime/analysis/snapshot.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/geometry/wall_mesh.hpp"
 #include "runtime/errors.hpp"
@@ -301,6 +303,24 @@ CylinderHeightSearch build_cylinder_specimen_at_height(CylinderGenesisSpec spec,
   return out;
 }
 
+InteriorVoidRatio interior_void_ratio(const GenesisResult& r) {
+  InteriorVoidRatio out;
+  if (!r.simulation || r.simulation->particles().size() == 0) return out;
+  const GrainState grains = grain_state(*r.simulation);
+  std::vector<double> d;
+  Vec3 centre{0.0, 0.0, 0.0};
+  for (std::size_t k = 0; k < grains.size(); ++k) d.push_back(2.0 * grains.radius[k]), centre = centre + grains.position[k];
+  centre = (1.0 / static_cast<double>(grains.size())) * centre;  // a full cell's centroid lies at its centre
+  const double half = 0.5 * std::min({r.edge[0], r.edge[1], r.edge[2]});
+  out.radius = half - 2.0 * sample_gradation(d).d50;
+  if (!(out.radius > 0.0)) return out;  // a cell under 4 d50 across has no interior
+  const SphereMeasurement m = measure_sphere(grains, contact_list(*r.simulation), MeasurementSphere{centre, out.radius});
+  out.void_ratio = m.porosity / (1.0 - m.porosity);
+  out.grains = m.grains;
+  out.coordination = m.coordination.coordination_with_walls;
+  return out;
+}
+
 VoidRatioSearch build_cube_specimen_at_void_ratio(CubeGenesisSpec spec, const VoidRatioTarget& target,
                                                   const GenesisProgress& progress) {
   if (!(target.tolerance > 0.0) || !(target.friction_low < target.friction_high) || target.max_builds < 1)
@@ -315,7 +335,7 @@ VoidRatioSearch build_cube_specimen_at_void_ratio(CubeGenesisSpec spec, const Vo
   for (int b = 0; b < target.max_builds; ++b) {
     spec.packing_friction = mu;
     GenesisResult r = build_cube_specimen(spec, progress);
-    const double e = r.void_ratio, miss = e - target.target;
+    const double e = target.interior ? interior_void_ratio(r).void_ratio : r.void_ratio, miss = e - target.target;
     out.tried.emplace_back(mu, e);
     const bool good = r.ok && std::fabs(miss) <= target.tolerance;
     if (std::fabs(miss) < best_miss || good) {

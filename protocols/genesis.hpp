@@ -10,6 +10,7 @@
 /// * cylinder (oedometer ring, docs/physics.md §5.3, §6.2): a rigid side wall of fixed radius (CGAL-meshed
 ///   cylinder, mesh wall 0), a fixed bottom plane (plane 0) and the top plane (plane 1), which alone servos
 ///   to the axial seating stress.
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -101,6 +102,18 @@ struct GenesisResult {
   CylinderCell cylinder;           ///< cylinder vessels only
 };
 
+/// The void ratio of a specimen's interior: a measurement sphere at the cell's centre whose surface stays
+/// 2 d50 inside the nearest wall, so that the loose layer along flat walls (about one grain thick) is left
+/// out. Comparable with the void ratio of a periodic or a much larger specimen; the wall-based e
+/// (GenesisResult::void_ratio) is the one a laboratory measures on the whole sample.
+struct InteriorVoidRatio {
+  double void_ratio = NAN;   ///< n/(1 − n) of the sphere (NaN when the cell is under 4 d50 across)
+  double radius = 0.0;       ///< m
+  std::uint32_t grains = 0;  ///< grains whose centre lies inside
+  double coordination = NAN; ///< C_n of those grains (walls included)
+};
+InteriorVoidRatio interior_void_ratio(const GenesisResult& specimen);
+
 using GenesisProgress = std::function<void(const std::string& stage, std::uint64_t steps, double stress_error,
                                            double ratio_average)>;
 
@@ -110,6 +123,7 @@ using GenesisProgress = std::function<void(const std::string& stage, std::uint64
 /// builds; every build uses the same grains and cloud (same seeds), so e(μ_pack) is a deterministic function.
 struct VoidRatioTarget {
   double target = 0.55;
+  bool interior = false;  ///< aim the measurement sphere's e (interior_void_ratio) instead of the whole cell's
   double tolerance = 0.01;
   double friction_low = 0.0, friction_high = 0.5;  ///< search interval of μ_pack
   int max_builds = 8;

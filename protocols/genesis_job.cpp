@@ -33,24 +33,6 @@ GenesisProgress genesis_progress_reporter(ProgressReporter& reporter, JobClock::
   };
 }
 
-InteriorVoidRatio interior_void_ratio(const GenesisResult& r) {
-  InteriorVoidRatio out;
-  if (!r.simulation || r.simulation->particles().size() == 0) return out;
-  const GrainState grains = grain_state(*r.simulation);
-  std::vector<double> d;
-  Vec3 centre{0.0, 0.0, 0.0};
-  for (std::size_t k = 0; k < grains.size(); ++k) d.push_back(2.0 * grains.radius[k]), centre = centre + grains.position[k];
-  centre = (1.0 / static_cast<double>(grains.size())) * centre;  // a full cell's centroid lies at its centre
-  const double half = 0.5 * std::min({r.edge[0], r.edge[1], r.edge[2]});
-  out.radius = half - 2.0 * sample_gradation(d).d50;
-  if (!(out.radius > 0.0)) return out;  // a cell under 4 d50 across has no interior
-  const SphereMeasurement m = measure_sphere(grains, contact_list(*r.simulation), MeasurementSphere{centre, out.radius});
-  out.void_ratio = m.porosity / (1.0 - m.porosity);
-  out.grains = m.grains;
-  out.coordination = m.coordination.coordination_with_walls;
-  return out;
-}
-
 void record_specimen(JsonObject& manifest, const SpecimenBuild& b, const SandAsset& sand) {
   const GenesisResult& r = b.specimen;
   const InteriorVoidRatio interior = interior_void_ratio(r);

@@ -45,6 +45,7 @@ CubeGenesisInputs read_cube_genesis_inputs(ConfigReader& cfg, double default_con
   if (in.target_mode) {
     VoidRatioTarget& t = in.target;
     t.target = cfg.number("genesis.target_void_ratio", 0.55, Range::positive(), "-");
+    t.interior = cfg.string("genesis.target_measure", "cell", {"cell", "interior"}) == "interior";
     t.tolerance = cfg.number("genesis.target_tolerance", 0.01, Range::positive(), "-");
     t.friction_low = cfg.number("genesis.target_friction_low", 0.0, Range::non_negative(), "-");
     t.friction_high = cfg.number("genesis.target_friction_high", 0.5, Range::positive(), "-");
@@ -102,8 +103,9 @@ SpecimenBuild build_specimen(const CubeGenesisInputs& in, const GenesisProgress&
     b.tried = search.tried;
     b.target_hit = search.hit;
     b.specimen = std::move(search.specimen);
+    const double e_kept = in.target.interior ? interior_void_ratio(b.specimen).void_ratio : b.specimen.void_ratio;
     for (const auto& [mu, e] : search.tried)
-      if (e == b.specimen.void_ratio) b.packing_friction = mu;
+      if (e == e_kept) b.packing_friction = mu;
   } else {
     b.specimen = build_cube_specimen(in.spec, progress);
     b.packing_friction = in.spec.packing_friction;
@@ -138,6 +140,7 @@ std::string specimen_fingerprint(const CubeGenesisInputs& in) {
   if (in.target_mode)
     w.put(in.target.target).put(in.target.tolerance).put(in.target.friction_low).put(in.target.friction_high)
         .put(in.target.max_builds).put(in.target.initial_slope);
+  if (in.target_mode && in.target.interior) w.put(std::uint8_t{1});  // only then: older fingerprints stay valid
   return hex64(fnv1a64(w.bytes().data(), w.bytes().size()));
 }
 

@@ -4,7 +4,6 @@
 /// every lab test in a cube read the same keys), one build call for a fixed packing friction or a target void
 /// ratio, and a specimen file (a checkpoint, runtime/checkpoint.hpp, with the build's record and a fingerprint
 /// of every input that fixes the specimen) so that lab tests and sweeps build each distinct specimen once.
-#include <cmath>
 #include <cstdint>
 #include <string>
 #include <utility>
@@ -69,17 +68,6 @@ GenesisProgress genesis_progress_reporter(ProgressReporter& reporter, JobClock::
 
 /// The specimen's record in a manifest: μ_pack, e, relative densities (laboratory and simulated limits), wall
 /// stresses and edges, steps per stage, and the search record in target mode.
-/// The void ratio of a specimen's interior: a measurement sphere at the cell's centre whose surface stays
-/// 2 d50 inside the nearest wall, so that the loose layer along flat walls (about one grain thick) is left
-/// out. Comparable with the void ratio of a periodic or a much larger specimen; the wall-based e
-/// (GenesisResult::void_ratio) is the one a laboratory measures on the whole sample.
-struct InteriorVoidRatio {
-  double void_ratio = NAN;   ///< n/(1 − n) of the sphere (NaN when the cell is under 4 d50 across)
-  double radius = 0.0;       ///< m
-  std::uint32_t grains = 0;  ///< grains whose centre lies inside
-  double coordination = NAN; ///< C_n of those grains (walls included)
-};
-InteriorVoidRatio interior_void_ratio(const GenesisResult& specimen);
 
 void record_specimen(JsonObject& manifest, const SpecimenBuild& build, const SandAsset& sand);
 

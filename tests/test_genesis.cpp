@@ -2,6 +2,7 @@
 // final wall stresses within tolerance, e grows with the packing friction, same result for 1 and 2 threads.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -53,6 +54,30 @@ TEST_CASE("cube genesis meets every stage criterion and ends at the target stres
   CHECK(r.simulation->materials().ball_ball[0].friction == 0.42);
   CHECK(r.void_ratio > 0.4);
   CHECK(r.void_ratio < 1.0);
+  // the interior: a sphere 2 d50 inside the nearest wall holds fewer voids than the cell with its wall layer
+  const InteriorVoidRatio in = interior_void_ratio(r);
+  const double d50 = sample_gradation(spec.diameters).d50;
+  CHECK(in.radius == Approx(0.5 * std::min({r.edge[0], r.edge[1], r.edge[2]}) - 2.0 * d50).epsilon(1e-12));
+  INFO("e cell " << r.void_ratio << ", interior " << in.void_ratio << " (" << in.grains << " grains)");
+  CHECK(in.grains >= 10);
+  CHECK(in.void_ratio < r.void_ratio);
+  CHECK(in.void_ratio > 0.3);
+}
+
+TEST_CASE("target-void-ratio mode aims the interior void ratio when asked", "[genesis]") {
+  CubeGenesisSpec spec = small_spec(0.15);
+  const GenesisResult first = build_cube_specimen(spec);
+  REQUIRE(first.ok);
+  const double interior = interior_void_ratio(first).void_ratio;
+  REQUIRE(interior < first.void_ratio - 0.01);  // the two measures differ: the test can tell them apart
+  VoidRatioTarget target;
+  target.interior = true;
+  target.target = interior;
+  target.tolerance = 1e-9;
+  const VoidRatioSearch s = build_cube_specimen_at_void_ratio(spec, target);
+  REQUIRE(s.tried.size() >= 1);
+  CHECK(s.tried[0].second == interior);  // the search measured the interior, not the cell
+  CHECK(s.hit);
 }
 
 TEST_CASE("a higher packing friction gives a looser specimen", "[genesis]") {

@@ -1,0 +1,122 @@
+#!/usr/bin/env python3
+"""Critical state line: e at the end of shearing against ln p', from the walls and from the measurement sphere,
+for the triaxial runs of a critical-state sweep (assets/triaxial/critical_state*.toml) and optional simple shear runs.
+
+usage: /usr/bin/python3 scripts/critical_state.py SWEEP_DIR [--shear LABEL=RUN_DIR ...] [--out FIGURE_STEM]
+
+Triaxial: e_cs, p_cs (walls) and e_cs_sphere, p_cs_sphere (sphere 2 d50 inside the walls) are the manifest's means
+over eps_a >= triaxial.critical_state_from. Simple shear: means over the last tenth of the gamma range; p' of the
+sphere is (2 sigma_xx + sigma_zz)/3 of its contact-form stress (the series has no yy column: sigma_yy is taken equal
+to sigma_xx), p' of the walls (sigma_v + 2 sigma_xx,sphere)/3. Prints a Markdown table and the least-squares lines
+e = Gamma - lambda ln(p'/1 kPa) of each measure with the largest distance of a point from its line; with --out also
+FIGURE_STEM.png and .svg (Debian's python3-matplotlib).
+"""
+import json
+import math
+import os
+import sys
+
+
+def manifest(run):
+    p = os.path.join(run, "manifest.json")
+    if not os.path.isfile(p):
+        return None
+    with open(p) as f:
+        m = json.load(f)
+    return m if m.get("status") == "finished" else None
+
+
+def series(run):
+    with open(os.path.join(run, "series.tsv")) as f:
+        names = f.readline().lstrip("#").split()
+        f.readline()
+        rows = [[float(x) for x in l.split()] for l in f if l.strip() and not l.startswith("#")]
+    return {n: [r[k] for r in rows] for k, n in enumerate(names)}
+
+
+def fit(points):
+    xs = [math.log(p / 1e3) for p, _ in points]
+    ys = [e for _, e in points]
+    n = len(xs)
+    if n < 2:
+        return math.nan, math.nan, math.nan
+    mx, my = sum(xs) / n, sum(ys) / n
+    sxx = sum((x - mx) ** 2 for x in xs)
+    slope = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx if sxx > 0 else 0.0
+    gamma = my - slope * mx
+    worst = max(abs(y - (gamma + slope * x)) for x, y in zip(xs, ys))
+    return gamma, -slope, worst
+
+
+def main(argv):
+    if not argv:
+        sys.exit(__doc__)
+    sweep, shear, out = argv[0], [], None
+    k = 1
+    while k < len(argv):
+        if argv[k] == "--shear":
+            shear.append(argv[k + 1])
+        elif argv[k] == "--out":
+            out = argv[k + 1]
+        else:
+            sys.exit(__doc__)
+        k += 2
+    rows = []  # (label, kind, p_walls, e_walls, p_sphere, e_sphere)
+    runs_dir = os.path.join(sweep, "runs")
+    for name in sorted(os.listdir(runs_dir)):
+        m = manifest(os.path.join(runs_dir, name))
+        if m:
+            rows.append((name, "triaxial", m["p_cs"], m["e_cs"], m["p_cs_sphere"], m["e_cs_sphere"]))
+    for item in shear:
+        label, run = item.split("=", 1)
+        s = series(run)
+        n = len(s["gamma"])
+        tail = [i for i in range(n) if s["gamma"][i] >= s["gamma"][-1] - 0.1 * s["gamma"][-1]]
+        mean = lambda c: sum(s[c][i] for i in tail) / len(tail)
+        sxx, szz = mean("sphere_sigma_xx"), mean("sphere_sigma_zz")
+        p_sphere = (2.0 * sxx + szz) / 3.0
+        p_walls = (mean("sigma_v") + 2.0 * sxx) / 3.0
+        rows.append((label, "simple shear", p_walls, mean("void_ratio"), p_sphere, mean("void_ratio_sphere")))
+    print("| run | test | p' walls (kPa) | e walls | p' sphere (kPa) | e sphere |")
+    print("|---|---|---|---|---|---|")
+    for r in rows:
+        print("| {} | {} | {:.0f} | {:.3f} | {:.0f} | {:.3f} |".format(r[0], r[1], r[2] / 1e3, r[3], r[4] / 1e3, r[5]))
+    for title, pick in (("walls", lambda r: (r[2], r[3])), ("sphere", lambda r: (r[4], r[5]))):
+        for kind in ("triaxial", "all"):
+            pts = [pick(r) for r in rows if kind == "all" or r[1] == kind]
+            g, lam, worst = fit(pts)
+            print("{} ({}): e = {:.3f} - {:.4f} ln(p'/kPa), largest distance from the line {:.3f} ({} points)".format(
+                title, kind, g, lam, worst, len(pts)))
+    if not out:
+        return
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    plt.rcParams.update({"font.family": "DejaVu Sans", "font.size": 10})
+    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    styles = {("triaxial", "walls"): ("o", "C0"), ("triaxial", "sphere"): ("s", "C1"),
+              ("simple shear", "walls"): ("^", "C2"), ("simple shear", "sphere"): ("v", "C3")}
+    for kind in ("triaxial", "simple shear"):
+        for title, idx in (("walls", (2, 3)), ("sphere", (4, 5))):
+            pts = [(r[idx[0]] / 1e3, r[idx[1]]) for r in rows if r[1] == kind]
+            if pts:
+                mk, c = styles[(kind, title)]
+                ax.semilogx([p for p, _ in pts], [e for _, e in pts], mk, color=c, mfc="none" if title == "sphere" else c,
+                            label="{}, {}".format(kind, "walls" if title == "walls" else "measurement sphere"))
+    for title, pick, c in (("walls", lambda r: (r[2], r[3]), "C0"), ("sphere", lambda r: (r[4], r[5]), "C1")):
+        g, lam, _ = fit([pick(r) for r in rows if r[1] == "triaxial"])
+        if not math.isnan(g):
+            ps = [min(pick(r)[0] for r in rows) / 1e3, max(pick(r)[0] for r in rows) / 1e3]
+            ax.semilogx(ps, [g - lam * math.log(p) for p in ps], "-", color=c, lw=0.8)
+    ax.set_xlabel("mean effective stress $p'$ (kPa)")
+    ax.set_ylabel("void ratio at the end of shearing $e$ (−)")
+    ax.set_title("Critical state line")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    for ext in ("png", "svg"):
+        fig.savefig(out + "." + ext, dpi=150)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
