@@ -85,8 +85,8 @@ def main(argv):
         for kind in ("triaxial", "all"):
             pts = [pick(r) for r in rows if kind == "all" or r[1] == kind]
             g, lam, worst = fit(pts)
-            print("{} ({}): e = {:.3f} - {:.4f} ln(p'/kPa), largest distance from the line {:.3f} ({} points)".format(
-                title, kind, g, lam, worst, len(pts)))
+            print("{} ({}): e = {:.3f} {:+.4f} ln(p'/kPa), largest distance from the line {:.3f} ({} points)".format(
+                title, kind, g, -lam, worst, len(pts)))
     if not out:
         return
     import matplotlib
