@@ -312,7 +312,7 @@ InteriorVoidRatio interior_void_ratio(const GenesisResult& r) {
   for (std::size_t k = 0; k < grains.size(); ++k) d.push_back(2.0 * grains.radius[k]), centre = centre + grains.position[k];
   centre = (1.0 / static_cast<double>(grains.size())) * centre;  // a full cell's centroid lies at its centre
   const double half = 0.5 * std::min({r.edge[0], r.edge[1], r.edge[2]});
-  out.radius = half - 2.0 * sample_gradation(d).d50;
+  out.radius = half - kInteriorWallClearance * sample_gradation(d).d50;
   if (!(out.radius > 0.0)) return out;  // a cell under 4 d50 across has no interior
   const SphereMeasurement m = measure_sphere(grains, contact_list(*r.simulation), MeasurementSphere{centre, out.radius});
   out.void_ratio = m.porosity / (1.0 - m.porosity);
@@ -341,6 +341,7 @@ VoidRatioSearch build_cube_specimen_at_void_ratio(CubeGenesisSpec spec, const Vo
     if (std::fabs(miss) < best_miss || good) {
       best_miss = std::fabs(miss);
       out.specimen = std::move(r);
+      out.packing_friction = mu;
     }
     if (good) {
       out.hit = true;

@@ -132,6 +132,7 @@ struct VoidRatioTarget {
 
 struct VoidRatioSearch {
   GenesisResult specimen;  ///< the build closest to the target
+  double packing_friction = 0.0;  ///< μ_pack of that build
   std::vector<std::pair<double, double>> tried;  ///< (μ_pack, e) of every build, in order
   bool hit = false;        ///< |e − target| ≤ tolerance with every stage converged
 };

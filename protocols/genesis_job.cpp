@@ -1,4 +1,3 @@
-#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -6,10 +5,7 @@
 #include "protocols/job_common.hpp"
 #include "protocols/specimen.hpp"
 #include "runtime/checkpoint.hpp"
-#include "runtime/analysis/measurement_sphere.hpp"
-#include "runtime/analysis/snapshot.hpp"
 #include "runtime/diagnostics.hpp"
-#include "runtime/grain_size.hpp"
 
 namespace grainlab {
 
@@ -33,7 +29,7 @@ GenesisProgress genesis_progress_reporter(ProgressReporter& reporter, JobClock::
   };
 }
 
-void record_specimen(JsonObject& manifest, const SpecimenBuild& b, const SandAsset& sand) {
+InteriorVoidRatio record_specimen(JsonObject& manifest, const SpecimenBuild& b, const SandAsset& sand) {
   const GenesisResult& r = b.specimen;
   const InteriorVoidRatio interior = interior_void_ratio(r);
   const double dr_lab = (sand.e_max - r.void_ratio) / (sand.e_max - sand.e_min);
@@ -60,6 +56,7 @@ void record_specimen(JsonObject& manifest, const SpecimenBuild& b, const SandAss
         .set("target_builds", static_cast<std::int64_t>(b.tried.size()));
   }
   for (const GenesisStage& s : r.stages) manifest.set("steps_" + s.name, s.steps);
+  return interior;
 }
 
 int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
@@ -104,7 +101,7 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
   const std::string fingerprint = specimen_fingerprint(in);
   write_specimen(opt.out_dir + "/specimen.h5", b, in);
   const Diagnostics d = compute_diagnostics(*b.specimen.simulation);
-  record_specimen(manifest, b, in.sand);
+  const InteriorVoidRatio interior = record_specimen(manifest, b, in.sand);
   manifest.set("status", b.ok() ? "finished" : "failed")
       .set("exit_reason", b.ok() ? std::string("every stage met its criterion") : b.failure())
       .set("specimen_file", opt.out_dir + "/specimen.h5").set("specimen_fingerprint", fingerprint)
@@ -117,7 +114,6 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
   status.progress = 1.0;
   status.last_error = b.ok() ? "" : b.failure();
   reporter.report(status);
-  const InteriorVoidRatio interior = interior_void_ratio(b.specimen);
   std::fprintf(stderr, "[genesis] %s: e = %.4f (walls; measurement sphere of %u grains: %.4f), p = %.4g Pa, %zu grains, "
                "Z = %.2f, %s\n", b.ok() ? "finished" : "FAILED", b.specimen.void_ratio, interior.grains,
                interior.void_ratio, b.specimen.mean_stress, in.spec.diameters.size(), d.coordination,

@@ -257,7 +257,6 @@ SimpleShearTest::SimpleShearTest(Simulation& sim, const ShearCell& cell, const S
   else
     sim.set_wall_velocity(cell.top, {0.0, 0.0, 0.0});  // held where the consolidation left it
   state_.sigma_v0 = -dot(sim.wall_load(cell.top).force, sim.plane(cell.top).normal) / area();
-  state_.height0 = H;
   state_.x0_bottom = sim.plane(cell.bottom).point.x;
   state_.initial = grain_state(sim);
   state_.last_time = sim.time();

@@ -205,7 +205,6 @@ struct SimpleShearState {
   GrainState previous, initial;
   ServoState cap;                ///< the cap servo (stress control)
   double sigma_v0 = 0.0;         ///< cap stress when shearing started, Pa
-  double height0 = 0.0;          ///< cap–plate gap when shearing started, m
 };
 
 class SimpleShearTest {

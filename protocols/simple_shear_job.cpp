@@ -195,7 +195,7 @@ PreparedSpecimen decode_specimen(const std::string& bytes, const std::string& fi
 }
 
 /// Layout versions of the shear stage's checkpoint records (a checkpoint of another version is refused, naming both).
-constexpr std::uint32_t kShearStateVersion = 2;   // 2: σ_v0 and H0 of the shear start (constant-height mode)
+constexpr std::uint32_t kShearStateVersion = 2;   // 2: σ_v0 of the shear start (constant-height mode)
 constexpr std::uint32_t kShearRecordsVersion = 2;  // 2: σ_v change, interior and sphere void ratios
 
 void check_version(std::uint32_t found, std::uint32_t expected, const std::string& file, const char* what) {
@@ -213,7 +213,7 @@ std::string encode_state(const SimpleShearState& s) {
   put_grains(w, s.previous);
   put_grains(w, s.initial);
   w.put_string(encode_servo_state(s.cap));
-  w.put(s.sigma_v0).put(s.height0);
+  w.put(s.sigma_v0);
   return w.bytes();
 }
 
@@ -232,7 +232,6 @@ SimpleShearState decode_state(const std::string& bytes, const std::string& file)
   s.initial = get_grains(r);
   s.cap = decode_servo_state(r.get_string(), file + " simple shear cap servo");
   s.sigma_v0 = r.get<double>();
-  s.height0 = r.get<double>();
   return s;
 }
 

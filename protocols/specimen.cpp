@@ -103,9 +103,7 @@ SpecimenBuild build_specimen(const CubeGenesisInputs& in, const GenesisProgress&
     b.tried = search.tried;
     b.target_hit = search.hit;
     b.specimen = std::move(search.specimen);
-    const double e_kept = in.target.interior ? interior_void_ratio(b.specimen).void_ratio : b.specimen.void_ratio;
-    for (const auto& [mu, e] : search.tried)
-      if (e == e_kept) b.packing_friction = mu;
+    b.packing_friction = search.packing_friction;
   } else {
     b.specimen = build_cube_specimen(in.spec, progress);
     b.packing_friction = in.spec.packing_friction;

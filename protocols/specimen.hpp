@@ -69,6 +69,7 @@ GenesisProgress genesis_progress_reporter(ProgressReporter& reporter, JobClock::
 /// The specimen's record in a manifest: μ_pack, e, relative densities (laboratory and simulated limits), wall
 /// stresses and edges, steps per stage, and the search record in target mode.
 
-void record_specimen(JsonObject& manifest, const SpecimenBuild& build, const SandAsset& sand);
+/// The specimen's numbers into the manifest; returns the interior measure it recorded.
+InteriorVoidRatio record_specimen(JsonObject& manifest, const SpecimenBuild& build, const SandAsset& sand);
 
 }  // namespace grainlab

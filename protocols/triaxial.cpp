@@ -158,7 +158,7 @@ TriaxialRecord TriaxialTest::measure() const {
   for (const PlanarServo& s : servos_) err = std::max(err, std::fabs(s.stress(sim_) - s.target_stress()) / s.target_stress());
   r.lateral_stress_error = err;
   {  // the interior: sphere at the centre of the walls, 2 d50 inside the nearest one
-    const double radius = 0.5 * std::min({L[0], L[1], L[2]}) - 2.0 * d50_;
+    const double radius = 0.5 * std::min({L[0], L[1], L[2]}) - kInteriorWallClearance * d50_;
     r.void_ratio_sphere = r.p_sphere = r.q_sphere = NAN;
     if (radius > 0.0) {
       const Vec3 c{0.5 * (sim_.plane(kBox.wall[0][0]).point.x + sim_.plane(kBox.wall[0][1]).point.x),

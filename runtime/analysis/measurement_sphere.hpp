@@ -13,6 +13,10 @@
 
 namespace grainlab {
 
+/// How far, in d50, an interior measurement sphere keeps from the nearest wall: the loose layer along a flat wall
+/// is about one grain thick, so its surface stays two mass-median diameters inside (genesis and triaxial cells).
+inline constexpr double kInteriorWallClearance = 2.0;
+
 struct MeasurementSphere {
   Vec3 centre;          ///< m
   double radius = 0.0;  ///< m (> 0)
