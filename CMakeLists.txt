@@ -23,6 +23,8 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(ZLIB REQUIRED)
 find_package(tomlplusplus 3 REQUIRED)
 find_package(CLI11 2 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo cairo-svg)  # figures (runtime/output/plot.cpp)
 if(GRAINLAB_BUILD_TESTS)
   find_package(Catch2 2 REQUIRED)
 endif()
@@ -93,7 +95,7 @@ file(GLOB GRAINLAB_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/runtime
 add_library(grainlab_runtime STATIC ${GRAINLAB_RUNTIME_SOURCES})
 target_include_directories(grainlab_runtime PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(grainlab_runtime PUBLIC grainlab_kernels grainlab_geometry TBB::tbb Eigen3::Eigen tomlplusplus::tomlplusplus HDF5::HDF5
-  ZLIB::ZLIB)
+  ZLIB::ZLIB PkgConfig::CAIRO)
 
 # protocols/: lab tests and jobs that drive the runtime through its public API.
 file(GLOB GRAINLAB_PROTOCOL_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/protocols/*.cpp)

@@ -507,15 +507,15 @@ void write_fit_plots(const Plan& plan, const Point& best, std::vector<std::strin
       return v;
     };
     plot::LinePlot& a = fig.panel(0, 0);
-    a.title("q - ε_a: " + plan.curves[c].name).x_label("ε_a", "%").y_label("q", "kPa").grid();
+    a.title("q – ε_{a}: " + plan.curves[c].name).x_label("ε_{a}", "%").y_label("q", "kPa").grid();
     a.add_markers("measured", pct(m.eps_a), kpa(m.q));
     a.add_line("best fit", pct(best.ea[c]), kpa(best.q[c]));
     plot::LinePlot& b = fig.panel(0, 1);
-    b.title("ε_v - ε_a: " + plan.curves[c].name).x_label("ε_a", "%").y_label("ε_v", "%").grid();
+    b.title("ε_{v} – ε_{a}: " + plan.curves[c].name).x_label("ε_{a}", "%").y_label("ε_{v}", "%").grid();
     b.add_markers("measured", pct(m.eps_a), pct(m.eps_v));
     b.add_line("best fit", pct(best.ea[c]), pct(best.ev[c]));
     const std::string file = (fs::path(plan.out_dir) / ("fit_" + plan.curves[c].name + ".png")).string();
-    fig.write_png(file);
+    fig.save(file);
     files.push_back(file);
   }
 }

@@ -31,9 +31,9 @@ struct Curve {
 };
 
 void label_shear_plots(plot::LinePlot& ratio, plot::LinePlot& e, plot::LinePlot& sigma_v) {
-  ratio.title("Stress ratio").x_label("shear strain", "%").y_label("τ/σ_v", "-");
+  ratio.title("Stress ratio").x_label("shear strain", "%").y_label("τ/σ_{v}", "-");
   e.title("Void ratio").x_label("shear strain", "%").y_label("e", "-");
-  sigma_v.title("Vertical stress").x_label("shear strain", "%").y_label("σ_v", "kPa");
+  sigma_v.title("Vertical stress").x_label("shear strain", "%").y_label("σ_{v}", "kPa");
 }
 
 /// What `compare` draws for one kind of run: three curves against one abscissa (the series columns a run of
@@ -144,8 +144,8 @@ int compare_runs_command(const CompareOptions& o) {
     table << "\n";
   }
   add_measured_markers(*panels[0], *panels[1], measured);  // none unless triaxial (checked above)
-  fig.write_png(out + "/" + view.files[0]);
-  for (int k = 0; k < 3; ++k) panels[k]->write_png(out + "/" + view.files[k + 1]);
+  fig.save(out + "/" + view.files[0]);
+  for (int k = 0; k < 3; ++k) panels[k]->save(out + "/" + view.files[k + 1]);
   write_file_atomically(out + "/compare_summary.tsv", table.str());
   std::fprintf(stderr, "[compare] %zu runs -> %s/%s, %s, %s, %s, compare_summary.tsv\n", dirs.size(), out.c_str(),
                view.files[0], view.files[1], view.files[2], view.files[3]);

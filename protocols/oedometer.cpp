@@ -266,8 +266,8 @@ void write_oedometer_outputs(const std::string& out_dir, const OedometerResult& 
     (unloading ? e_un : e_load).push_back(r[5]);
   }
   plot::LinePlot pe, pv;
-  pe.title("Oedometer: axial strain").x_label("sigma_a", "kPa").y_label("axial strain", "%").log_x();
-  pv.title("Oedometer: void ratio").x_label("sigma_a", "kPa").y_label("void ratio e", "-").log_x();
+  pe.title("Oedometer: axial strain").x_label("σ_{a}", "kPa").y_label("axial strain", "%").log_x();
+  pv.title("Oedometer: void ratio").x_label("σ_{a}", "kPa").y_label("void ratio e", "-").log_x();
   plot::Series load{"loading", s_load, ea_load, true, true};
   plot::Series unload{"unloading", s_un, ea_un, true, true};
   pe.add(load);
@@ -283,8 +283,8 @@ void write_oedometer_outputs(const std::string& out_dir, const OedometerResult& 
     pe.add_markers(m.name, s_kpa, ea_pc);
     if (!m.void_ratio.empty()) pv.add_markers(m.name, s_kpa, m.void_ratio);
   }
-  pe.write_png(out_dir + "/axial_strain_log_stress.png");
-  pv.write_png(out_dir + "/void_ratio_log_stress.png");
+  pe.save(out_dir + "/axial_strain_log_stress.png");
+  pv.save(out_dir + "/void_ratio_log_stress.png");
 }
 
 }  // namespace grainlab

@@ -48,30 +48,43 @@ std::vector<double> flatten(const std::vector<Vec3>& v) {
   return out;
 }
 
-/// Force chains of one snapshot: strong network (F_n > ⟨F_n⟩), line width ∝ F_n/⟨F_n⟩ (1.5 px at the mean,
-/// capped at 10 px for legibility), darker for stronger. Front x–z or top x–y.
+/// Force chains of one snapshot: the strong network (F_n > ⟨F_n⟩) in a slab four mean branch lengths thick
+/// (through the axis for the front x–z view, at mid-height for the top x–y view), so that single chains stay
+/// visible instead of the whole depth's contacts overlapping. Line width and colour grow with F_n/⟨F_n⟩ (colour
+/// bar 1 … 6; stronger chains are drawn on top).
 void force_chain_png(const std::string& path, const ShearSnapshot& s, bool front, double radius, double height) {
   const ForceChains fc = force_chains(s.grains, s.contacts, ChainSelection::above_mean);
+  double branch = 0.0;
+  for (const ForceChainSegment& g : fc.segments) branch += norm(g.x2 - g.x1);
+  branch = fc.segments.empty() ? 0.0 : branch / static_cast<double>(fc.segments.size());
+  const double half_slab = 2.0 * branch;
+  constexpr double ratio_top = 6.0;  // F_n/<F_n> at the top of the colour scale
   plot::SegmentPlot p;
-  char t[96];
-  std::snprintf(t, sizeof t, "Force chains %s, γ = %.0f %%", front ? "front x-z" : "top x-y",
-                100.0 * s.gamma);
+  char t[128];
+  if (front)
+    std::snprintf(t, sizeof t, "Force chains, x-z slab |y| < %.1f mm, γ = %.0f %%", 1e3 * half_slab, 100.0 * s.gamma);
+  else
+    std::snprintf(t, sizeof t, "Force chains, x-y slab |z - H/2| < %.1f mm, γ = %.0f %%", 1e3 * half_slab, 100.0 * s.gamma);
   p.title(t).x_label("x", "mm").y_label(front ? "z" : "y", "mm");
-  if (front) p.size(1000, 560);
+  p.colour_bar("F_{n} / ⟨F_{n}⟩", 1.0, ratio_top);
+  if (front) p.size(1100, 560);
+  else p.size(900, 800);
   const double R = 1e3 * radius;
   if (front) p.bounds(-1.4 * R, 1.6 * R, -0.05 * 1e3 * height, 1.05 * 1e3 * height);
   else p.bounds(-1.3 * R, 1.5 * R, -1.3 * R, 1.3 * R);
   const double mean = fc.mean_normal_force > 0.0 ? fc.mean_normal_force : 1.0;
   for (const ForceChainSegment& g : fc.segments) {
+    const Vec3 mid = 0.5 * (g.x1 + g.x2);
+    if (front ? std::abs(mid.y) > half_slab : std::abs(mid.z - 0.5 * height) > half_slab) continue;
     const double ratio = g.normal_force / mean;
-    const double w = std::min(10.0, 1.5 * ratio);
-    const plot::Rgb c = plot::grey(std::max(0.0, 0.6 - 0.15 * ratio));
+    const double w = std::min(7.0, 0.6 + 0.8 * ratio);
+    const plot::Rgb c = plot::colour_map(std::clamp((ratio - 1.0) / (ratio_top - 1.0), 0.0, 1.0));
     const double a0 = 1e3 * g.x1.x, a1 = 1e3 * g.x2.x;
     const double b0 = 1e3 * (front ? g.x1.z : g.x1.y), b1 = 1e3 * (front ? g.x2.z : g.x2.y);
     p.add(a0, b0, a1, b1, w, c);
   }
   if (p.segment_count() == 0) p.add(0, 0, 0, 0, 1.0, plot::white);
-  p.write_png(path);
+  p.save(path);
 }
 
 }  // namespace
@@ -254,22 +267,22 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
       plot::LinePlot p;
       p.title(title).x_label("shear strain γ", "%").y_label(ylabel, unit).grid();
       for (const auto& [name, y] : lines) p.add_line(name, g, y);
-      p.write_png(dir + "/" + file);
+      p.save(dir + "/" + file);
       files.push_back(file);
     };
     one("tau_gamma.png", "Shear stress", "τ", "kPa",
         {{"bottom plate", field(records, &ShearRecord::tau, 1e-3)}, {"top cap", field(records, &ShearRecord::tau_cap, 1e-3)}});
-    one("sigma_v_gamma.png", "Vertical stress", "σ_v", "kPa",
+    one("sigma_v_gamma.png", "Vertical stress", "σ_{v}", "kPa",
         {{"top cap", field(records, &ShearRecord::sigma_v, 1e-3)},
          {"bottom plate", field(records, &ShearRecord::sigma_v_bottom, 1e-3)}});
     if (test.spec().vertical_control == VerticalControl::height)
-      one("sigma_v_change_gamma.png", "Vertical stress change (constant height)", "σ_v0 - σ_v", "kPa",
+      one("sigma_v_change_gamma.png", "Vertical stress change (constant height)", "σ_{v0} − σ_{v}", "kPa",
           {{"equivalent pore pressure Δu", field(records, &ShearRecord::sigma_v_change, 1e-3)}});
     {  // stress path τ against σ_v (cap)
       plot::LinePlot p;
-      p.title("Stress path").x_label("σ_v", "kPa").y_label("τ", "kPa").grid();
+      p.title("Stress path").x_label("σ_{v}", "kPa").y_label("τ", "kPa").grid();
       p.add_line("bottom plate τ", field(records, &ShearRecord::sigma_v, 1e-3), field(records, &ShearRecord::tau, 1e-3));
-      p.write_png(dir + "/stress_path.png");
+      p.save(dir + "/stress_path.png");
       files.push_back("stress_path.png");
     }
     one("void_ratio_gamma.png", "Void ratio", "e", "-",
@@ -288,7 +301,7 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
          {"σ - ε rate (velocity fit)", field(records, &ShearRecord::non_coaxiality_velocity)}});
     {  // zone void ratios: e_zone/e_tot against zone mid-height, one line per full record (as in the study)
       plot::LinePlot p;
-      p.title("Zone void ratio / e_tot").x_label("e_zone / e_tot", "-").y_label("zone", "1 = bottom").grid();
+      p.title("Zone void ratio / e_{tot}").x_label("e_{zone} / e_{tot}", "-").y_label("zone", "1 = bottom").grid();
       for (const ShearSnapshot& snap : snapshots) {
         const ShearRecord* rec = &records.front();
         for (const ShearRecord& r : records)
@@ -300,16 +313,16 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
         s.name = name, s.x = x, s.y = y, s.markers = true;
         p.add(s);
       }
-      p.write_png(dir + "/zone_void_ratios.png");
+      p.save(dir + "/zone_void_ratios.png");
       files.push_back("zone_void_ratios.png");
       plot::LinePlot q;
-      q.title("Zone e / e_tot along the test").x_label("shear strain γ", "%").y_label("e_zone / e_tot", "-").grid();
+      q.title("Zone e / e_{tot} along the test").x_label("shear strain γ", "%").y_label("e_{zone} / e_{tot}", "-").grid();
       for (int k = 0; k < 6; ++k) {
         std::vector<double> y;
         for (const ShearRecord& r : records) y.push_back(r.zone_e[k]);
         q.add_line("zone " + std::to_string(k + 1), g, y);
       }
-      q.write_png(dir + "/zone_void_ratios_gamma.png");
+      q.save(dir + "/zone_void_ratios_gamma.png");
       files.push_back("zone_void_ratios_gamma.png");
     }
     {  // particle columns: x against z of each column at each full record
@@ -329,7 +342,7 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
           p.add(s);
         }
       }
-      grid.write_png(dir + "/columns.png");
+      grid.save(dir + "/columns.png");
       files.push_back("columns.png");
     }
     if (!snapshots.empty()) {  // contact-normal rose (x–z) of the first and last full record
@@ -346,7 +359,7 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
         std::snprintf(name, sizeof name, "γ = %.0f %%", 100.0 * snap->gamma);
         p.add_line(name, a, v);
       }
-      p.write_png(dir + "/rose_xz.png");
+      p.save(dir + "/rose_xz.png");
       files.push_back("rose_xz.png");
     }
     for (double want : options.force_chain_records) {

@@ -73,7 +73,7 @@ void write_contacts(hdf5::Group& group, const ContactList& contacts) {
 void label_triaxial_plots(plot::LinePlot& q, plot::LinePlot& eps_v, plot::LinePlot& phi) {
   q.title("Deviator stress").x_label("axial strain", "%").y_label("q", "kPa");
   eps_v.title("Volumetric strain (compression +)").x_label("axial strain", "%").y_label("volumetric strain", "%");
-  phi.title("Mobilised friction angle").x_label("axial strain", "%").y_label("φ_mob", "°");
+  phi.title("Mobilised friction angle").x_label("axial strain", "%").y_label("φ_{mob}", "°");
 }
 
 void add_measured_markers(plot::LinePlot& q, plot::LinePlot& eps_v, const std::vector<MeasuredCurve>& measured) {
@@ -150,9 +150,9 @@ TriaxialOutputReport write_triaxial_outputs(const std::string& dir, const Simula
     pv.add_line("grainlab", ea_pc, scaled(ev, 100.0));
     pf.add_line("grainlab", ea_pc, column(records, &TriaxialRecord::phi_mob_deg, 1.0));
     add_measured_markers(pq, pv, measured);
-    pq.write_png(dir + "/q_axial_strain.png");
-    pv.write_png(dir + "/volumetric_axial_strain.png");
-    pf.write_png(dir + "/friction_axial_strain.png");
+    pq.save(dir + "/q_axial_strain.png");
+    pv.save(dir + "/volumetric_axial_strain.png");
+    pf.save(dir + "/friction_axial_strain.png");
     report.files.insert(report.files.end(), {"q_axial_strain.png", "volumetric_axial_strain.png", "friction_axial_strain.png"});
     std::vector<std::vector<double>> rows;
     for (const TriaxialRecord& r : records) rows.push_back({r.eps_a, r.q, r.eps_v, r.p, r.phi_mob_deg, r.void_ratio});

@@ -17,3 +17,9 @@ add_test(NAME lammps_differential
           --grainlab $<TARGET_FILE:grainlab> --work ${CMAKE_CURRENT_BINARY_DIR}/lammps_differential
           --json ${CMAKE_CURRENT_BINARY_DIR}/lammps_differential/result.json)
 set_tests_properties(lammps_differential PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS "lammps;differential")
+
+# scripts/plot_run.py (matplotlib) redraws a run's curves from its results.h5: the tiny simple shear, redrawn.
+add_test(NAME plot_run
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/plot_run_test.py
+          --grainlab $<TARGET_FILE:grainlab> --work ${CMAKE_CURRENT_BINARY_DIR}/plot_run)
+set_tests_properties(plot_run PROPERTIES TIMEOUT 300 LABELS "plot;python")

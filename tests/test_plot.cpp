@@ -1,5 +1,7 @@
-// PNG plots: the encoder gives a valid PNG (checked by an independent minimal decoder), lines land where the
-// axes put them, ticks are 1-2-5 multiples or decades, NaN makes gaps, bad input throws.
+// Figures: the encoder gives a valid PNG (checked by an independent minimal decoder) and the same drawing as SVG,
+// lines land where the axes put them (anti-aliased: within the line's half-width plus half a pixel diagonal),
+// axes fit the data, text is a real font (descenders, Greek, sub/superscripts), ticks are 1-2-5 multiples or
+// decades, NaN makes gaps, bad input throws.
 #include <zlib.h>
 
 #include <cmath>
@@ -81,6 +83,24 @@ bool is_125_step(double step) {
   return std::abs(lead - 1) < 1e-9 || std::abs(lead - 2) < 1e-9 || std::abs(lead - 5) < 1e-9;
 }
 
+/// Colours within `tol` per channel (anti-aliased edges and cairo's coverage rounding).
+bool near(Rgb a, Rgb b, int tol = 6) {
+  return std::abs(a.r - b.r) <= tol && std::abs(a.g - b.g) <= tol && std::abs(a.b - b.b) <= tol;
+}
+
+/// Rows [first, last] that hold a pixel darker than mid-grey, or {-1, -1}.
+std::pair<int, int> inked_rows(const Canvas& c) {
+  int first = -1, last = -1;
+  for (int y = 0; y < c.height(); ++y)
+    for (int x = 0; x < c.width(); ++x)
+      if (c.pixel(x, y).r < 128) {
+        if (first < 0) first = y;
+        last = y;
+        break;
+      }
+  return {first, last};
+}
+
 template <class F>
 std::string invalid(F&& f) {
   try {
@@ -109,6 +129,15 @@ TEST_CASE("plot: the PNG encoder writes a valid file that decodes to the canvas"
   c.write_png(path);
   CHECK(testing::read_text(path) == c.encode_png());
   CHECK_FALSE(std::filesystem::exists(path + ".tmp"));
+
+  // save: the PNG and its vector twin beside it.
+  c.save(dir.file("d.png"));
+  CHECK(testing::read_text(dir.file("d.png")) == c.encode_png());
+  const std::string svg = testing::read_text(dir.file("d.svg"));
+  CHECK(testing::contains(svg, "<svg"));
+  CHECK(testing::contains(svg, "width=\"37"));
+  CHECK(svg_path_for("/a/b/q_axial_strain.png") == "/a/b/q_axial_strain.svg");
+  CHECK(testing::contains(invalid([] { svg_path_for("figure.pdf"); }), "must end in .png"));
 }
 
 TEST_CASE("plot: a line from (0,0) to (1,1) covers the diagonal of the plot area and nothing else there", "[plot]") {
@@ -129,12 +158,12 @@ TEST_CASE("plot: a line from (0,0) to (1,1) covers the diagonal of the plot area
       if (dist <= 0.7) {
         CHECK(coloured);
         on += coloured;
-      } else if (dist > 1.5) {
+      } else if (dist > 1.8) {  // 2 px wide: half-width 1 plus half a pixel diagonal 0.71 may be touched
         if (coloured) FAIL_CHECK("pixel (" << x << ", " << y << ") off the diagonal is drawn, distance " << dist);
       }
     }
   CHECK(on >= std::max(a.width(), a.height()));
-  CHECK(c.pixel(a.x0, a.y1 - 1) == palette(0));  // the first series has the first palette colour
+  CHECK(near(c.pixel(a.x0, a.y1 - 1), palette(0)));  // the first series has the first palette colour
   // The frame is just outside the area, black.
   CHECK(c.pixel(a.x0 - 1, (a.y0 + a.y1) / 2) == black);
   CHECK(c.pixel((a.x0 + a.x1) / 2, a.y1) == black);
@@ -221,7 +250,58 @@ TEST_CASE("plot: NaN points are gaps, not drawn", "[plot]") {
   LinePlot q;
   q.add_line("r", {0.0, nan, 10.0}, {1.0, 1e9, 2.0});
   CHECK(q.y_ticks().hi < 10.0);
-  CHECK(q.x_ticks().hi == 10.0);
+  CHECK(q.x_ticks().hi == Approx(10.3));  // the data range plus 3 % on each side
+  CHECK(q.x_ticks().lo == Approx(-0.3));
+}
+
+TEST_CASE("plot: automatic axes fit the data", "[plot]") {
+  LinePlot p;
+  p.add_line("q", {0.0, 5.0, 20.0}, {0.0, 1180.0, 700.0});
+  const Ticks y = p.y_ticks(), x = p.x_ticks();
+  CHECK(y.lo == Approx(-0.03 * 1180.0));
+  CHECK(y.hi == Approx(1.03 * 1180.0));
+  CHECK(y.major.front() == 0.0);
+  CHECK(y.major.back() == Approx(1200.0));  // 1200 lies inside 1.03 × 1180
+  CHECK(is_125_step(y.step));
+  CHECK(x.lo == Approx(-0.6));
+  CHECK(x.hi == Approx(20.6));
+  CHECK(x.major.back() == Approx(20.0));
+}
+
+TEST_CASE("plot: text is a real font with descenders, Greek letters and sub/superscripts", "[plot]") {
+  const auto ink = [](const std::string& s) {
+    Canvas c(220, 90);
+    c.text(10, 10, s, black, 40.0);
+    return inked_rows(c);
+  };
+  const auto plain = ink("ab"), descending = ink("gq");
+  REQUIRE(plain.first >= 0);
+  REQUIRE(descending.first >= 0);
+  CHECK(descending.second >= plain.second + 5);  // g and q reach below the baseline
+  // γ is its own glyph, not a v.
+  Canvas gamma(60, 60), vee(60, 60);
+  gamma.text(10, 5, "γ", black, 40.0);
+  vee.text(10, 5, "v", black, 40.0);
+  CHECK(gamma.rgb() != vee.rgb());
+  CHECK(inked_rows(gamma).second > inked_rows(vee).second + 3);  // γ has a tail below the baseline
+  // Markup: "_{v}" is a smaller subscript; an underscore without braces is text.
+  CHECK(Canvas::text_width("σ_{v}", 20) < Canvas::text_width("σv", 20));
+  CHECK(Canvas::text_width("σ_{v}", 20) > Canvas::text_width("σ", 20));
+  CHECK(Canvas::text_width("dense_300kPa", 20) > Canvas::text_width("dense300kPa", 20));
+  const auto sub = ink("x_{2}"), sup = ink("x^{2}");
+  CHECK(sub.second > sup.second);  // the subscript reaches lower than the superscript
+  CHECK(sup.first < sub.first);    // and the superscript higher
+  CHECK(Canvas::text_height(30) > Canvas::text_height(15));
+}
+
+TEST_CASE("plot: the colour map runs from viridis' dark violet to its yellow", "[plot]") {
+  CHECK(colour_map(0.0) == Rgb{68, 1, 84});
+  CHECK(colour_map(1.0) == Rgb{253, 231, 37});
+  const Rgb mid = colour_map(0.5);
+  CHECK(mid == Rgb{33, 145, 140});
+  CHECK(testing::contains(invalid([] { colour_map(1.5); }), "colour map position"));
+  CHECK(testing::contains(invalid([] { SegmentPlot().colour_bar("", 0, 1); }), "colour bar"));
+  CHECK(testing::contains(invalid([] { SegmentPlot().colour_bar("F", 1, 1); }), "colour bar"));
 }
 
 TEST_CASE("plot: an empty plot still has axes and a valid PNG", "[plot]") {
@@ -268,7 +348,7 @@ TEST_CASE("plot: legend, markers, panels and segment plots render", "[plot]") {
   CHECK(c.pixel(a.x0 + 10, a.y0 + 10) != white);  // legend frame in the top-left corner
   const int mx = static_cast<int>(std::floor(a.x0 + 0.5 + 0.9 * (a.width() - 1)));
   const int my = static_cast<int>(std::floor(a.y1 - 0.5 - 0.1 * (a.height() - 1)));
-  CHECK(c.pixel(mx, my) == palette(1));
+  CHECK(near(c.pixel(mx, my), palette(1)));
   // Automatic placement avoids the curve: a rising line leaves the top-left and bottom-right corners free.
   LinePlot q;
   q.add_line("up", {0.0, 1.0}, {0.0, 1.0});
@@ -291,6 +371,15 @@ TEST_CASE("plot: legend, markers, panels and segment plots render", "[plot]") {
   CHECK(cs.pixel((as.x0 + as.x1) / 2, (as.y0 + as.y1) / 2) == black);
   CHECK(cs.pixel((as.x0 + as.x1) / 2, as.y0 + 5) == white);
   CHECK(s.segment_count() == 1);
+  // A colour bar right of the data area: the top of the scale is yellow, the bottom violet.
+  SegmentPlot bar;
+  bar.bounds(0, 2, 0, 1).colour_bar("F_{n} / ⟨F_{n}⟩", 1, 6).add(0, 0.5, 2, 0.5, 3, colour_map(1.0));
+  const Canvas cb = bar.render();
+  const Rect ab = bar.plot_area({0, 0, cb.width(), cb.height()});
+  CHECK(ab.x1 < cb.width() - 100);  // room kept for the bar
+  const Rgb top = cb.pixel(ab.x1 + 33, ab.y0 + 1), bottom = cb.pixel(ab.x1 + 33, ab.y1 - 2);
+  CHECK(near(top, colour_map(1.0), 12));
+  CHECK(near(bottom, colour_map(0.0), 12));
   CHECK(testing::contains(invalid([] { SegmentPlot().add(0, std::nan(""), 1, 1, 1, black); }), "non-finite"));
 }
 

@@ -60,7 +60,7 @@ std::vector<std::string> write_sensitivity_plots(const CollectTable& table, cons
       if (!px.empty()) panel.add(std::move(s));
     }
     const std::string file = (fs::path(dir) / ("sensitivity_" + m + ".png")).string();
-    fig.write_png(file);
+    fig.save(file);
     files.push_back(file);
   }
   return files;

@@ -1,5 +1,7 @@
 #include "runtime/output/plot.hpp"
 
+#include <cairo-svg.h>
+#include <cairo.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -15,153 +17,92 @@ namespace grainlab::plot {
 
 namespace {
 
-// ---- font ----------------------------------------------------------------------------------------------------
-// 5×7 glyphs, one byte per column (left to right), bit 0 the top row. Printable ASCII 0x20–0x7E after the
-// classic public-domain 5×7 LCD font, then the extra symbols. Written out here (no font file to install).
-constexpr std::uint8_t ascii_font[95][5] = {
-    {0x00,0x00,0x00,0x00,0x00},  // space
-    {0x00,0x00,0x5F,0x00,0x00},  // !
-    {0x00,0x07,0x00,0x07,0x00},  // "
-    {0x14,0x7F,0x14,0x7F,0x14},  // #
-    {0x24,0x2A,0x7F,0x2A,0x12},  // $
-    {0x23,0x13,0x08,0x64,0x62},  // %
-    {0x36,0x49,0x55,0x22,0x50},  // &
-    {0x00,0x05,0x03,0x00,0x00},  // '
-    {0x00,0x1C,0x22,0x41,0x00},  // (
-    {0x00,0x41,0x22,0x1C,0x00},  // )
-    {0x14,0x08,0x3E,0x08,0x14},  // *
-    {0x08,0x08,0x3E,0x08,0x08},  // +
-    {0x00,0x50,0x30,0x00,0x00},  // ,
-    {0x08,0x08,0x08,0x08,0x08},  // -
-    {0x00,0x60,0x60,0x00,0x00},  // .
-    {0x20,0x10,0x08,0x04,0x02},  // /
-    {0x3E,0x51,0x49,0x45,0x3E},  // 0
-    {0x00,0x42,0x7F,0x40,0x00},  // 1
-    {0x42,0x61,0x51,0x49,0x46},  // 2
-    {0x21,0x41,0x45,0x4B,0x31},  // 3
-    {0x18,0x14,0x12,0x7F,0x10},  // 4
-    {0x27,0x45,0x45,0x45,0x39},  // 5
-    {0x3C,0x4A,0x49,0x49,0x30},  // 6
-    {0x01,0x71,0x09,0x05,0x03},  // 7
-    {0x36,0x49,0x49,0x49,0x36},  // 8
-    {0x06,0x49,0x49,0x29,0x1E},  // 9
-    {0x00,0x36,0x36,0x00,0x00},  // :
-    {0x00,0x56,0x36,0x00,0x00},  // ;
-    {0x08,0x14,0x22,0x41,0x00},  // <
-    {0x14,0x14,0x14,0x14,0x14},  // =
-    {0x00,0x41,0x22,0x14,0x08},  // >
-    {0x02,0x01,0x51,0x09,0x06},  // ?
-    {0x32,0x49,0x79,0x41,0x3E},  // @
-    {0x7E,0x11,0x11,0x11,0x7E},  // A
-    {0x7F,0x49,0x49,0x49,0x36},  // B
-    {0x3E,0x41,0x41,0x41,0x22},  // C
-    {0x7F,0x41,0x41,0x22,0x1C},  // D
-    {0x7F,0x49,0x49,0x49,0x41},  // E
-    {0x7F,0x09,0x09,0x09,0x01},  // F
-    {0x3E,0x41,0x49,0x49,0x7A},  // G
-    {0x7F,0x08,0x08,0x08,0x7F},  // H
-    {0x00,0x41,0x7F,0x41,0x00},  // I
-    {0x20,0x40,0x41,0x3F,0x01},  // J
-    {0x7F,0x08,0x14,0x22,0x41},  // K
-    {0x7F,0x40,0x40,0x40,0x40},  // L
-    {0x7F,0x02,0x0C,0x02,0x7F},  // M
-    {0x7F,0x04,0x08,0x10,0x7F},  // N
-    {0x3E,0x41,0x41,0x41,0x3E},  // O
-    {0x7F,0x09,0x09,0x09,0x06},  // P
-    {0x3E,0x41,0x51,0x21,0x5E},  // Q
-    {0x7F,0x09,0x19,0x29,0x46},  // R
-    {0x46,0x49,0x49,0x49,0x31},  // S
-    {0x01,0x01,0x7F,0x01,0x01},  // T
-    {0x3F,0x40,0x40,0x40,0x3F},  // U
-    {0x1F,0x20,0x40,0x20,0x1F},  // V
-    {0x3F,0x40,0x38,0x40,0x3F},  // W
-    {0x63,0x14,0x08,0x14,0x63},  // X
-    {0x07,0x08,0x70,0x08,0x07},  // Y
-    {0x61,0x51,0x49,0x45,0x43},  // Z
-    {0x00,0x7F,0x41,0x41,0x00},  // [
-    {0x02,0x04,0x08,0x10,0x20},  // backslash
-    {0x00,0x41,0x41,0x7F,0x00},  // ]
-    {0x04,0x02,0x01,0x02,0x04},  // ^
-    {0x40,0x40,0x40,0x40,0x40},  // _
-    {0x00,0x01,0x02,0x04,0x00},  // `
-    {0x20,0x54,0x54,0x54,0x78},  // a
-    {0x7F,0x48,0x44,0x44,0x38},  // b
-    {0x38,0x44,0x44,0x44,0x20},  // c
-    {0x38,0x44,0x44,0x48,0x7F},  // d
-    {0x38,0x54,0x54,0x54,0x18},  // e
-    {0x08,0x7E,0x09,0x01,0x02},  // f
-    {0x0C,0x52,0x52,0x52,0x3E},  // g
-    {0x7F,0x08,0x04,0x04,0x78},  // h
-    {0x00,0x44,0x7D,0x40,0x00},  // i
-    {0x20,0x40,0x44,0x3D,0x00},  // j
-    {0x7F,0x10,0x28,0x44,0x00},  // k
-    {0x00,0x41,0x7F,0x40,0x00},  // l
-    {0x7C,0x04,0x18,0x04,0x78},  // m
-    {0x7C,0x08,0x04,0x04,0x78},  // n
-    {0x38,0x44,0x44,0x44,0x38},  // o
-    {0x7C,0x14,0x14,0x14,0x08},  // p
-    {0x08,0x14,0x14,0x18,0x7C},  // q
-    {0x7C,0x08,0x04,0x04,0x08},  // r
-    {0x48,0x54,0x54,0x54,0x20},  // s
-    {0x04,0x3F,0x44,0x40,0x20},  // t
-    {0x3C,0x40,0x40,0x20,0x7C},  // u
-    {0x1C,0x20,0x40,0x20,0x1C},  // v
-    {0x3C,0x40,0x30,0x40,0x3C},  // w
-    {0x44,0x28,0x10,0x28,0x44},  // x
-    {0x0C,0x50,0x50,0x50,0x3C},  // y
-    {0x44,0x64,0x54,0x4C,0x44},  // z
-    {0x00,0x08,0x36,0x41,0x00},  // {
-    {0x00,0x00,0x7F,0x00,0x00},  // |
-    {0x00,0x41,0x36,0x08,0x00},  // }
-    {0x08,0x04,0x08,0x10,0x08},  // ~
-};
-
-struct ExtraGlyph {
-  char32_t cp;
-  std::uint8_t col[5];
-};
-constexpr ExtraGlyph extra_font[] = {
-    {U'ε', {0x28, 0x54, 0x54, 0x44, 0x00}}, {U'σ', {0x38, 0x44, 0x44, 0x4C, 0x34}},
-    {U'τ', {0x04, 0x04, 0x3C, 0x44, 0x44}}, {U'γ', {0x0C, 0x10, 0x60, 0x10, 0x0C}},
-    {U'μ', {0x7C, 0x20, 0x20, 0x3C, 0x20}}, {U'φ', {0x18, 0x24, 0x7E, 0x24, 0x18}},
-    {U'Δ', {0x70, 0x4C, 0x43, 0x4C, 0x70}}, {U'°', {0x00, 0x06, 0x09, 0x09, 0x06}},
-    {U'²', {0x00, 0x09, 0x0D, 0x0A, 0x00}}, {U'³', {0x00, 0x09, 0x0B, 0x05, 0x00}},
-    {U'·', {0x00, 0x00, 0x08, 0x00, 0x00}},
-};
-
-const std::uint8_t* glyph_columns(char32_t cp) {
-  if (cp == U'\u2212') cp = U'-';
-  if (cp >= 0x20 && cp <= 0x7E) return ascii_font[cp - 0x20];
-  for (const ExtraGlyph& g : extra_font)
-    if (g.cp == cp) return g.col;
-  return ascii_font['?' - 0x20];
-}
-
-/// Code points of a UTF-8 string (a malformed byte becomes U+FFFD, drawn as '?').
-std::u32string decode_utf8(const std::string& s) {
-  std::u32string out;
-  for (std::size_t i = 0; i < s.size();) {
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    int n = c < 0x80 ? 0 : (c >> 5) == 0x6 ? 1 : (c >> 4) == 0xE ? 2 : (c >> 3) == 0x1E ? 3 : -1;
-    if (n < 0 || i + static_cast<std::size_t>(n) >= s.size()) {
-      out.push_back(0xFFFD);
-      ++i;
-      continue;
-    }
-    char32_t cp = n == 0 ? c : n == 1 ? (c & 0x1F) : n == 2 ? (c & 0x0F) : (c & 0x07);
-    bool ok = true;
-    for (int k = 1; k <= n; ++k) {
-      const unsigned char cc = static_cast<unsigned char>(s[i + k]);
-      ok = ok && (cc >> 6) == 0x2;
-      cp = (cp << 6) | (cc & 0x3F);
-    }
-    out.push_back(ok ? cp : 0xFFFD);
-    i += ok ? n + 1 : 1;
-  }
-  return out;
-}
-
 [[noreturn]] void bad(const std::string& what) { throw std::invalid_argument("plot: " + what); }
+
+// ---- text ----------------------------------------------------------------------------------------------------
+// DejaVu Sans through fontconfig (Debian fonts-dejavu-core): Greek, primes, degree signs and super/subscript
+// digits are all in it. Labels may carry "_{...}" (subscript) and "^{...}" (superscript); only the braced forms
+// are markup, so run names such as "dense_300kPa" print as they are.
+
+constexpr const char* font_family = "DejaVu Sans";
+constexpr double script_scale = 0.7;  // size of a sub/superscript relative to the text
+
+struct TextRun {
+  std::string text;
+  int level = 0;  // -1 subscript, 0 baseline, +1 superscript
+};
+
+std::vector<TextRun> parse_markup(const std::string& s) {
+  std::vector<TextRun> runs(1);
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if ((s[i] == '_' || s[i] == '^') && i + 1 < s.size() && s[i + 1] == '{') {
+      const std::size_t close = s.find('}', i + 2);
+      if (close != std::string::npos) {
+        runs.push_back({s.substr(i + 2, close - i - 2), s[i] == '_' ? -1 : 1});
+        runs.push_back({});
+        i = close;
+        continue;
+      }
+    }
+    runs.back().text += s[i];
+  }
+  return runs;
+}
+
+void set_font(cairo_t* cr, double size_px) {
+  cairo_select_font_face(cr, font_family, CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
+  cairo_set_font_size(cr, size_px);
+}
+
+/// A context on a 1×1 image, for measuring text outside any drawing (one per thread: cairo contexts are not shared).
+cairo_t* measuring_context() {
+  struct Scratch {
+    cairo_surface_t* surface = cairo_image_surface_create(CAIRO_FORMAT_RGB24, 1, 1);
+    cairo_t* cr = cairo_create(surface);
+    ~Scratch() {
+      cairo_destroy(cr);
+      cairo_surface_destroy(surface);
+    }
+  };
+  thread_local Scratch scratch;
+  return scratch.cr;
+}
+
+double run_size(const TextRun& r, double size_px) { return r.level == 0 ? size_px : script_scale * size_px; }
+double run_rise(const TextRun& r, double size_px) { return r.level < 0 ? 0.22 * size_px : r.level > 0 ? -0.38 * size_px : 0.0; }
+
+double markup_width(cairo_t* cr, const std::vector<TextRun>& runs, double size_px) {
+  double w = 0.0;
+  for (const TextRun& r : runs) {
+    if (r.text.empty()) continue;
+    set_font(cr, run_size(r, size_px));
+    cairo_text_extents_t e;
+    cairo_text_extents(cr, r.text.c_str(), &e);
+    w += e.x_advance;
+  }
+  return w;
+}
+
+struct FontBox {
+  double ascent, descent;
+};
+FontBox font_box(cairo_t* cr, double size_px) {
+  set_font(cr, size_px);
+  cairo_font_extents_t f;
+  cairo_font_extents(cr, &f);
+  return {f.ascent, f.descent};
+}
+
+double aligned(double at, double extent, Align a) {
+  return a == Align::start ? at : a == Align::centre ? at - 0.5 * extent : at - extent;
+}
+
+void set_colour(cairo_t* cr, Rgb c) { cairo_set_source_rgb(cr, c.r / 255.0, c.g / 255.0, c.b / 255.0); }
+
+cairo_status_t append_to_string(void* closure, const unsigned char* data, unsigned int length) {
+  static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), length);
+  return CAIRO_STATUS_SUCCESS;
+}
 
 }  // namespace
 
@@ -179,174 +120,268 @@ Rgb palette(std::size_t i) {
   return tab10[i % 10];
 }
 
+Rgb colour_map(double t) {
+  if (!(t >= 0.0 && t <= 1.0)) bad("colour map position " + std::to_string(t) + " outside [0, 1]");
+  // matplotlib's "viridis" at nine evenly spaced stops, linearly interpolated (perceptually ordered, prints in grey).
+  static constexpr Rgb stops[9] = {{68, 1, 84},    {71, 45, 123},  {59, 82, 139},  {44, 114, 142}, {33, 145, 140},
+                                   {40, 174, 128}, {94, 201, 98},  {173, 220, 48}, {253, 231, 37}};
+  const double u = t * 8.0;
+  const int k = std::min(7, static_cast<int>(u));
+  const double f = u - k;
+  const auto mix = [&](std::uint8_t a, std::uint8_t b) { return static_cast<std::uint8_t>(std::lround(a + f * (b - a))); };
+  return {mix(stops[k].r, stops[k + 1].r), mix(stops[k].g, stops[k + 1].g), mix(stops[k].b, stops[k + 1].b)};
+}
+
 // ---- Canvas --------------------------------------------------------------------------------------------------
 
 Canvas::Canvas(int width, int height, Rgb background) : w_(width), h_(height) {
   if (width < 1 || height < 1 || width > 16384 || height > 16384)
     bad("canvas of " + std::to_string(width) + " x " + std::to_string(height) + " px (each side must be 1 to 16384)");
-  px_.resize(3 * static_cast<std::size_t>(w_) * static_cast<std::size_t>(h_));
-  for (std::size_t i = 0; i < px_.size(); i += 3) {
-    px_[i] = background.r;
-    px_[i + 1] = background.g;
-    px_[i + 2] = background.b;
+  const cairo_rectangle_t extent{0.0, 0.0, static_cast<double>(w_), static_cast<double>(h_)};
+  surface_ = cairo_recording_surface_create(CAIRO_CONTENT_COLOR, &extent);
+  cr_ = cairo_create(surface_);
+  cairo_set_line_join(cr_, CAIRO_LINE_JOIN_ROUND);
+  set_colour(cr_, background);
+  cairo_paint(cr_);
+}
+
+Canvas::~Canvas() {
+  if (cr_) cairo_destroy(cr_);
+  if (surface_) cairo_surface_destroy(surface_);
+}
+
+Canvas::Canvas(Canvas&& o) noexcept
+    : w_(o.w_), h_(o.h_), surface_(o.surface_), cr_(o.cr_), clipped_(o.clipped_), raster_(std::move(o.raster_)),
+      raster_current_(o.raster_current_) {
+  o.surface_ = nullptr;
+  o.cr_ = nullptr;
+}
+
+Canvas& Canvas::operator=(Canvas&& o) noexcept {
+  if (this != &o) {
+    this->~Canvas();
+    new (this) Canvas(std::move(o));
   }
-  reset_clip();
+  return *this;
+}
+
+const std::vector<std::uint8_t>& Canvas::rgb() const {
+  if (raster_current_) return raster_;
+  cairo_surface_t* img = cairo_image_surface_create(CAIRO_FORMAT_RGB24, w_, h_);
+  cairo_t* cr = cairo_create(img);
+  cairo_set_source_surface(cr, surface_, 0.0, 0.0);
+  cairo_paint(cr);
+  cairo_destroy(cr);
+  cairo_surface_flush(img);
+  const unsigned char* data = cairo_image_surface_get_data(img);
+  const int stride = cairo_image_surface_get_stride(img);
+  raster_.resize(3 * static_cast<std::size_t>(w_) * static_cast<std::size_t>(h_));
+  for (int y = 0; y < h_; ++y) {
+    const auto* row = reinterpret_cast<const std::uint32_t*>(data + static_cast<std::size_t>(y) * stride);
+    for (int x = 0; x < w_; ++x) {
+      const std::uint32_t p = row[x];  // 0x00RRGGBB in native byte order
+      const std::size_t i = 3 * (static_cast<std::size_t>(y) * w_ + x);
+      raster_[i] = static_cast<std::uint8_t>(p >> 16);
+      raster_[i + 1] = static_cast<std::uint8_t>(p >> 8);
+      raster_[i + 2] = static_cast<std::uint8_t>(p);
+    }
+  }
+  cairo_surface_destroy(img);
+  raster_current_ = true;
+  return raster_;
 }
 
 Rgb Canvas::pixel(int x, int y) const {
   if (x < 0 || y < 0 || x >= w_ || y >= h_) throw std::out_of_range("plot: pixel outside the canvas");
+  const std::vector<std::uint8_t>& px = rgb();
   const std::size_t i = 3 * (static_cast<std::size_t>(y) * w_ + x);
-  return {px_[i], px_[i + 1], px_[i + 2]};
+  return {px[i], px[i + 1], px[i + 2]};
 }
 
 void Canvas::set_clip(const Rect& r) {
-  clip_ = {std::max(0, r.x0), std::max(0, r.y0), std::min(w_, r.x1), std::min(h_, r.y1)};
+  reset_clip();
+  cairo_save(cr_);
+  cairo_rectangle(cr_, r.x0, r.y0, r.width(), r.height());
+  cairo_clip(cr_);
+  clipped_ = true;
 }
-void Canvas::reset_clip() { clip_ = {0, 0, w_, h_}; }
 
-void Canvas::set_pixel(int x, int y, Rgb c) {
-  if (x < clip_.x0 || y < clip_.y0 || x >= clip_.x1 || y >= clip_.y1) return;
-  const std::size_t i = 3 * (static_cast<std::size_t>(y) * w_ + x);
-  px_[i] = c.r;
-  px_[i + 1] = c.g;
-  px_[i + 2] = c.b;
+void Canvas::reset_clip() {
+  if (clipped_) cairo_restore(cr_);
+  clipped_ = false;
 }
+
+void Canvas::set_pixel(int x, int y, Rgb c) { fill_rect({x, y, x + 1, y + 1}, c); }
 
 void Canvas::fill_rect(const Rect& r, Rgb c) {
-  for (int y = std::max(r.y0, clip_.y0); y < std::min(r.y1, clip_.y1); ++y)
-    for (int x = std::max(r.x0, clip_.x0); x < std::min(r.x1, clip_.x1); ++x) set_pixel(x, y, c);
+  raster_current_ = false;
+  set_colour(cr_, c);
+  cairo_rectangle(cr_, r.x0, r.y0, r.width(), r.height());
+  cairo_fill(cr_);
 }
 
 void Canvas::stroke_rect(const Rect& r, Rgb c, int width_px) {
-  const int w = std::max(1, width_px);
-  fill_rect({r.x0, r.y0, r.x1, r.y0 + w}, c);
-  fill_rect({r.x0, r.y1 - w, r.x1, r.y1}, c);
-  fill_rect({r.x0, r.y0, r.x0 + w, r.y1}, c);
-  fill_rect({r.x1 - w, r.y0, r.x1, r.y1}, c);
+  const double w = std::max(1, width_px);
+  raster_current_ = false;
+  set_colour(cr_, c);
+  cairo_set_line_width(cr_, w);
+  cairo_rectangle(cr_, r.x0 + 0.5 * w, r.y0 + 0.5 * w, r.width() - w, r.height() - w);
+  cairo_stroke(cr_);
 }
 
 void Canvas::line(double x0, double y0, double x1, double y1, Rgb c, double width_px) {
   if (!(std::isfinite(x0) && std::isfinite(y0) && std::isfinite(x1) && std::isfinite(y1))) return;
-  const double r = 0.5 * std::max(width_px, 1.0);
-  const double dx = x1 - x0, dy = y1 - y0, len2 = dx * dx + dy * dy;
-  const int ix0 = std::max(clip_.x0, static_cast<int>(std::floor(std::min(x0, x1) - r))),
-            ix1 = std::min(clip_.x1 - 1, static_cast<int>(std::ceil(std::max(x0, x1) + r)));
-  const int iy0 = std::max(clip_.y0, static_cast<int>(std::floor(std::min(y0, y1) - r))),
-            iy1 = std::min(clip_.y1 - 1, static_cast<int>(std::ceil(std::max(y0, y1) + r)));
-  for (int y = iy0; y <= iy1; ++y)
-    for (int x = ix0; x <= ix1; ++x) {
-      const double px = x + 0.5 - x0, py = y + 0.5 - y0;
-      const double t = len2 > 0.0 ? std::clamp((px * dx + py * dy) / len2, 0.0, 1.0) : 0.0;
-      const double ex = px - t * dx, ey = py - t * dy;
-      if (ex * ex + ey * ey <= r * r) set_pixel(x, y, c);
-    }
+  polyline({x0, x1}, {y0, y1}, c, width_px);
+}
+
+void Canvas::polyline(const std::vector<double>& x, const std::vector<double>& y, Rgb c, double width_px) {
+  if (x.size() != y.size()) bad("polyline with " + std::to_string(x.size()) + " x and " + std::to_string(y.size()) + " y");
+  if (x.empty()) return;
+  raster_current_ = false;
+  set_colour(cr_, c);
+  cairo_set_line_width(cr_, std::max(width_px, 0.5));
+  cairo_set_line_cap(cr_, CAIRO_LINE_CAP_ROUND);
+  cairo_move_to(cr_, x[0], y[0]);
+  if (x.size() == 1) cairo_line_to(cr_, x[0], y[0]);  // a dot (round caps)
+  for (std::size_t k = 1; k < x.size(); ++k) cairo_line_to(cr_, x[k], y[k]);
+  cairo_stroke(cr_);
 }
 
 void Canvas::marker(double x, double y, Marker m, double size_px, Rgb c) {
   if (!(std::isfinite(x) && std::isfinite(y))) return;
+  raster_current_ = false;
   const double h = 0.5 * std::max(size_px, 1.0);
-  for (int iy = static_cast<int>(std::floor(y - h)); iy <= static_cast<int>(std::ceil(y + h)); ++iy)
-    for (int ix = static_cast<int>(std::floor(x - h)); ix <= static_cast<int>(std::ceil(x + h)); ++ix) {
-      const double dx = ix + 0.5 - x, dy = iy + 0.5 - y;
-      bool in = false;
-      switch (m) {
-        case Marker::circle: in = dx * dx + dy * dy <= h * h; break;
-        case Marker::square: in = std::abs(dx) <= h && std::abs(dy) <= h; break;
-        case Marker::diamond: in = std::abs(dx) + std::abs(dy) <= 1.2 * h; break;
-        case Marker::triangle:  // apex up, base at y + h
-          in = dy <= h && dy >= -h && std::abs(dx) <= 0.5 * (dy + h) * 1.1547;
-          break;
-      }
-      if (in) set_pixel(ix, iy, c);
-    }
-}
-
-int Canvas::text_width(const std::string& s, int scale) {
-  const int n = static_cast<int>(decode_utf8(s).size());
-  return n == 0 ? 0 : (6 * n - 1) * scale;
-}
-
-void Canvas::glyph(int x, int y, char32_t cp, Rgb c, int scale, bool vertical) {
-  const std::uint8_t* col = glyph_columns(cp);
-  for (int i = 0; i < 5; ++i)
-    for (int j = 0; j < 7; ++j) {
-      if (((col[i] >> j) & 1) == 0) continue;
-      // Horizontal: column i to the right, row j down. Vertical (90° counter-clockwise): column i up, row j right.
-      const int gx = vertical ? x + j * scale : x + i * scale;
-      const int gy = vertical ? y - (i + 1) * scale : y + j * scale;
-      fill_rect({gx, gy, gx + scale, gy + scale}, c);
-    }
-}
-
-namespace {
-int aligned(int at, int extent, Align a) { return a == Align::start ? at : a == Align::centre ? at - extent / 2 : at - extent; }
-}  // namespace
-
-void Canvas::text(int x, int y, const std::string& s, Rgb c, int scale, Align h, Align v) {
-  if (scale < 1) bad("text scale " + std::to_string(scale) + " (must be >= 1)");
-  int cx = aligned(x, text_width(s, scale), h);
-  const int cy = aligned(y, 7 * scale, v);
-  for (char32_t cp : decode_utf8(s)) {
-    glyph(cx, cy, cp, c, scale, false);
-    cx += 6 * scale;
+  set_colour(cr_, c);
+  switch (m) {
+    case Marker::circle: cairo_arc(cr_, x, y, h, 0.0, 2.0 * M_PI); break;
+    case Marker::square: cairo_rectangle(cr_, x - h, y - h, 2.0 * h, 2.0 * h); break;
+    case Marker::diamond:
+      cairo_move_to(cr_, x, y - 1.2 * h);
+      cairo_line_to(cr_, x + 1.2 * h, y);
+      cairo_line_to(cr_, x, y + 1.2 * h);
+      cairo_line_to(cr_, x - 1.2 * h, y);
+      cairo_close_path(cr_);
+      break;
+    case Marker::triangle:  // apex up
+      cairo_move_to(cr_, x, y - h);
+      cairo_line_to(cr_, x + 1.1547 * h, y + h);
+      cairo_line_to(cr_, x - 1.1547 * h, y + h);
+      cairo_close_path(cr_);
+      break;
   }
+  cairo_fill(cr_);
 }
 
-void Canvas::text_vertical(int x, int y, const std::string& s, Rgb c, int scale, Align along, Align across) {
-  if (scale < 1) bad("text scale " + std::to_string(scale) + " (must be >= 1)");
-  // `along` runs upwards: start = the bottom of the text is at y.
-  int cy = y + (along == Align::start ? 0 : along == Align::centre ? text_width(s, scale) / 2 : text_width(s, scale));
-  const int cx = aligned(x, 7 * scale, across);
-  for (char32_t cp : decode_utf8(s)) {
-    glyph(cx, cy, cp, c, scale, true);
-    cy -= 6 * scale;
+double Canvas::text_width(const std::string& s, double size_px) {
+  return markup_width(measuring_context(), parse_markup(s), size_px);
+}
+
+double Canvas::text_height(double size_px) {
+  const FontBox f = font_box(measuring_context(), size_px);
+  return f.ascent + f.descent;
+}
+
+void Canvas::draw_text(double x, double y, const std::string& s, Rgb c, double size_px, Align h, Align v, bool vertical) {
+  raster_current_ = false;
+  const std::vector<TextRun> runs = parse_markup(s);
+  const FontBox f = font_box(cr_, size_px);
+  const double w = markup_width(cr_, runs, size_px);
+  cairo_save(cr_);
+  cairo_translate(cr_, x, y);
+  if (vertical) cairo_rotate(cr_, -0.5 * M_PI);  // reads bottom to top
+  double pen = aligned(0.0, w, h);
+  const double baseline = aligned(0.0, f.ascent + f.descent, v) + f.ascent;
+  set_colour(cr_, c);
+  for (const TextRun& r : runs) {
+    if (r.text.empty()) continue;
+    set_font(cr_, run_size(r, size_px));
+    cairo_move_to(cr_, pen, baseline + run_rise(r, size_px));
+    cairo_show_text(cr_, r.text.c_str());
+    cairo_text_extents_t e;
+    cairo_text_extents(cr_, r.text.c_str(), &e);
+    pen += e.x_advance;
   }
+  cairo_restore(cr_);
 }
 
-// ---- PNG -----------------------------------------------------------------------------------------------------
+void Canvas::text(double x, double y, const std::string& s, Rgb c, double size_px, Align h, Align v) {
+  draw_text(x, y, s, c, size_px, h, v, false);
+}
+
+void Canvas::text_vertical(double x, double y, const std::string& s, Rgb c, double size_px, Align along, Align across) {
+  draw_text(x, y, s, c, size_px, along, across, true);
+}
+
+// ---- PNG and SVG ---------------------------------------------------------------------------------------------
 
 namespace {
 void put_u32(std::string& out, std::uint32_t v) {
-  for (int s = 24; s >= 0; s -= 8) out.push_back(static_cast<char>((v >> s) & 0xFF));
+  for (int k = 3; k >= 0; --k) out.push_back(static_cast<char>((v >> (8 * k)) & 0xFF));
 }
 
 void put_chunk(std::string& out, const char type[4], const std::string& data) {
   put_u32(out, static_cast<std::uint32_t>(data.size()));
-  const std::string body = std::string(type, 4) + data;
+  std::string body(type, 4);
+  body += data;
   out += body;
-  put_u32(out, static_cast<std::uint32_t>(
-                   crc32(0L, reinterpret_cast<const Bytef*>(body.data()), static_cast<uInt>(body.size()))));
+  put_u32(out, static_cast<std::uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(body.data()), static_cast<uInt>(body.size()))));
 }
 }  // namespace
 
 std::string Canvas::encode_png() const {
-  // Scanlines with filter type 0 (none): plots are mostly flat colour, which deflate packs well anyway.
-  const std::size_t row = 3 * static_cast<std::size_t>(w_);
+  const std::vector<std::uint8_t>& px = rgb();
   std::string raw;
-  raw.reserve((row + 1) * h_);
+  raw.reserve(static_cast<std::size_t>(h_) * (1 + 3 * static_cast<std::size_t>(w_)));
   for (int y = 0; y < h_; ++y) {
-    raw.push_back('\0');
-    raw.append(reinterpret_cast<const char*>(px_.data()) + y * row, row);
+    raw.push_back('\0');  // filter 0: rows stored as they are
+    raw.append(reinterpret_cast<const char*>(px.data()) + 3 * static_cast<std::size_t>(y) * w_, 3 * static_cast<std::size_t>(w_));
   }
   uLongf packed_size = compressBound(static_cast<uLong>(raw.size()));
   std::string packed(packed_size, '\0');
   if (compress2(reinterpret_cast<Bytef*>(packed.data()), &packed_size, reinterpret_cast<const Bytef*>(raw.data()),
-                static_cast<uLong>(raw.size()), Z_DEFAULT_COMPRESSION) != Z_OK)
-    throw std::runtime_error("plot: zlib compression failed");
+                static_cast<uLong>(raw.size()), 9) != Z_OK)
+    throw std::runtime_error("plot: zlib could not compress the PNG image data");
   packed.resize(packed_size);
-
-  std::string png = "\x89PNG\r\n\x1a\n";
-  std::string ihdr;
-  put_u32(ihdr, static_cast<std::uint32_t>(w_));
-  put_u32(ihdr, static_cast<std::uint32_t>(h_));
-  ihdr += std::string("\x08\x02\x00\x00\x00", 5);  // 8 bit, RGB, deflate, adaptive filtering, no interlace
-  put_chunk(png, "IHDR", ihdr);
+  std::string header;
+  put_u32(header, static_cast<std::uint32_t>(w_));
+  put_u32(header, static_cast<std::uint32_t>(h_));
+  header += std::string("\x08\x02\x00\x00\x00", 5);  // 8-bit RGB, deflate, adaptive filtering, no interlace
+  std::string png("\x89PNG\r\n\x1a\n", 8);
+  put_chunk(png, "IHDR", header);
   put_chunk(png, "IDAT", packed);
   put_chunk(png, "IEND", "");
   return png;
 }
 
+std::string Canvas::encode_svg() const {
+  std::string svg;
+  cairo_surface_t* s = cairo_svg_surface_create_for_stream(append_to_string, &svg, w_, h_);
+  cairo_svg_surface_set_document_unit(s, CAIRO_SVG_UNIT_PX);
+  cairo_t* cr = cairo_create(s);
+  cairo_set_source_surface(cr, surface_, 0.0, 0.0);
+  cairo_paint(cr);
+  cairo_destroy(cr);
+  cairo_surface_finish(s);
+  const cairo_status_t status = cairo_surface_status(s);
+  cairo_surface_destroy(s);
+  if (status != CAIRO_STATUS_SUCCESS)
+    throw std::runtime_error(std::string("plot: cairo could not write the SVG: ") + cairo_status_to_string(status));
+  return svg;
+}
+
 void Canvas::write_png(const std::string& path) const { write_file_atomically(path, encode_png()); }
+
+void Canvas::save(const std::string& png_path) const {
+  write_png(png_path);
+  write_file_atomically(svg_path_for(png_path), encode_svg());
+}
+
+std::string svg_path_for(const std::string& png_path) {
+  const std::string ext = ".png";
+  if (png_path.size() < ext.size() || png_path.compare(png_path.size() - ext.size(), ext.size(), ext) != 0)
+    bad("figure path '" + png_path + "' must end in .png (its vector twin takes .svg)");
+  return png_path.substr(0, png_path.size() - ext.size()) + ".svg";
+}
 
 // ---- ticks ---------------------------------------------------------------------------------------------------
 
@@ -442,10 +477,12 @@ std::string tick_label(double value, double step) {
 // ---- axes shared by LinePlot and SegmentPlot -------------------------------------------------------------------
 
 namespace {
-constexpr int label_scale = 2;  // tick labels, axis labels, legend
-constexpr int title_scale = 3;
+constexpr double label_px = 15.0;  // tick labels, axis labels, legend (font size in px)
+constexpr double title_px = 18.0;
 constexpr int tick_len = 6;
+constexpr double axis_margin = 0.03;  // automatic ranges: the data span plus this fraction on each side
 constexpr Rgb grid_colour{228, 228, 228};
+constexpr int colour_bar_reserve = 110;  // px right of a segment plot's data area for its colour bar and labels
 
 std::string with_unit(const std::string& label, const std::string& unit) {
   return unit.empty() ? label : label + " [" + unit + "]";
@@ -472,30 +509,24 @@ struct Map {
 int log_exponent(double v) { return static_cast<int>(std::lround(std::log10(v))); }
 bool is_decade(double v) { return std::abs(std::log10(v) - log_exponent(v)) < 1e-9; }
 
+int text_px(double v) { return static_cast<int>(std::ceil(v)); }
+
 int y_tick_label_width(const Ticks& yt) {
-  int w = 0;
-  for (double v : yt.major) w = std::max(w, Canvas::text_width(tick_label(v, yt.step), label_scale));
-  return w;
+  double w = 0;
+  for (double v : yt.major) w = std::max(w, Canvas::text_width(tick_label(v, yt.step), label_px));
+  return text_px(w);
 }
 
-Rect axes_area(const Rect& panel, const Labels& l, int y_tick_w, bool log_x) {
-  const int top = panel.y0 + (l.title.empty() ? 16 : 12 + 7 * title_scale + 14);
-  const int below = tick_len + 6 + 7 * label_scale + (log_x ? 6 : 0) + (l.x.empty() ? 10 : 14 + 7 * label_scale + 10);
-  const int left = panel.x0 + 10 + (l.y.empty() ? 0 : 7 * label_scale + 12) + y_tick_w + 6 + tick_len;
-  const Rect a{left, top, panel.x1 - 28, panel.y1 - below};
+Rect axes_area(const Rect& panel, const Labels& l, int y_tick_w, bool log_x, int right_reserve = 0) {
+  const int lh = text_px(Canvas::text_height(label_px)), th = text_px(Canvas::text_height(title_px));
+  const int top = panel.y0 + (l.title.empty() ? 16 : 10 + th + 10);
+  const int below = tick_len + 4 + lh + (log_x ? 6 : 0) + (l.x.empty() ? 10 : 8 + lh + 8);
+  const int left = panel.x0 + 10 + (l.y.empty() ? 0 : lh + 8) + y_tick_w + 6 + tick_len;
+  const Rect a{left, top, panel.x1 - 24 - right_reserve, panel.y1 - below};
   if (a.width() < 16 || a.height() < 16)
     bad("panel of " + std::to_string(panel.width()) + " x " + std::to_string(panel.height()) +
         " px leaves no room for the data area");
   return a;
-}
-
-/// Tick label of a log-axis decade: "10" with the exponent raised, centred on x with its top at y.
-void decade_label(Canvas& c, int x, int y, int exponent) {
-  const std::string e = std::to_string(exponent);
-  const int wb = Canvas::text_width("10", label_scale), we = Canvas::text_width(e, label_scale - 1);
-  const int x0 = x - (wb + 2 + we) / 2;
-  c.text(x0, y + 6, "10", black, label_scale);
-  c.text(x0 + wb + 2, y, e, black, label_scale - 1);
 }
 
 void draw_axes(Canvas& c, const Rect& panel, const Map& m, const Ticks& xt, const Ticks& yt, const Labels& l, bool grid) {
@@ -508,29 +539,36 @@ void draw_axes(Canvas& c, const Rect& panel, const Map& m, const Ticks& xt, cons
     for (double v : yt.major) c.fill_rect({a.x0, row(v), a.x1, row(v) + 1}, grid_colour);
   }
   c.stroke_rect({a.x0 - 1, a.y0 - 1, a.x1 + 1, a.y1 + 1}, black);
-  const int label_top = a.y1 + 1 + tick_len + 6;
+  const int label_top = a.y1 + 1 + tick_len + 4;
   for (double v : xt.major) {
     c.fill_rect({col(v), a.y1 + 1, col(v) + 1, a.y1 + 1 + tick_len}, black);
-    if (m.log_x && is_decade(v)) decade_label(c, col(v), label_top, log_exponent(v));
-    else c.text(col(v), label_top + (m.log_x ? 6 : 0), m.log_x ? tick_label(v, v) : tick_label(v, xt.step), black,
-                label_scale, Align::centre);
+    const std::string label = m.log_x && is_decade(v) ? "10^{" + std::to_string(log_exponent(v)) + "}"
+                              : m.log_x              ? tick_label(v, v)
+                                                     : tick_label(v, xt.step);
+    c.text(col(v) + 0.5, label_top + (m.log_x ? 6 : 0), label, black, label_px, Align::centre);
   }
   for (double v : xt.minor) c.fill_rect({col(v), a.y1 + 1, col(v) + 1, a.y1 + 1 + tick_len / 2}, black);
   for (double v : yt.major) {
     c.fill_rect({a.x0 - 1 - tick_len, row(v), a.x0 - 1, row(v) + 1}, black);
-    c.text(a.x0 - 1 - tick_len - 6, row(v), tick_label(v, yt.step), black, label_scale, Align::end, Align::centre);
+    c.text(a.x0 - 1 - tick_len - 4, row(v) + 0.5, tick_label(v, yt.step), black, label_px, Align::end, Align::centre);
   }
-  const int mid_x = (a.x0 + a.x1) / 2, mid_y = (a.y0 + a.y1) / 2;
-  if (!l.title.empty()) c.text(mid_x, panel.y0 + 12, l.title, black, title_scale, Align::centre);
-  if (!l.x.empty())
-    c.text(mid_x, label_top + 7 * label_scale + (m.log_x ? 6 : 0) + 14, l.x, black, label_scale, Align::centre);
+  const double mid_x = 0.5 * (a.x0 + a.x1), mid_y = 0.5 * (a.y0 + a.y1);
+  const int lh = text_px(Canvas::text_height(label_px));
+  if (!l.title.empty()) c.text(mid_x, panel.y0 + 10, l.title, black, title_px, Align::centre);
+  if (!l.x.empty()) c.text(mid_x, label_top + lh + (m.log_x ? 6 : 0) + 8, l.x, black, label_px, Align::centre);
   // The y label sits just left of the widest y tick label (the area may be narrower than its panel).
-  const int y_label_x = std::max(panel.x0 + 10, a.x0 - 1 - tick_len - 6 - y_tick_label_width(yt) - 12 - 7 * label_scale);
-  if (!l.y.empty()) c.text_vertical(y_label_x + 7 * label_scale / 2, mid_y, l.y, black, label_scale);
+  const int y_label_x = std::max(panel.x0 + 10, a.x0 - 1 - tick_len - 6 - y_tick_label_width(yt) - 8 - lh);
+  if (!l.y.empty()) c.text_vertical(y_label_x + 0.5 * lh, mid_y, l.y, black, label_px);
   c.reset_clip();
 }
 
 bool finite_point(double x, double y) { return !std::isnan(x) && !std::isnan(y); }
+
+/// Ticks of an automatic linear axis: the data range plus a small margin, labelled at the 1-2-5 multiples inside.
+Ticks fitted_ticks(double lo, double hi, int max_ticks = 7) {
+  const double span = hi > lo ? hi - lo : std::max(std::abs(lo), 1.0) * 0.1;
+  return linear_ticks(lo - axis_margin * span, hi + axis_margin * span, max_ticks, false);
+}
 }  // namespace
 
 // ---- LinePlot ------------------------------------------------------------------------------------------------
@@ -637,14 +675,14 @@ Ticks LinePlot::x_ticks() const {
   const bool any = data_range(series_, true, log_x_, lo, hi);
   if (fixed_x_) return log_x_ ? log_ticks(x_lo_, x_hi_, false) : linear_ticks(x_lo_, x_hi_, 7, false);
   if (!any) return log_x_ ? log_ticks(1.0, 10.0) : linear_ticks(0.0, 1.0);
-  return log_x_ ? log_ticks(lo, hi) : linear_ticks(lo, hi);
+  return log_x_ ? log_ticks(lo, hi) : fitted_ticks(lo, hi);
 }
 
 Ticks LinePlot::y_ticks() const {
   double lo, hi;
   const bool any = data_range(series_, false, false, lo, hi);
   if (fixed_y_) return linear_ticks(y_lo_, y_hi_, 7, false);
-  return any ? linear_ticks(lo, hi) : linear_ticks(0.0, 1.0);
+  return any ? fitted_ticks(lo, hi) : linear_ticks(0.0, 1.0);
 }
 
 Rect LinePlot::plot_area(const Rect& panel) const {
@@ -664,12 +702,22 @@ void LinePlot::render_into(Canvas& c, const Rect& panel) const {
   c.set_clip(a);
   for (std::size_t i = 0; i < series_.size(); ++i) {
     const Series& s = series_[i];
+    std::vector<double> px, py;  // the current unbroken piece of the curve (NaN ends it)
+    const auto flush = [&] {
+      if (px.size() > 1) c.polyline(px, py, colours[i], s.line_width);
+      px.clear(), py.clear();
+    };
     for (std::size_t k = 0; k < s.x.size(); ++k) {
-      if (!finite_point(s.x[k], s.y[k])) continue;
-      if (s.line && k > 0 && finite_point(s.x[k - 1], s.y[k - 1]))
-        c.line(m.px(s.x[k - 1]), m.py(s.y[k - 1]), m.px(s.x[k]), m.py(s.y[k]), colours[i], s.line_width);
-      if (s.markers) c.marker(m.px(s.x[k]), m.py(s.y[k]), s.marker, s.marker_size, colours[i]);
+      if (!finite_point(s.x[k], s.y[k])) {
+        flush();
+        continue;
+      }
+      if (s.line) px.push_back(m.px(s.x[k])), py.push_back(m.py(s.y[k]));
     }
+    flush();
+    if (s.markers)
+      for (std::size_t k = 0; k < s.x.size(); ++k)
+        if (finite_point(s.x[k], s.y[k])) c.marker(m.px(s.x[k]), m.py(s.y[k]), s.marker, s.marker_size, colours[i]);
   }
   c.reset_clip();
 
@@ -678,9 +726,9 @@ void LinePlot::render_into(Canvas& c, const Rect& panel) const {
   for (std::size_t i = 0; i < series_.size(); ++i)
     if (!series_[i].name.empty()) entries.push_back(i);
   if (legend_ == LegendPosition::none || entries.empty()) return;
-  const int row_h = 7 * label_scale + 10, sample_w = 36;
+  const int row_h = text_px(Canvas::text_height(label_px)) + 6, sample_w = 36;
   int text_w = 0;
-  for (std::size_t i : entries) text_w = std::max(text_w, Canvas::text_width(series_[i].name, label_scale));
+  for (std::size_t i : entries) text_w = std::max(text_w, text_px(Canvas::text_width(series_[i].name, label_px)));
   const int bw = 10 + sample_w + 10 + text_w + 12, bh = 6 + static_cast<int>(entries.size()) * row_h + 2;
   const auto box_at = [&](LegendPosition p) {
     const bool right = p == LegendPosition::top_right || p == LegendPosition::bottom_right;
@@ -722,7 +770,7 @@ void LinePlot::render_into(Canvas& c, const Rect& panel) const {
     const int xs = box.x0 + 10;
     if (s.line) c.line(xs, yc + 0.5, xs + sample_w, yc + 0.5, colours[entries[e]], s.line_width);
     if (s.markers) c.marker(xs + sample_w / 2.0, yc + 0.5, s.marker, s.marker_size, colours[entries[e]]);
-    c.text(xs + sample_w + 10, yc, s.name, black, label_scale, Align::start, Align::centre);
+    c.text(xs + sample_w + 10, yc + 0.5, s.name, black, label_px, Align::start, Align::centre);
   }
   c.reset_clip();
 }
@@ -733,7 +781,7 @@ Canvas LinePlot::render() const {
   return c;
 }
 
-void LinePlot::write_png(const std::string& path) const { render().write_png(path); }
+void LinePlot::save(const std::string& png_path) const { render().save(png_path); }
 
 // ---- FigureGrid ----------------------------------------------------------------------------------------------
 
@@ -760,7 +808,7 @@ Canvas FigureGrid::render() const {
   return c;
 }
 
-void FigureGrid::write_png(const std::string& path) const { render().write_png(path); }
+void FigureGrid::save(const std::string& png_path) const { render().save(png_path); }
 
 // ---- SegmentPlot ---------------------------------------------------------------------------------------------
 
@@ -820,7 +868,9 @@ void SegmentPlot::world(double& x_lo, double& x_hi, double& y_lo, double& y_hi) 
 Rect SegmentPlot::plot_area(const Rect& panel) const {
   double xlo, xhi, ylo, yhi;
   world(xlo, xhi, ylo, yhi);
-  const Rect a = axes_area(panel, {title_, x_label_, y_label_}, y_tick_label_width(linear_ticks(ylo, yhi, 6, false)), false);
+  const int bar_reserve = bar_.empty() ? 0 : colour_bar_reserve;
+  const Rect a = axes_area(panel, {title_, x_label_, y_label_}, y_tick_label_width(linear_ticks(ylo, yhi, 6, false)), false,
+                           bar_reserve);
   // Equal aspect: one pixel scale for both axes, the area shrunk and centred along the other one.
   const double s = std::min((a.width() - 1) / (xhi - xlo), (a.height() - 1) / (yhi - ylo));
   const int w = 1 + static_cast<int>(std::lround(s * (xhi - xlo))), h = 1 + static_cast<int>(std::lround(s * (yhi - ylo)));
@@ -836,12 +886,44 @@ Canvas SegmentPlot::render() const {
   const Map m{plot_area(panel), xlo, xhi, ylo, yhi, false};
   draw_axes(c, panel, m, linear_ticks(xlo, xhi, 6, false), linear_ticks(ylo, yhi, 6, false), {title_, x_label_, y_label_},
             false);
+  // Thin segments first, so the strongest lines are drawn on top of the weak ones they cross.
+  std::vector<std::size_t> order(seg_.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return seg_[a].width < seg_[b].width; });
   c.set_clip(m.a);
-  for (const Seg& s : seg_) c.line(m.px(s.x0), m.py(s.y0), m.px(s.x1), m.py(s.y1), s.colour, s.width);
+  for (std::size_t i : order) {
+    const Seg& s = seg_[i];
+    c.line(m.px(s.x0), m.py(s.y0), m.px(s.x1), m.py(s.y1), s.colour, s.width);
+  }
   c.reset_clip();
+  if (!bar_.empty()) {  // vertical bar right of the data area: colour_map(0) at the bottom, (1) at the top
+    const int x0 = m.a.x1 + 24, x1 = x0 + 18, y0 = m.a.y0, y1 = m.a.y1;
+    for (int y = y0; y < y1; ++y)
+      c.fill_rect({x0, y, x1, y + 1}, colour_map(static_cast<double>(y1 - 1 - y) / std::max(1, y1 - y0 - 1)));
+    c.stroke_rect({x0 - 1, y0 - 1, x1 + 1, y1 + 1}, black);
+    const Ticks t = linear_ticks(bar_lo_, bar_hi_, 6, false);
+    double label_w = 0.0;
+    for (double v : t.major) label_w = std::max(label_w, Canvas::text_width(tick_label(v, t.step), label_px));
+    for (double v : t.major) {
+      const double y = y1 - 0.5 - (v - bar_lo_) / (bar_hi_ - bar_lo_) * (y1 - y0 - 1);
+      c.fill_rect({x1 + 1, static_cast<int>(std::floor(y)), x1 + 1 + tick_len / 2 + 1, static_cast<int>(std::floor(y)) + 1}, black);
+      c.text(x1 + 6 + tick_len / 2, y, tick_label(v, t.step), black, label_px, Align::start, Align::centre);
+    }
+    c.text_vertical(x1 + 6 + tick_len / 2 + label_w + 8 + 0.5 * Canvas::text_height(label_px), 0.5 * (y0 + y1), bar_,
+                    black, label_px);
+  }
   return c;
 }
 
-void SegmentPlot::write_png(const std::string& path) const { render().write_png(path); }
+SegmentPlot& SegmentPlot::colour_bar(const std::string& label, double lo, double hi) {
+  check_range("colour bar", lo, hi);
+  if (label.empty()) bad("colour bar without a label (say what the colours measure)");
+  bar_ = label;
+  bar_lo_ = lo;
+  bar_hi_ = hi;
+  return *this;
+}
+
+void SegmentPlot::save(const std::string& png_path) const { render().save(png_path); }
 
 }  // namespace grainlab::plot

@@ -1,17 +1,21 @@
 #pragma once
 /// @file plot.hpp
-/// @brief PNG figures without Python: an RGB raster Canvas (lines with a width, filled markers and
-/// rectangles, text in a built-in 5×7 bitmap font, also vertical), a PNG encoder (zlib), and on top
-/// LinePlot (stress–strain curves: nice 1-2-5 ticks, optional log x axis, legend), FigureGrid (panels side
-/// by side) and SegmentPlot (force chains: world→pixel with equal aspect, per-segment width and colour).
+/// @brief Figures without Python, drawn with Cairo: a Canvas (anti-aliased lines, markers, rectangles, text in
+/// DejaVu Sans with sub/superscripts, also vertical) that writes an 8-bit RGB PNG and the same drawing as SVG,
+/// and on top LinePlot (stress–strain curves: 1-2-5 ticks on axes fitted to the data, optional log x axis,
+/// legend), FigureGrid (panels side by side) and SegmentPlot (force chains: world→pixel with equal aspect,
+/// per-segment width and colour, an optional colour bar).
 ///
-/// Text is UTF-8; besides printable ASCII the font has ε σ τ γ μ φ Δ ° ² ³ · (U+2212 minus draws as '-');
-/// any other character draws as '?'. Pixel coordinates: x to the right, y downwards, pixel (i, j) covers
+/// Text is UTF-8 (Greek, primes, degree signs as they are); "_{...}" and "^{...}" are subscript and superscript,
+/// nothing else is markup. Pixel coordinates: x to the right, y downwards, pixel (i, j) covers
 /// [i, i+1) × [j, j+1), its centre is (i + 0.5, j + 0.5). Bad input (zero-size canvas, a log axis over
 /// non-positive values, mismatched x/y lengths) throws std::invalid_argument; NaN data points are gaps.
 #include <cstdint>
 #include <string>
 #include <vector>
+
+typedef struct _cairo_surface cairo_surface_t;
+typedef struct _cairo cairo_t;
 
 namespace grainlab::plot {
 
@@ -26,6 +30,10 @@ inline constexpr Rgb black{0, 0, 0};
 Rgb grey(double level);
 /// Colour i of the fixed 10-colour palette (matplotlib's "tab10"), cycling.
 Rgb palette(std::size_t i);
+/// Sequential colour map (matplotlib's "viridis"): t in [0, 1] from dark violet to yellow; throws outside.
+Rgb colour_map(double t);
+/// The SVG written beside a figure: "dir/q.png" → "dir/q.svg" (throws unless the path ends in .png).
+std::string svg_path_for(const std::string& png_path);
 
 /// Integer pixel rectangle [x0, x1) × [y0, y1).
 struct Rect {
@@ -39,44 +47,60 @@ enum class Align { start, centre, end };
 
 class Canvas {
  public:
-  /// width × height pixels (each in 1 … 16384) filled with `background`.
+  /// width × height pixels (each in 1 … 16384) filled with `background`. Drawing is recorded, so the same
+  /// canvas rasterises to PNG and writes as vector SVG.
   Canvas(int width, int height, Rgb background = white);
+  ~Canvas();
+  Canvas(Canvas&&) noexcept;
+  Canvas& operator=(Canvas&&) noexcept;
+  Canvas(const Canvas&) = delete;
+  Canvas& operator=(const Canvas&) = delete;
+
   int width() const { return w_; }
   int height() const { return h_; }
-  Rgb pixel(int x, int y) const;  ///< throws std::out_of_range outside
-  const std::vector<std::uint8_t>& rgb() const { return px_; }  ///< row-major, 3 bytes a pixel
+  Rgb pixel(int x, int y) const;  ///< of the rasterised drawing; throws std::out_of_range outside
+  const std::vector<std::uint8_t>& rgb() const;  ///< rasterised, row-major, 3 bytes a pixel
 
   /// Drawing is limited to the clip rectangle (the whole canvas by default).
   void set_clip(const Rect& r);
   void reset_clip();
 
-  void set_pixel(int x, int y, Rgb c);  ///< ignored outside the clip
+  void set_pixel(int x, int y, Rgb c);
   void fill_rect(const Rect& r, Rgb c);
   void stroke_rect(const Rect& r, Rgb c, int width_px = 1);  ///< outline drawn inside r
-  /// Segment between points in pixel coordinates, `width_px` wide (round caps): every pixel whose centre lies
-  /// within max(width_px, 1)/2 of the segment.
+  /// Segment between points in pixel coordinates, `width_px` wide, round caps, anti-aliased.
   void line(double x0, double y0, double x1, double y1, Rgb c, double width_px = 1.0);
+  /// Connected line through the points (round joins and caps).
+  void polyline(const std::vector<double>& x, const std::vector<double>& y, Rgb c, double width_px = 1.0);
   /// Filled marker centred on (x, y); `size_px` is the diameter (circle) or edge length (others).
   void marker(double x, double y, Marker m, double size_px, Rgb c);
 
-  /// Text with its anchor at (x, y), aligned horizontally and vertically; `scale` magnifies the 5×7 font
-  /// (cell 6×8 px at scale 1). Vertical text reads bottom to top (rotated 90° counter-clockwise).
-  void text(int x, int y, const std::string& s, Rgb c, int scale = 1, Align h = Align::start, Align v = Align::start);
-  void text_vertical(int x, int y, const std::string& s, Rgb c, int scale = 1, Align along = Align::centre,
-                     Align across = Align::centre);
-  static int text_width(const std::string& s, int scale = 1);  ///< pixels
-  static int text_height(int scale = 1) { return 8 * scale; }
+  /// Text with its anchor at (x, y), aligned horizontally and vertically (start = left / top of the font's
+  /// box); `size_px` is the font size. Vertical text reads bottom to top (rotated 90° counter-clockwise).
+  void text(double x, double y, const std::string& s, Rgb c, double size_px = 15.0, Align h = Align::start,
+            Align v = Align::start);
+  void text_vertical(double x, double y, const std::string& s, Rgb c, double size_px = 15.0,
+                     Align along = Align::centre, Align across = Align::centre);
+  static double text_width(const std::string& s, double size_px = 15.0);  ///< px, markup applied
+  static double text_height(double size_px = 15.0);                       ///< px, ascent + descent
 
   /// PNG file content (8-bit RGB, zlib-deflated, no interlace).
   std::string encode_png() const;
+  /// SVG file content of the same drawing (vector: lines, markers and glyph outlines).
+  std::string encode_svg() const;
   /// Write the PNG so readers see the old file or the new one, never half (temp file + rename).
   void write_png(const std::string& path) const;
+  /// The PNG at `png_path` and the SVG beside it (svg_path_for), each written atomically.
+  void save(const std::string& png_path) const;
 
  private:
-  void glyph(int x, int y, char32_t cp, Rgb c, int scale, bool vertical);
+  void draw_text(double x, double y, const std::string& s, Rgb c, double size_px, Align h, Align v, bool vertical);
   int w_, h_;
-  std::vector<std::uint8_t> px_;
-  Rect clip_;
+  cairo_surface_t* surface_ = nullptr;  // recording surface: the drawing, replayed to raster or SVG
+  cairo_t* cr_ = nullptr;
+  bool clipped_ = false;
+  mutable std::vector<std::uint8_t> raster_;
+  mutable bool raster_current_ = false;
 };
 
 /// Ticks of an axis: the (possibly widened) range and the tick values in it.
@@ -110,7 +134,7 @@ struct Series {
 
 enum class LegendPosition { automatic, none, top_left, top_right, bottom_left, bottom_right };
 
-/// A 2-D line plot. Set what you need, then render or write_png.
+/// A 2-D line plot. Set what you need, then render or save.
 class LinePlot {
  public:
   LinePlot& title(const std::string& t);
@@ -135,7 +159,7 @@ class LinePlot {
   Rect plot_area(const Rect& panel) const;
   Canvas render() const;
   void render_into(Canvas& canvas, const Rect& panel) const;
-  void write_png(const std::string& path) const;
+  void save(const std::string& png_path) const;  ///< PNG and SVG (Canvas::save)
 
  private:
   std::string title_, x_label_, y_label_;
@@ -153,7 +177,7 @@ class FigureGrid {
   FigureGrid(int rows, int cols, int panel_width = 640, int panel_height = 480);
   LinePlot& panel(int row, int col);
   Canvas render() const;
-  void write_png(const std::string& path) const;
+  void save(const std::string& png_path) const;  ///< PNG and SVG (Canvas::save)
 
  private:
   int rows_, cols_, pw_, ph_;
@@ -171,12 +195,14 @@ class SegmentPlot {
   SegmentPlot& size(int width, int height);  ///< default 800 × 800 px
   /// One segment from (x0, y0) to (x1, y1) in world units, width in px. Throws for non-finite coordinates.
   SegmentPlot& add(double x0, double y0, double x1, double y1, double width_px, Rgb colour);
+  /// A vertical colour bar right of the data: colour_map(0…1) labelled lo…hi (what the segment colours mean).
+  SegmentPlot& colour_bar(const std::string& label, double lo, double hi);
   std::size_t segment_count() const { return seg_.size(); }
 
   /// Data area (equal scale in x and y) inside a panel, and the world → pixel map for it.
   Rect plot_area(const Rect& panel) const;
   Canvas render() const;
-  void write_png(const std::string& path) const;
+  void save(const std::string& png_path) const;  ///< PNG and SVG (Canvas::save)
 
  private:
   struct Seg {
@@ -187,6 +213,8 @@ class SegmentPlot {
   std::vector<Seg> seg_;
   bool fixed_ = false;
   double x_lo_ = 0, x_hi_ = 1, y_lo_ = 0, y_hi_ = 1;
+  std::string bar_;  // colour bar label ("" no bar)
+  double bar_lo_ = 0, bar_hi_ = 1;
   int width_ = 800, height_ = 800;
   void world(double& x_lo, double& x_hi, double& y_lo, double& y_hi) const;
 };
