@@ -4,7 +4,7 @@
 set -euo pipefail
 packages=(g++ make cmake libtbb-dev libeigen3-dev libcgal-dev libhdf5-dev libbenchmark-dev catch2
           libtomlplusplus-dev zlib1g-dev parallel lammps libcli11-dev libcairo2-dev fonts-dejavu-core
-          pkg-config python3-matplotlib python3-h5py)
+          pkg-config python3-matplotlib python3-h5py slurmctld slurmd slurm-client)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

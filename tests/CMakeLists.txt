@@ -23,3 +23,9 @@ add_test(NAME plot_run
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/plot_run_test.py
           --grainlab $<TARGET_FILE:grainlab> --work ${CMAKE_CURRENT_BINARY_DIR}/plot_run)
 set_tests_properties(plot_run PROPERTIES TIMEOUT 300 LABELS "plot;python")
+
+# A real single-node Slurm (tests/scripts/slurm_test.sh): the emitted array submitted, waited for, and its runs
+# compared with the local pool's. Skips (77) when not root or without the Slurm daemons.
+add_test(NAME slurm_real
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/slurm_test.sh $<TARGET_FILE:grainlab> ${CMAKE_CURRENT_BINARY_DIR}/slurm_real)
+set_tests_properties(slurm_real PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_SERIAL TRUE LABELS "slurm;batch")
