@@ -1,4 +1,6 @@
-// VTK XML writers: files parse back with the right counts, balanced tags and the data arrays ParaView needs.
+// VTK XML writers: files parse back (tests/vtk_reader.hpp, written from the file format) with the right counts,
+// balanced tags and the data arrays ParaView needs, doubles bit for bit, zlib-compressed.
+#include <random>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -6,7 +8,9 @@
 #include "runtime/mesh_walls.hpp"
 #include "runtime/output/vtk.hpp"
 #include "runtime/particle_store.hpp"
+#include "runtime/geometry/wall_mesh.hpp"
 #include "tests/test_files.hpp"
+#include "tests/vtk_reader.hpp"
 
 using namespace grainlab;
 using grainlab::testing::contains;
@@ -34,22 +38,19 @@ bool balanced(const std::string& xml) {
   return open.empty();
 }
 
-std::string attribute(const std::string& xml, const std::string& name) {
-  const std::string key = name + "=\"";
-  const std::size_t at = xml.find(key);
-  if (at == std::string::npos) return "";
-  return xml.substr(at + key.size(), xml.find('"', at + key.size()) - at - key.size());
+/// The XML part (before the appended binary block, which may hold any byte) plus the closing tags after it.
+std::string xml_part(const std::string& file) {
+  const std::size_t at = file.find("<AppendedData");
+  if (at == std::string::npos) return file;
+  const std::size_t end = file.rfind("</AppendedData>");
+  REQUIRE(end != std::string::npos);
+  return file.substr(0, at) + file.substr(end + std::string("</AppendedData>").size());
 }
 
-/// Whitespace-separated values of the DataArray called `name`.
-std::vector<double> array_values(const std::string& xml, const std::string& name) {
-  const std::size_t at = xml.find("Name=\"" + name + "\"");
-  REQUIRE(at != std::string::npos);
-  const std::size_t begin = xml.find('>', at) + 1, end = xml.find("</DataArray>", begin);
-  std::istringstream in(xml.substr(begin, end - begin));
-  std::vector<double> v;
-  for (double x; in >> x;) v.push_back(x);
-  return v;
+std::vector<double> values(const testing::VtpFile& f, const std::string& name) {
+  const auto it = f.arrays.find(name);
+  REQUIRE(it != f.arrays.end());
+  return it->second.values;
 }
 
 }  // namespace
@@ -63,21 +64,26 @@ TEST_CASE("vtk: particles as points with radius, id and velocity", "[vtk]") {
   p.vz[2] = -2.0;
   TempDir dir("vtk");
   vtk::write_particles_vtp(dir.file("p.vtp"), p);
-  const std::string xml = read_text(dir.file("p.vtp"));
-  CHECK(balanced(xml));
-  CHECK(contains(xml, "type=\"PolyData\""));
-  CHECK(attribute(xml, "NumberOfPoints") == "3");
-  CHECK(attribute(xml, "NumberOfVerts") == "3");
-  const std::vector<double> pos = array_values(xml, "position");
+  const std::string text = read_text(dir.file("p.vtp"));
+  CHECK(balanced(xml_part(text)));
+  const testing::VtpFile f = testing::read_vtp(text);
+  CHECK(f.compressed);
+  CHECK(f.piece.at("NumberOfPoints") == 3);
+  CHECK(f.piece.at("NumberOfVerts") == 3);
+  const std::vector<double> pos = values(f, "position");
   REQUIRE(pos.size() == 9);
-  CHECK(pos[5] == 1.0 / 3.0);  // 17 digits: doubles round-trip
-  CHECK(array_values(xml, "radius") == std::vector<double>{1e-3, 2e-3, 3e-3});
-  CHECK(array_values(xml, "id") == std::vector<double>{0, 1, 2});
-  const std::vector<double> vel = array_values(xml, "velocity");
+  CHECK(pos[5] == 1.0 / 3.0);  // binary: doubles exact
+  CHECK(pos[3] == -1.0);
+  CHECK(values(f, "radius") == std::vector<double>{1e-3, 2e-3, 3e-3});
+  CHECK(values(f, "id") == std::vector<double>{0, 1, 2});
+  CHECK(f.arrays.at("id").type == "UInt32");
+  const std::vector<double> vel = values(f, "velocity");
   REQUIRE(vel.size() == 9);
+  CHECK(f.arrays.at("velocity").components == 3);
   CHECK(vel[3] == 0.5);
   CHECK(vel[8] == -2.0);
-  CHECK(array_values(xml, "offsets") == std::vector<double>{1, 2, 3});
+  CHECK(values(f, "connectivity") == std::vector<double>{0, 1, 2});
+  CHECK(values(f, "offsets") == std::vector<double>{1, 2, 3});
 }
 
 TEST_CASE("vtk: contacts as line cells with force data", "[vtk]") {
@@ -89,21 +95,22 @@ TEST_CASE("vtk: contacts as line cells with force data", "[vtk]") {
   c.ids = {{{0, 1}}, {{1, 2}}};
   TempDir dir("vtk");
   vtk::write_contacts_vtp(dir.file("c.vtp"), c);
-  const std::string xml = read_text(dir.file("c.vtp"));
-  CHECK(balanced(xml));
-  CHECK(attribute(xml, "NumberOfPoints") == "4");
-  CHECK(attribute(xml, "NumberOfLines") == "2");
-  CHECK(array_values(xml, "position").size() == 12);
-  CHECK(array_values(xml, "normal_force") == std::vector<double>{10.0, 2.5});
-  CHECK(array_values(xml, "force").size() == 6);
-  CHECK(array_values(xml, "ids") == std::vector<double>{0, 1, 1, 2});
-  CHECK(array_values(xml, "connectivity") == std::vector<double>{0, 1, 2, 3});
-  CHECK(array_values(xml, "offsets") == std::vector<double>{2, 4});
+  const std::string text = read_text(dir.file("c.vtp"));
+  CHECK(balanced(xml_part(text)));
+  const testing::VtpFile f = testing::read_vtp(text);
+  CHECK(f.piece.at("NumberOfPoints") == 4);
+  CHECK(f.piece.at("NumberOfLines") == 2);
+  CHECK(values(f, "position") == std::vector<double>{0, 0, 0, 1, 0, 0, 1, 1, 1, 1, 2, 1});
+  CHECK(values(f, "normal_force") == std::vector<double>{10.0, 2.5});
+  CHECK(values(f, "force") == std::vector<double>{10.0, 0.1, 0, 0, 2.5, -0.3});
+  CHECK(values(f, "ids") == std::vector<double>{0, 1, 1, 2});
+  CHECK(values(f, "connectivity") == std::vector<double>{0, 1, 2, 3});
+  CHECK(values(f, "offsets") == std::vector<double>{2, 4});
   // No contacts is a valid, empty file.
   vtk::write_contacts_vtp(dir.file("none.vtp"), {});
-  const std::string none = read_text(dir.file("none.vtp"));
-  CHECK(balanced(none));
-  CHECK(attribute(none, "NumberOfLines") == "0");
+  const testing::VtpFile none = testing::read_vtp(read_text(dir.file("none.vtp")));
+  CHECK(none.piece.at("NumberOfLines") == 0);
+  CHECK(values(none, "normal_force").empty());
   c.force.pop_back();
   CHECK_THROWS_WITH(vtk::write_contacts_vtp(dir.file("bad.vtp"), c), Catch::Contains("different lengths"));
 }
@@ -114,12 +121,14 @@ TEST_CASE("vtk: mesh walls at their current position, and a pvd collection", "[v
   walls.add({{0, 0, 2}, {1, 0, 2}, {0, 1, 2}}, {{{0, 2, 1}}}, 0, {0, 0, 1});
   TempDir dir("vtk");
   vtk::write_walls_vtp(dir.file("w.vtp"), walls);
-  const std::string xml = read_text(dir.file("w.vtp"));
-  CHECK(balanced(xml));
-  CHECK(attribute(xml, "NumberOfPoints") == "7");
-  CHECK(attribute(xml, "NumberOfPolys") == "3");
-  CHECK(array_values(xml, "piece") == std::vector<double>{0, 0, 1});
-  CHECK(array_values(xml, "connectivity") == std::vector<double>{0, 1, 2, 1, 3, 2, 4, 6, 5});
+  const std::string text = read_text(dir.file("w.vtp"));
+  CHECK(balanced(xml_part(text)));
+  const testing::VtpFile f = testing::read_vtp(text);
+  CHECK(f.piece.at("NumberOfPoints") == 7);
+  CHECK(f.piece.at("NumberOfPolys") == 3);
+  CHECK(values(f, "piece") == std::vector<double>{0, 0, 1});
+  CHECK(values(f, "connectivity") == std::vector<double>{0, 1, 2, 1, 3, 2, 4, 6, 5});
+  CHECK(values(f, "offsets") == std::vector<double>{3, 6, 9});
 
   vtk::write_pvd(dir.file("run.pvd"), {{0.0, "p_0.vtp", 0}, {0.0, "c_0.vtp", 1}, {1.5e-3, "p_1 & more.vtp", 0}});
   const std::string pvd = read_text(dir.file("run.pvd"));
@@ -131,4 +140,58 @@ TEST_CASE("vtk: mesh walls at their current position, and a pvd collection", "[v
   CHECK(contains(pvd, "timestep=\"0.0015\""));
   CHECK(contains(pvd, "part=\"1\" file=\"c_0.vtp\""));
   CHECK(contains(pvd, "file=\"p_1 &amp; more.vtp\""));
+}
+
+TEST_CASE("vtk: a large particle file is compressed, several zlib blocks, and reads back exactly", "[vtk]") {
+  ParticleStore p;
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int i = 0; i < 20000; ++i) {  // 20,000 × 3 doubles = 480 kB of positions: eight 64 kB blocks
+    const Vec3 x{u(rng), u(rng), u(rng)};
+    p.add(x, 1e-4 * (1.0 + u(rng)), 2650.0);
+  }
+  TempDir dir("vtk");
+  vtk::write_particles_vtp(dir.file("big.vtp"), p);
+  const std::string text = read_text(dir.file("big.vtp"));
+  const testing::VtpFile f = testing::read_vtp(text);
+  const std::vector<double> pos = values(f, "position");
+  REQUIRE(pos.size() == 3 * p.size());
+  bool exact = true;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    exact = exact && pos[3 * i] == p.x[i] && pos[3 * i + 1] == p.y[i] && pos[3 * i + 2] == p.z[i];
+  CHECK(exact);
+  CHECK(values(f, "radius") == p.radius);
+  // ASCII at 17 digits would take ≈ 4 × 18 + 9 bytes a particle for position and radius alone.
+  CHECK(text.size() < 40 * p.size());
+}
+
+TEST_CASE("vtk: a triangle mesh with its normals and pieces; bad indices throw", "[vtk][mesh]") {
+  ShearRingSpec spec;
+  spec.facets_around = 32;
+  spec.facets_high = 2;
+  const TriangleMesh mesh = make_shear_ring_mesh(spec);
+  TempDir dir("vtk");
+  vtk::write_mesh_vtp(dir.file("ring.vtp"), mesh);
+  const testing::VtpFile f = testing::read_vtp(read_text(dir.file("ring.vtp")));
+  const std::size_t nf = mesh.triangles.size(), nv = mesh.vertices.size();
+  CHECK(f.piece.at("NumberOfPolys") == nf);
+  CHECK(f.piece.at("NumberOfPoints") == nv);
+  const std::vector<double> pts = values(f, "position"), con = values(f, "connectivity"), nrm = values(f, "normal"),
+                            pcs = values(f, "piece");
+  REQUIRE(pts.size() == 3 * nv);
+  REQUIRE(con.size() == 3 * nf);
+  REQUIRE(nrm.size() == 3 * nf);
+  REQUIRE(pcs.size() == nf);
+  CHECK(values(f, "offsets").back() == 3.0 * nf);
+  bool same = true;
+  for (std::size_t v = 0; v < nv; ++v)
+    same = same && pts[3 * v] == mesh.vertices[v].x && pts[3 * v + 1] == mesh.vertices[v].y && pts[3 * v + 2] == mesh.vertices[v].z;
+  for (std::size_t k = 0; k < nf; ++k) {
+    for (int j = 0; j < 3; ++j) same = same && con[3 * k + j] == mesh.triangles[k][j];
+    same = same && nrm[3 * k + 2] == mesh.normals[k].z && pcs[k] == mesh.pieces[k];
+  }
+  CHECK(same);
+  TriangleMesh bad = mesh;
+  bad.triangles[0][0] = static_cast<std::uint32_t>(nv);
+  CHECK_THROWS_WITH(vtk::write_mesh_vtp(dir.file("bad.vtp"), bad), Catch::Contains("out of range"));
 }

@@ -9,7 +9,6 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -50,24 +49,6 @@ double frustum_area(std::uint32_t n, double r0, double h0, double r1, double h1)
   const double c = std::cos(kPiMesh / n), s = std::sin(kPiMesh / n);
   const double slant = std::hypot((r1 - r0) * c, h1 - h0);
   return n * (r0 + r1) * s * slant;
-}
-
-/// The whitespace-separated numbers inside the DataArray named `name`.
-std::vector<double> vtp_array(const std::string& text, const std::string& name) {
-  const std::string open = "Name=\"" + name + "\"";
-  const auto at = text.find(open);
-  if (at == std::string::npos) return {};
-  const auto begin = text.find('>', at) + 1, end = text.find("</DataArray>", begin);
-  std::istringstream in(text.substr(begin, end - begin));
-  std::vector<double> values;
-  for (double v; in >> v;) values.push_back(v);
-  return values;
-}
-
-std::size_t vtp_attribute(const std::string& text, const std::string& attribute) {
-  std::smatch m;
-  const std::regex re(attribute + "=\"([0-9]+)\"");
-  return std::regex_search(text, m, re) ? std::stoul(m[1].str()) : static_cast<std::size_t>(-1);
 }
 
 }  // namespace
@@ -395,7 +376,7 @@ TEST_CASE("builders reject bad dimensions and resolutions", "[mesh]") {
   }
 }
 
-TEST_CASE("VTP and STL files are written and read back", "[mesh]") {
+TEST_CASE("STL files are written and read back (VTP: test_vtk.cpp)", "[mesh]") {
   TempDir dir("mesh");
   ShearRingSpec spec;
   spec.facets_around = 32;
@@ -403,37 +384,6 @@ TEST_CASE("VTP and STL files are written and read back", "[mesh]") {
   const TriangleMesh mesh = make_shear_ring_mesh(spec);
   const std::size_t nf = mesh.triangles.size(), nv = mesh.vertices.size();
 
-  SECTION("VTP") {
-    const std::string path = dir.file("ring.vtp");
-    write_vtp(path, mesh);
-    const std::string text = read_text(path);
-    REQUIRE(text.rfind("<?xml", 0) == 0);
-    REQUIRE(text.find("<VTKFile type=\"PolyData\"") != std::string::npos);
-    REQUIRE(text.find("</VTKFile>") != std::string::npos);
-    REQUIRE(vtp_attribute(text, "NumberOfPolys") == nf);
-    REQUIRE(vtp_attribute(text, "NumberOfPoints") == nv);
-    const auto points = vtp_array(text, "position");
-    const auto connectivity = vtp_array(text, "connectivity");
-    const auto offsets = vtp_array(text, "offsets");
-    const auto normals = vtp_array(text, "normal");
-    const auto pieces = vtp_array(text, "piece");
-    REQUIRE(points.size() == 3 * nv);
-    REQUIRE(connectivity.size() == 3 * nf);
-    REQUIRE(offsets.size() == nf);
-    REQUIRE(offsets.back() == 3.0 * nf);
-    REQUIRE(normals.size() == 3 * nf);
-    REQUIRE(pieces.size() == nf);
-    for (std::size_t v = 0; v < nv; ++v) {
-      REQUIRE(points[3 * v] == mesh.vertices[v].x);  // 17 significant digits round-trip
-      REQUIRE(points[3 * v + 1] == mesh.vertices[v].y);
-      REQUIRE(points[3 * v + 2] == mesh.vertices[v].z);
-    }
-    for (std::size_t f = 0; f < nf; ++f) {
-      for (int k = 0; k < 3; ++k) REQUIRE(connectivity[3 * f + k] == mesh.triangles[f][k]);
-      REQUIRE(normals[3 * f + 2] == mesh.normals[f].z);
-      REQUIRE(pieces[f] == mesh.pieces[f]);
-    }
-  }
   SECTION("STL") {
     const std::string path = dir.file("ring.stl");
     write_stl(path, mesh, "ring_1");
@@ -482,9 +432,8 @@ TEST_CASE("VTP and STL files are written and read back", "[mesh]") {
   SECTION("errors") {
     TriangleMesh bad = mesh;
     bad.triangles[0][0] = static_cast<std::uint32_t>(nv);
-    REQUIRE_THROWS_AS(write_vtp(dir.file("bad.vtp"), bad), std::invalid_argument);
     REQUIRE_THROWS_AS(write_stl(dir.file("bad.stl"), bad), std::invalid_argument);
     REQUIRE_THROWS_AS(write_stl(dir.file("x.stl"), mesh, "two words"), std::invalid_argument);
-    REQUIRE_THROWS_AS(write_vtp(dir.file("no/such/dir/ring.vtp"), mesh), std::runtime_error);
+    REQUIRE_THROWS_AS(write_stl(dir.file("no/such/dir/ring.stl"), mesh), std::runtime_error);
   }
 }

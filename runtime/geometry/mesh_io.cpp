@@ -1,5 +1,5 @@
 /// @file mesh_io.cpp
-/// @brief Wall meshes to ParaView (VTK XML PolyData, ASCII) and ASCII STL. No CGAL here.
+/// @brief Wall meshes to ASCII STL (ParaView files: runtime/output/vtk.hpp). No CGAL here.
 #include <fstream>
 #include <stdexcept>
 #include <string>
@@ -17,15 +17,6 @@ void require_indices(const char* who, const TriangleMesh& mesh) {
                                     std::to_string(mesh.vertices.size()) + " vertices)");
 }
 
-/// The stored normal, or the unit winding normal (b − a) × (c − a) when none are stored.
-Vec3 facet_normal(const TriangleMesh& mesh, std::size_t f) {
-  if (mesh.normals.size() == mesh.triangles.size()) return mesh.normals[f];
-  const auto& t = mesh.triangles[f];
-  const Vec3 w = cross(mesh.vertices[t[1]] - mesh.vertices[t[0]], mesh.vertices[t[2]] - mesh.vertices[t[0]]);
-  const double n = norm(w);
-  return n > 0.0 ? (1.0 / n) * w : Vec3{};
-}
-
 std::ofstream open_for_writing(const std::string& path) {
   std::ofstream out(path, std::ios::trunc);
   if (!out) throw std::runtime_error(path + ": cannot write");
@@ -40,43 +31,12 @@ void finish(std::ofstream& out, const std::string& path) {
 
 }  // namespace
 
-void write_vtp(const std::string& path, const TriangleMesh& mesh) {
-  require_indices("write_vtp", mesh);
-  std::ofstream out = open_for_writing(path);
-  const std::size_t nf = mesh.triangles.size();
-  out << "<?xml version=\"1.0\"?>\n"
-      << "<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
-      << "  <PolyData>\n"
-      << "    <Piece NumberOfPoints=\"" << mesh.vertices.size()
-      << "\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"" << nf << "\">\n"
-      << "      <Points>\n"
-      << "        <DataArray type=\"Float64\" Name=\"position\" NumberOfComponents=\"3\" format=\"ascii\">\n";
-  for (const Vec3& v : mesh.vertices) out << "          " << v.x << ' ' << v.y << ' ' << v.z << '\n';
-  out << "        </DataArray>\n"
-      << "      </Points>\n"
-      << "      <CellData Normals=\"normal\">\n"
-      << "        <DataArray type=\"Float64\" Name=\"normal\" NumberOfComponents=\"3\" format=\"ascii\">\n";
-  for (std::size_t f = 0; f < nf; ++f) {
-    const Vec3 n = facet_normal(mesh, f);
-    out << "          " << n.x << ' ' << n.y << ' ' << n.z << '\n';
-  }
-  out << "        </DataArray>\n"
-      << "        <DataArray type=\"UInt32\" Name=\"piece\" format=\"ascii\">\n";
-  for (std::size_t f = 0; f < nf; ++f) out << "          " << (mesh.pieces.size() == nf ? mesh.pieces[f] : 0u) << '\n';
-  out << "        </DataArray>\n"
-      << "      </CellData>\n"
-      << "      <Polys>\n"
-      << "        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n";
-  for (const auto& t : mesh.triangles) out << "          " << t[0] << ' ' << t[1] << ' ' << t[2] << '\n';
-  out << "        </DataArray>\n"
-      << "        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n";
-  for (std::size_t f = 0; f < nf; ++f) out << "          " << 3 * (f + 1) << '\n';
-  out << "        </DataArray>\n"
-      << "      </Polys>\n"
-      << "    </Piece>\n"
-      << "  </PolyData>\n"
-      << "</VTKFile>\n";
-  finish(out, path);
+Vec3 facet_normal(const TriangleMesh& mesh, std::size_t f) {
+  if (mesh.normals.size() == mesh.triangles.size()) return mesh.normals[f];
+  const auto& t = mesh.triangles[f];
+  const Vec3 w = cross(mesh.vertices[t[1]] - mesh.vertices[t[0]], mesh.vertices[t[2]] - mesh.vertices[t[0]]);
+  const double n = norm(w);
+  return n > 0.0 ? (1.0 / n) * w : Vec3{};
 }
 
 void write_stl(const std::string& path, const TriangleMesh& mesh, const std::string& solid_name) {

@@ -129,13 +129,12 @@ struct MeshCheck {
 /// Check any mesh (built here or read from a file) with CGAL; never throws for a bad mesh, it reports it.
 MeshCheck check_mesh(const TriangleMesh& mesh, const FacetFacesSample& faces_sample = {});
 
-/// ParaView XML PolyData (ASCII): points, triangles, cell data "normal" (3 components) and "piece".
-/// Throws std::invalid_argument for a mesh with out-of-range indices, std::runtime_error if the file cannot be
-/// written.
-void write_vtp(const std::string& path, const TriangleMesh& mesh);
+/// Normal of triangle f: the stored one, or the unit winding normal (b − a) × (c − a) when none are stored.
+Vec3 facet_normal(const TriangleMesh& mesh, std::size_t f);
 
 /// ASCII STL, one `facet normal` per triangle (the stored normal, or the winding normal if none are stored).
-/// Same errors as write_vtp.
+/// Throws std::invalid_argument for a mesh with out-of-range indices, std::runtime_error if the file cannot be
+/// written. (ParaView's VTP of a mesh: vtk::write_mesh_vtp in runtime/output/vtk.hpp.)
 void write_stl(const std::string& path, const TriangleMesh& mesh, const std::string& solid_name = "grainlab_wall");
 
 }  // namespace grainlab

@@ -1,6 +1,9 @@
 #include "runtime/output/vtk.hpp"
 
-#include <filesystem>
+#include <zlib.h>
+
+#include <algorithm>
+#include <cstring>
 #include <sstream>
 #include <stdexcept>
 
@@ -13,50 +16,100 @@ namespace grainlab::vtk {
 
 namespace {
 
-std::ostringstream xml_stream() {
-  std::ostringstream s;
-  s.precision(17);  // doubles round-trip
-  return s;
+static_assert(sizeof(double) == 8 && sizeof(std::uint64_t) == 8, "VTK Float64 / UInt64 arrays");
+
+bool little_endian() {
+  const std::uint16_t probe = 1;
+  unsigned char first;
+  std::memcpy(&first, &probe, 1);
+  return first == 1;
 }
 
-void header(std::ostringstream& s) {
-  s << "<?xml version=\"1.0\"?>\n"
-    << "<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
-    << "  <PolyData>\n";
+/// One PolyData piece as VTK XML with its arrays appended raw and zlib-compressed (the layout ParaView's own
+/// writer uses: per array a UInt64 header [blocks, block size, last partial block size, compressed sizes…]
+/// followed by the compressed blocks). About five times smaller than ASCII and read without parsing text.
+class PolyDataFile {
+ public:
+  PolyDataFile(std::size_t points, std::size_t verts, std::size_t lines, std::size_t polys) {
+    if (!little_endian()) throw std::runtime_error("vtk: the VTP writer assumes a little-endian machine");
+    xml_ << "<?xml version=\"1.0\"?>\n"
+         << "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\""
+         << " compressor=\"vtkZLibDataCompressor\">\n"
+         << "  <PolyData>\n"
+         << "    <Piece NumberOfPoints=\"" << points << "\" NumberOfVerts=\"" << verts << "\" NumberOfLines=\"" << lines
+         << "\" NumberOfStrips=\"0\" NumberOfPolys=\"" << polys << "\">\n";
+  }
+  void open(const std::string& section) { xml_ << "      <" << section << ">\n"; }
+  void close(const std::string& section) { xml_ << "      </" << section.substr(0, section.find(' ')) << ">\n"; }
+
+  template <class T>
+  void array(const char* type, const char* name, int components, const std::vector<T>& values) {
+    xml_ << "        <DataArray type=\"" << type << "\" Name=\"" << name << "\"";
+    if (components > 1) xml_ << " NumberOfComponents=\"" << components << "\"";
+    xml_ << " format=\"appended\" offset=\"" << blob_.size() << "\"/>\n";
+    append_compressed(reinterpret_cast<const unsigned char*>(values.data()), values.size() * sizeof(T));
+  }
+
+  /// Cells of `n` vertices each over consecutive points: connectivity 0 … n·count − 1 and offsets n, 2n, ….
+  void consecutive_cells(const char* section, std::size_t count, std::size_t n) {
+    std::vector<std::int64_t> connectivity(count * n), offsets(count);
+    for (std::size_t i = 0; i < connectivity.size(); ++i) connectivity[i] = static_cast<std::int64_t>(i);
+    for (std::size_t i = 0; i < count; ++i) offsets[i] = static_cast<std::int64_t>((i + 1) * n);
+    cells(section, connectivity, offsets);
+  }
+  void cells(const char* section, const std::vector<std::int64_t>& connectivity, const std::vector<std::int64_t>& offsets) {
+    open(section);
+    array("Int64", "connectivity", 1, connectivity);
+    array("Int64", "offsets", 1, offsets);
+    close(section);
+  }
+
+  void write(const std::string& path) {
+    xml_ << "    </Piece>\n  </PolyData>\n  <AppendedData encoding=\"raw\">\n   _";
+    std::string out = xml_.str();
+    out += blob_;
+    out += "\n  </AppendedData>\n</VTKFile>\n";
+    write_file_atomically(path, out);
+  }
+
+ private:
+  static constexpr std::size_t block_size = 1 << 16;  // bytes of one uncompressed block
+
+  void append_compressed(const unsigned char* data, std::size_t bytes) {
+    const std::size_t blocks = (bytes + block_size - 1) / block_size;
+    std::vector<std::uint64_t> header{blocks, block_size, bytes % block_size};
+    std::string packed;
+    for (std::size_t b = 0; b < blocks; ++b) {
+      const std::size_t n = std::min(block_size, bytes - b * block_size);
+      uLongf size = compressBound(static_cast<uLong>(n));
+      std::string out(size, '\0');
+      if (compress2(reinterpret_cast<Bytef*>(out.data()), &size, data + b * block_size, static_cast<uLong>(n),
+                    Z_DEFAULT_COMPRESSION) != Z_OK)
+        throw std::runtime_error("vtk: zlib could not compress a data array");
+      out.resize(size);
+      header.push_back(size);
+      packed += out;
+    }
+    blob_.append(reinterpret_cast<const char*>(header.data()), header.size() * sizeof(std::uint64_t));
+    blob_ += packed;
+  }
+
+  std::ostringstream xml_;
+  std::string blob_;
+};
+
+std::vector<double> flat(const std::vector<Vec3>& v) {
+  std::vector<double> out;
+  out.reserve(3 * v.size());
+  for (const Vec3& x : v) out.insert(out.end(), {x.x, x.y, x.z});
+  return out;
 }
 
-void footer(std::ostringstream& s) { s << "    </Piece>\n  </PolyData>\n</VTKFile>\n"; }
-
-void open_array(std::ostringstream& s, const char* type, const char* name, int components) {
-  s << "        <DataArray type=\"" << type << "\" Name=\"" << name << "\"";
-  if (components > 1) s << " NumberOfComponents=\"" << components << "\"";
-  s << " format=\"ascii\">\n";
-}
-void close_array(std::ostringstream& s) { s << "        </DataArray>\n"; }
-
-template <class T>
-void scalar_array(std::ostringstream& s, const char* type, const char* name, const std::vector<T>& v) {
-  open_array(s, type, name, 1);
-  for (const T& x : v) s << "          " << x << '\n';
-  close_array(s);
-}
-
-void vector_array(std::ostringstream& s, const char* name, const std::vector<Vec3>& v) {
-  open_array(s, "Float64", name, 3);
-  for (const Vec3& x : v) s << "          " << x.x << ' ' << x.y << ' ' << x.z << '\n';
-  close_array(s);
-}
-
-/// Cells of `n` vertices each over consecutive points: connectivity 0 … n·count − 1 and offsets.
-void cells(std::ostringstream& s, const char* section, std::size_t count, std::size_t n) {
-  s << "      <" << section << ">\n";
-  open_array(s, "Int64", "connectivity", 1);
-  for (std::size_t i = 0; i < count * n; ++i) s << "          " << i << '\n';
-  close_array(s);
-  open_array(s, "Int64", "offsets", 1);
-  for (std::size_t i = 1; i <= count; ++i) s << "          " << i * n << '\n';
-  close_array(s);
-  s << "      </" << section << ">\n";
+std::vector<double> interleave(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& z) {
+  std::vector<double> out;
+  out.reserve(3 * x.size());
+  for (std::size_t i = 0; i < x.size(); ++i) out.insert(out.end(), {x[i], y[i], z[i]});
+  return out;
 }
 
 std::string xml_attribute(const std::string& v) {
@@ -77,24 +130,17 @@ std::string xml_attribute(const std::string& v) {
 
 void write_particles_vtp(const std::string& path, const ParticleStore& p) {
   const std::size_t n = p.size();
-  std::ostringstream s = xml_stream();
-  header(s);
-  s << "    <Piece NumberOfPoints=\"" << n << "\" NumberOfVerts=\"" << n
-    << "\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n";
-  s << "      <PointData Scalars=\"radius\" Vectors=\"velocity\">\n";
-  scalar_array(s, "Float64", "radius", p.radius);
-  scalar_array(s, "UInt32", "id", p.id);
-  open_array(s, "Float64", "velocity", 3);
-  for (std::size_t i = 0; i < n; ++i) s << "          " << p.vx[i] << ' ' << p.vy[i] << ' ' << p.vz[i] << '\n';
-  close_array(s);
-  s << "      </PointData>\n      <Points>\n";
-  open_array(s, "Float64", "position", 3);
-  for (std::size_t i = 0; i < n; ++i) s << "          " << p.x[i] << ' ' << p.y[i] << ' ' << p.z[i] << '\n';
-  close_array(s);
-  s << "      </Points>\n";
-  cells(s, "Verts", n, 1);
-  footer(s);
-  write_file_atomically(path, s.str());
+  PolyDataFile f(n, n, 0, 0);
+  f.open("PointData Scalars=\"radius\" Vectors=\"velocity\"");
+  f.array("Float64", "radius", 1, p.radius);
+  f.array("UInt32", "id", 1, p.id);
+  f.array("Float64", "velocity", 3, interleave(p.vx, p.vy, p.vz));
+  f.close("PointData");
+  f.open("Points");
+  f.array("Float64", "position", 3, interleave(p.x, p.y, p.z));
+  f.close("Points");
+  f.consecutive_cells("Verts", n, 1);
+  f.write(path);
 }
 
 void write_contacts_vtp(const std::string& path, const ContactSegments& c) {
@@ -104,28 +150,54 @@ void write_contacts_vtp(const std::string& path, const ContactSegments& c) {
                                 std::to_string(m) + ", to " + std::to_string(c.to.size()) + ", normal_force " +
                                 std::to_string(c.normal_force.size()) + ", force " + std::to_string(c.force.size()) +
                                 ", ids " + std::to_string(c.ids.size()) + ")");
-  std::ostringstream s = xml_stream();
-  header(s);
-  s << "    <Piece NumberOfPoints=\"" << 2 * m << "\" NumberOfVerts=\"0\" NumberOfLines=\"" << m
-    << "\" NumberOfStrips=\"0\" NumberOfPolys=\"0\">\n";
-  s << "      <CellData Scalars=\"normal_force\" Vectors=\"force\">\n";
-  scalar_array(s, "Float64", "normal_force", c.normal_force);
-  vector_array(s, "force", c.force);
+  PolyDataFile f(2 * m, 0, m, 0);
+  f.open("CellData Scalars=\"normal_force\" Vectors=\"force\"");
+  f.array("Float64", "normal_force", 1, c.normal_force);
+  f.array("Float64", "force", 3, flat(c.force));
   if (!c.ids.empty()) {
-    open_array(s, "UInt32", "ids", 2);
-    for (const auto& p : c.ids) s << "          " << p[0] << ' ' << p[1] << '\n';
-    close_array(s);
+    std::vector<std::uint32_t> ids;
+    ids.reserve(2 * m);
+    for (const auto& p : c.ids) ids.insert(ids.end(), {p[0], p[1]});
+    f.array("UInt32", "ids", 2, ids);
   }
-  s << "      </CellData>\n      <Points>\n";
-  open_array(s, "Float64", "position", 3);
+  f.close("CellData");
+  std::vector<double> points;
+  points.reserve(6 * m);
   for (std::size_t i = 0; i < m; ++i)
-    s << "          " << c.from[i].x << ' ' << c.from[i].y << ' ' << c.from[i].z << ' ' << c.to[i].x << ' ' << c.to[i].y
-      << ' ' << c.to[i].z << '\n';
-  close_array(s);
-  s << "      </Points>\n";
-  cells(s, "Lines", m, 2);
-  footer(s);
-  write_file_atomically(path, s.str());
+    points.insert(points.end(), {c.from[i].x, c.from[i].y, c.from[i].z, c.to[i].x, c.to[i].y, c.to[i].z});
+  f.open("Points");
+  f.array("Float64", "position", 3, points);
+  f.close("Points");
+  f.consecutive_cells("Lines", m, 2);
+  f.write(path);
+}
+
+void write_mesh_vtp(const std::string& path, const TriangleMesh& mesh) {
+  const std::size_t nf = mesh.triangles.size();
+  std::vector<std::int64_t> connectivity, offsets;
+  for (const auto& t : mesh.triangles) {
+    for (std::uint32_t v : t) {
+      if (v >= mesh.vertices.size())
+        throw std::invalid_argument("write_mesh_vtp: " + path + ": triangle index " + std::to_string(v) +
+                                    " out of range (" + std::to_string(mesh.vertices.size()) + " vertices)");
+      connectivity.push_back(v);
+    }
+    offsets.push_back(static_cast<std::int64_t>(connectivity.size()));
+  }
+  std::vector<Vec3> normals(nf);
+  for (std::size_t k = 0; k < nf; ++k) normals[k] = facet_normal(mesh, k);
+  std::vector<std::uint32_t> pieces(nf, 0u);
+  if (mesh.pieces.size() == nf) pieces = mesh.pieces;
+  PolyDataFile f(mesh.vertices.size(), 0, 0, nf);
+  f.open("CellData Normals=\"normal\"");
+  f.array("Float64", "normal", 3, flat(normals));
+  f.array("UInt32", "piece", 1, pieces);
+  f.close("CellData");
+  f.open("Points");
+  f.array("Float64", "position", 3, flat(mesh.vertices));
+  f.close("Points");
+  f.cells("Polys", connectivity, offsets);
+  f.write(path);
 }
 
 void write_walls_vtp(const std::string& path, const MeshWalls& walls) {
@@ -136,13 +208,12 @@ void write_walls_vtp(const std::string& path, const MeshWalls& walls) {
     mesh.triangles.push_back({r.vertex[0], r.vertex[1], r.vertex[2]});
     mesh.pieces.push_back(walls.facet_wall[f]);
   }
-  const std::string tmp = path + ".mesh.tmp";  // the mesh writer writes in place: rename makes it atomic
-  write_vtp(tmp, mesh);
-  std::filesystem::rename(tmp, path);
+  write_mesh_vtp(path, mesh);
 }
 
 void write_pvd(const std::string& path, const std::vector<PvdEntry>& entries) {
-  std::ostringstream s = xml_stream();
+  std::ostringstream s;
+  s.precision(17);  // times round-trip
   s << "<?xml version=\"1.0\"?>\n"
     << "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
     << "  <Collection>\n";

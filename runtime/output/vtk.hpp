@@ -1,9 +1,10 @@
 #pragma once
 /// @file vtk.hpp
-/// @brief ParaView files without libVTK: VTK XML PolyData (.vtp, ASCII, doubles to 17 digits) for particles
-/// (points with radius, id, velocity) and contacts (line cells with normal-force magnitude and force vector),
-/// wall meshes (through the wall-mesh VTP writer of runtime/geometry), and a .pvd collection tying frames to
-/// times. Every file is written atomically (temp file + rename), so ParaView never reads half a file.
+/// @brief ParaView files without libVTK: VTK XML PolyData (.vtp, binary arrays appended raw and
+/// zlib-compressed, as ParaView's own writer does; doubles exact) for particles (points with radius, id,
+/// velocity), contacts (line cells with normal-force magnitude and force vector) and triangle meshes (walls), and
+/// a .pvd collection tying frames to times. Every file is written atomically (temp file + rename), so ParaView
+/// never reads half a file.
 #include <array>
 #include <cstdint>
 #include <string>
@@ -14,6 +15,7 @@
 namespace grainlab {
 class ParticleStore;
 class MeshWalls;
+struct TriangleMesh;
 }  // namespace grainlab
 
 namespace grainlab::vtk {
@@ -34,6 +36,9 @@ struct ContactSegments {
 /// std::invalid_argument when the column lengths differ.
 void write_contacts_vtp(const std::string& path, const ContactSegments& contacts);
 
+/// A triangle mesh: cell data `normal` (the stored normal, or the winding normal) and `piece`. Throws
+/// std::invalid_argument for a triangle index out of range.
+void write_mesh_vtp(const std::string& path, const TriangleMesh& mesh);
 /// The mesh walls at their current positions: triangles with cell data `normal` and `piece` (= wall index).
 void write_walls_vtp(const std::string& path, const MeshWalls& walls);
 
