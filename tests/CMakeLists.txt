@@ -29,3 +29,8 @@ set_tests_properties(plot_run PROPERTIES TIMEOUT 300 LABELS "plot;python")
 add_test(NAME slurm_real
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/slurm_test.sh $<TARGET_FILE:grainlab> ${CMAKE_CURRENT_BINARY_DIR}/slurm_real)
 set_tests_properties(slurm_real PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_SERIAL TRUE LABELS "slurm;batch")
+
+# scripts/paper_campaign.sh on the test-size plan: sweep over three job kinds (!CONFIG rows), compare, report.
+add_test(NAME paper_campaign_quick
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/campaign_test.sh $<TARGET_FILE:grainlab> ${CMAKE_CURRENT_BINARY_DIR}/paper_campaign_quick)
+set_tests_properties(paper_campaign_quick PROPERTIES TIMEOUT 600 LABELS "campaign;batch")

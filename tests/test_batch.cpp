@@ -211,6 +211,19 @@ TEST_CASE("batch: yade-batch / GrainLearning tables with ! columns, = repeats an
     return input_error([&] { read_parameter_table(dir.file("bad.txt")); });
   };
   CHECK(contains(table_err("!SCRIPT description mu\nx a 1\n"), "'!SCRIPT' is not supported"));
+  CHECK(contains(table_err("!CONFIG description mu\nnope.toml a 1\n"), "!CONFIG 'nope.toml': file"));
+
+  // !CONFIG: each row its own config (relative to the table), '-' for the plan's; one plan over different jobs.
+  fs::create_directories(dir.file("jobs"));
+  write_text(dir.file("jobs/other.toml"), "[job]\nkind = \"box\"\n");
+  write_text(dir.file("mixed.txt"), "!CONFIG description seed\njobs/other.toml a 1\n- b 2\n");
+  write_text(dir.file("mixed.toml"), "[sweep]\nconfig = \"base.toml\"\ndesign = \"table\"\ntable = \"mixed.txt\"\n"
+                                     "[sweep.parameters.seed]\nkey = \"job.seed\"\n");
+  const RunTable mixed = expand_plan(read_sweep_plan(dir.file("mixed.toml")));
+  REQUIRE(mixed.runs.size() == 2);
+  CHECK(fs::path(mixed.runs[0].config) == fs::path(dir.file("jobs/other.toml")));
+  CHECK(fs::path(mixed.runs[1].config) == fs::path(dir.file("base.toml")));
+  CHECK(run_argv(mixed.runs[0], "grainlab")[2] == mixed.runs[0].config);
   CHECK(contains(table_err("description mu\na\n"), "bad.txt:2: row has 1 cells"));
   CHECK(contains(table_err("description mu\na x\n"), "not a finite number"));
   CHECK(contains(table_err("description mu\na =\n"), "first row"));

@@ -226,7 +226,7 @@ ParameterTable read_parameter_table(const std::string& path) {
   if (!in) throw InputError(path + ": parameter table not found");
   ParameterTable t;
   std::vector<std::string> header;
-  int desc_col = -1, key_col = -1, threads_col = -1;
+  int desc_col = -1, key_col = -1, threads_col = -1, config_col = -1;
   std::vector<int> param_cols;
   std::vector<std::string> previous;
   std::size_t line_no = 0;
@@ -250,8 +250,9 @@ ParameterTable read_parameter_table(const std::string& path) {
         else if (h == "!THREADS" || h == "!OMP_NUM_THREADS") {
           if (threads_col >= 0) throw InputError(where + "give only one of !THREADS and !OMP_NUM_THREADS");
           threads_col = ci;
-        } else if (h[0] == '!')
-          throw InputError(where + "runner column '" + h + "' is not supported (allowed: !THREADS, !OMP_NUM_THREADS)");
+        } else if (h == "!CONFIG") config_col = ci;
+        else if (h[0] == '!')
+          throw InputError(where + "runner column '" + h + "' is not supported (allowed: !THREADS, !OMP_NUM_THREADS, !CONFIG)");
         else {
           if (!safe_name(h)) throw InputError(where + "column name '" + h + "' must be letters, digits, '_', '-', '.', '+'");
           param_cols.push_back(ci);
@@ -289,6 +290,14 @@ ParameterTable read_parameter_table(const std::string& path) {
         throw InputError(where + header[static_cast<std::size_t>(threads_col)] + " '" + s + "' must be an integer in [1, 4096]");
     }
     t.threads.push_back(th);
+    std::string config;  // a row's own config: a path relative to the table, "-" for sweep.config
+    if (config_col >= 0 && cells[static_cast<std::size_t>(config_col)] != "-") {
+      config = absolute_from(fs::path(path).parent_path().string(), cells[static_cast<std::size_t>(config_col)]);
+      if (!fs::is_regular_file(config))
+        throw InputError(where + "!CONFIG '" + cells[static_cast<std::size_t>(config_col)] + "': file " + config +
+                         " not found (a config relative to the table, or - for sweep.config)");
+    }
+    t.configs.push_back(config);
     std::vector<std::string> vals;
     for (int c : param_cols) {
       const std::string& s = cells[static_cast<std::size_t>(c)];
@@ -316,6 +325,7 @@ RunTable expand_plan(const SweepPlan& plan) {
   std::vector<std::string> descriptions;
   std::vector<std::int64_t> keys;
   std::vector<int> threads;
+  std::vector<std::string> configs;  // table design: a row's own config ("" for the plan's)
   if (plan.design == "grid") {
     std::size_t count = 1;
     for (const auto& p : plan.parameters) {
@@ -375,6 +385,7 @@ RunTable expand_plan(const SweepPlan& plan) {
       descriptions.push_back(t.descriptions[r]);
       keys.push_back(t.keys[r]);
       threads.push_back(t.threads[r]);
+      configs.push_back(t.configs[r]);
     }
   }
   RunTable table;
@@ -387,7 +398,7 @@ RunTable expand_plan(const SweepPlan& plan) {
                                                                        : descriptions[r];
     run.threads = threads.empty() || threads[r] == 0 ? plan.threads : threads[r];
     run.values = rows[r];
-    run.config = plan.base_config;
+    run.config = configs.empty() || configs[r].empty() ? plan.base_config : configs[r];
     run.out_dir = (fs::path(plan.out_dir) / "runs" / run.description).string();
     run.overrides = plan.overrides;
     if (plan.specimen_cache)

@@ -94,6 +94,7 @@ struct ParameterTable {
   std::vector<std::string> descriptions;        ///< per row ("" where the table has no description column)
   std::vector<std::int64_t> keys;               ///< per row (row index where the table has no key column)
   std::vector<int> threads;                     ///< per row (0 where no `!THREADS` column)
+  std::vector<std::string> configs;             ///< per row: its `!CONFIG` (absolute path), "" for sweep.config
   std::vector<std::vector<std::string>> values; ///< per row, per parameter
 };
 ParameterTable read_parameter_table(const std::string& path);
