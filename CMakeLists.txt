@@ -77,6 +77,12 @@ if(NOT GRAINLAB_HAVE_TBB_PAR_BACKEND)
 endif()
 
 configure_file(runtime/build_info.hpp.in ${CMAKE_BINARY_DIR}/generated/grainlab/build_info.hpp @ONLY)
+# The git revision is taken at every build (not at configure time), so a run's provenance never names a stale commit.
+set(GRAINLAB_GIT_REVISION_SOURCE ${CMAKE_BINARY_DIR}/generated/grainlab/git_revision.cpp)
+add_custom_target(grainlab_git_revision
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${GRAINLAB_GIT_REVISION_SOURCE} -P ${CMAKE_SOURCE_DIR}/cmake/git_revision.cmake
+  BYPRODUCTS ${GRAINLAB_GIT_REVISION_SOURCE}
+  COMMENT "git revision of the source tree")
 
 # kernels/: header-only, stateless math.
 add_library(grainlab_kernels INTERFACE)
@@ -92,7 +98,8 @@ target_link_libraries(grainlab_geometry PUBLIC grainlab_kernels PRIVATE CGAL::CG
 # Subfolders (analysis/, output/, batch/) belong to the runtime library too; geometry/ does not.
 file(GLOB GRAINLAB_RUNTIME_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/runtime/*.cpp ${CMAKE_SOURCE_DIR}/runtime/analysis/*.cpp
   ${CMAKE_SOURCE_DIR}/runtime/output/*.cpp ${CMAKE_SOURCE_DIR}/runtime/batch/*.cpp)
-add_library(grainlab_runtime STATIC ${GRAINLAB_RUNTIME_SOURCES})
+add_library(grainlab_runtime STATIC ${GRAINLAB_RUNTIME_SOURCES} ${GRAINLAB_GIT_REVISION_SOURCE})
+add_dependencies(grainlab_runtime grainlab_git_revision)
 target_include_directories(grainlab_runtime PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(grainlab_runtime PUBLIC grainlab_kernels grainlab_geometry TBB::tbb Eigen3::Eigen tomlplusplus::tomlplusplus HDF5::HDF5
   ZLIB::ZLIB PkgConfig::CAIRO)

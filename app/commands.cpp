@@ -323,7 +323,8 @@ int run_command_line(const std::vector<std::string>& args) {
     return args.empty() ? 2 : 0;
   }
   if (args[0] == "--version") {
-    std::printf("grainlab %s (%s, %s)\n", build_info::version, build_info::build_type, build_info::compiler);
+    std::printf("grainlab %s (%s, %s, git %s)\n", build_info::version, build_info::build_type, build_info::compiler,
+                build_info::git_revision);
     return 0;
   }
   try {

@@ -128,6 +128,7 @@ JsonObject start_manifest(const std::string& job, const ConfigReader& cfg, const
   m.set("status", "running")
       .set("job", job)
       .set("version", build_info::version)
+      .set("git_revision", build_info::git_revision)
       .set("build_type", build_info::build_type)
       .set("compiler", build_info::compiler)
       .set("config", cfg.source())

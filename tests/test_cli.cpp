@@ -68,6 +68,15 @@ TEST_CASE("cli: --help and -h on every command print its options and exit 0", "[
   const Result version = grainlab_cli(dir, "--version");
   CHECK(version.rc == 0);
   CHECK(version.out.rfind("grainlab ", 0) == 0);
+  // The git revision is taken at build time: in a git checkout it is HEAD's (abbreviated) hash.
+  CHECK(contains(version.out, ", git "));
+  const std::string head_file = dir.file("head.txt");
+  if (std::system(("git -C " + quoted(GRAINLAB_SOURCE_DIR) + " rev-parse --short=12 HEAD > " + quoted(head_file) +
+                   " 2>/dev/null").c_str()) == 0) {
+    std::string head = read_text(head_file);
+    head.erase(head.find_last_not_of("\n") + 1);
+    CHECK(contains(version.out, ", git " + head));
+  }
 }
 
 TEST_CASE("cli: --opt=value and --opt value are the same", "[cli][app]") {

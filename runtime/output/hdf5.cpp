@@ -612,6 +612,7 @@ void set_provenance(Group& root, const std::string& protocol, const std::string&
                     const std::string& sign_convention) {
   root.set_attribute("program", "grainlab");
   root.set_attribute("version", build_info::version);
+  root.set_attribute("git_revision", build_info::git_revision);
   root.set_attribute("protocol", protocol);
   root.set_attribute("units", units);
   root.set_attribute("sign_convention", sign_convention);
