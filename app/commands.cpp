@@ -177,20 +177,39 @@ Work declare_sweep(CLI::App& cli) {
 Work declare_collect(CLI::App& cli) {
   struct Args {
     std::vector<std::string> dirs;
-    std::string sim, sim_dir;
+    std::string sim, iteration;
+    batch::GrainLearningOptions gl;
   };
   const auto a = std::make_shared<Args>();
   word(cli, "DIR", a->dirs, "the sweep directory; writes DIR/collect.tsv and DIR/collect.h5");
   single(cli, "--sim", a->sim, "COL,COL,...",
-         "also write the GrainLearning <description>_sim.txt / _param.txt files of these series columns");
-  single(cli, "--sim-dir", a->sim_dir, "D", "where the GrainLearning files go (default: DIR/grainlearning)");
+         "also write GrainLearning's files of these series columns (its obs_names), at the --obs control points");
+  single(cli, "--obs", a->gl.observation_file, "FILE", "GrainLearning's observation file (obs_data_file)");
+  single(cli, "--ctrl", a->gl.control, "COL", "its control column, also a series column (default: its first)");
+  single(cli, "--sim-name", a->gl.sim_name, "NAME",
+         "GrainLearning's sim_name (default: from descriptions NAME_Iter<i>_Sample<j>, else grainlab)");
+  single(cli, "--iter", a->iteration, "I", "GrainLearning's curr_iter (default: from those descriptions, else 0)");
+  single(cli, "--sim-dir", a->gl.out_dir, "D", "GrainLearning's sim_data_dir (default: DIR/grainlearning)");
+  cli.footer(
+      "With --sim: D/iter<i>/<sim_name>_Iter<i>_Samples.txt and, per finished run,\n"
+      "<sim_name>_Iter<i>_Sample<j>_sim.txt / _param.txt, as GrainLearning's IODynamicSystem reads them\n"
+      "(docs/grainlearning.md).\n");
   return [a] {
     if (a->dirs.empty()) throw InputError("collect: a sweep directory is required (grainlab collect DIR)");
     if (a->dirs.size() > 1) throw InputError("collect: more than one directory given");
     batch::CollectOptions o;
     o.dir = a->dirs[0];
-    if (!a->sim.empty()) o.sim_columns = column_list("--sim", a->sim);
-    o.sim_dir = a->sim_dir;
+    o.grainlearning = a->gl;
+    if (!a->sim.empty()) o.grainlearning.columns = column_list("--sim", a->sim);
+    if (!a->iteration.empty()) {
+      char* end = nullptr;
+      const long i = std::strtol(a->iteration.c_str(), &end, 10);
+      if (*end != '\0' || i < 0 || i > 1000000)
+        throw InputError("--iter '" + a->iteration + "': expected an integer in [0, 1000000]");
+      o.grainlearning.iteration = static_cast<int>(i);
+    }
+    if (o.grainlearning.columns.empty() && (!a->gl.observation_file.empty() || !a->gl.control.empty()))
+      throw InputError("collect: --obs and --ctrl belong to --sim (the GrainLearning files)");
     return batch::collect_command(o);
   };
 }

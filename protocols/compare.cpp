@@ -138,8 +138,7 @@ int compare_runs_command(const CompareOptions& o) {
     for (const char* k : view.keys) {
       const auto it = m.numbers.find(k);
       table << "\t";
-      if (it == m.numbers.end()) table << "nan";
-      else table << it->second;
+      table << table_number(it == m.numbers.end() ? NAN : it->second);
     }
     table << "\n";
   }

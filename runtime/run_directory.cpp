@@ -4,10 +4,12 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
-#include <cstring>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <sstream>
@@ -101,14 +103,93 @@ std::string JsonObject::str() const {
   return o + "}\n";
 }
 
+std::string table_header(const std::vector<SeriesColumn>& columns, bool with_units) {
+  std::string h;
+  for (std::size_t i = 0; i < columns.size(); ++i) h += (i ? "\t" : "") + columns[i].name;
+  h += "\n";
+  if (!with_units) return h;
+  h += "# units:";
+  for (const auto& c : columns) h += "\t" + c.unit;
+  return h + "\n";
+}
+
+std::string table_header(const std::vector<std::string>& names) {
+  std::vector<SeriesColumn> columns;
+  for (const auto& n : names) columns.push_back({n, ""});
+  return table_header(columns, false);
+}
+
+std::string table_number(double v) {
+  if (std::isnan(v)) return "nan";
+  char buf[40];
+  auto r = std::to_chars(buf, buf + sizeof buf, v);
+  // pandas' default parser keeps 17 digits counting leading zeros, so "0.0002887748003541944" loses its tail
+  // (3e-13); such numbers go in scientific form, which it reads to within 2 ulp.
+  if (std::find(buf, r.ptr, 'e') == r.ptr &&
+      std::count_if(buf, r.ptr, [](char c) { return c >= '0' && c <= '9'; }) > 17)
+    r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::scientific);
+  return std::string(buf, r.ptr);
+}
+
+std::string table_row(const std::vector<double>& values) {
+  std::string row;
+  for (std::size_t i = 0; i < values.size(); ++i) row += (i ? "\t" : "") + table_number(values[i]);
+  return row + "\n";
+}
+
+NumericTable read_numeric_table(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": table not found");
+  NumericTable t;
+  std::vector<std::vector<double>*> cols;
+  auto words = [](const std::string& text) {
+    std::istringstream w(text);
+    std::vector<std::string> out;
+    for (std::string x; w >> x;) out.push_back(x);
+    return out;
+  };
+  std::size_t line_no = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++line_no;
+    const auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos) continue;
+    const std::string where = path + ":" + std::to_string(line_no) + ": ";
+    if (t.names.empty()) {
+      t.names = words(line[first] == '#' ? line.substr(first + 1) : line);
+      if (t.names.empty()) throw InputError(where + "the first line must name the columns");
+      for (const auto& n : t.names) {
+        if (t.columns.count(n)) throw InputError(where + "column '" + n + "' appears twice");
+        cols.push_back(&t.columns[n]);
+      }
+      continue;
+    }
+    if (line[first] == '#') {
+      const std::string body = line.substr(first + 1);
+      const auto w = words(body);
+      if (!w.empty() && w.front() == "units:") t.units.assign(w.begin() + 1, w.end());
+      continue;
+    }
+    const auto cells = words(line);
+    if (cells.size() != t.names.size())
+      throw InputError(where + std::to_string(cells.size()) + " cells, the header names " +
+                       std::to_string(t.names.size()) + " columns");
+    for (std::size_t k = 0; k < cells.size(); ++k) {
+      const std::string& c = cells[k];
+      char* end = nullptr;
+      const double v = std::strtod(c.c_str(), &end);  // strtod: also "nan", "inf"
+      if (end == c.c_str() || *end != '\0')
+        throw InputError(where + "column '" + t.names[k] + "': '" + c + "' is not a number");
+      cols[k]->push_back(v);
+    }
+  }
+  if (t.names.empty()) throw InputError(path + ": empty table (no line naming the columns)");
+  return t;
+}
+
 SeriesWriter::SeriesWriter(const std::string& path, std::vector<SeriesColumn> columns)
     : out_(path, std::ios::trunc), columns_(columns.size()) {
   if (!out_) throw std::runtime_error(path + ": cannot write");
-  out_ << "#";
-  for (const auto& c : columns) out_ << ' ' << c.name;
-  out_ << "\n# units:";
-  for (const auto& c : columns) out_ << ' ' << c.unit;
-  out_ << "\n";
+  out_ << table_header(columns);
   out_.flush();
 }
 
@@ -120,9 +201,7 @@ SeriesWriter SeriesWriter::append(const std::string& path, std::size_t columns) 
 
 void SeriesWriter::write_row(const std::vector<double>& values) {
   if (values.size() != columns_) throw std::logic_error("SeriesWriter: row has the wrong number of columns");
-  out_.precision(10);
-  for (std::size_t i = 0; i < values.size(); ++i) out_ << (i ? " " : "") << values[i];
-  out_ << "\n";
+  out_ << table_row(values);
   out_.flush();  // a killed run keeps every completed row
 }
 

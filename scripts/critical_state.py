@@ -27,9 +27,8 @@ def manifest(run):
 
 
 def series(run):
-    with open(os.path.join(run, "series.tsv")) as f:
-        names = f.readline().lstrip("#").split()
-        f.readline()
+    with open(os.path.join(run, "series.tsv")) as f:  # docs/config.md "Output tables"
+        names = f.readline().lstrip("#").split()  # the names line ('# names' in files before the tab format)
         rows = [[float(x) for x in l.split()] for l in f if l.strip() and not l.startswith("#")]
     return {n: [r[k] for r in rows] for k, n in enumerate(names)}
 

@@ -3,7 +3,8 @@
 # nothing (and needs no network) when everything is already there. Run as root (or with sudo).
 set -euo pipefail
 packages=(g++ make cmake libtbb-dev libeigen3-dev libcgal-dev libhdf5-dev libbenchmark-dev catch2
-          libtomlplusplus-dev zlib1g-dev parallel lammps libcli11-dev)
+          libtomlplusplus-dev zlib1g-dev parallel lammps libcli11-dev
+          python3-numpy python3-pandas python3-h5py)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -28,8 +28,7 @@ QUANTITIES = [  # (column, heading, scale, format)
 
 def read_series(path):
     with open(path) as f:
-        names = f.readline().lstrip("#").split()
-        f.readline()  # units
+        names = f.readline().lstrip("#").split()  # the names line ('# names' in older files); '#' lines below
         rows = [[float(x) for x in line.split()] for line in f if line.strip() and not line.startswith("#")]
     return {n: [r[k] for r in rows] for k, n in enumerate(names)}
 

@@ -17,3 +17,20 @@ add_test(NAME lammps_differential
           --grainlab $<TARGET_FILE:grainlab> --work ${CMAKE_CURRENT_BINARY_DIR}/lammps_differential
           --json ${CMAKE_CURRENT_BINARY_DIR}/lammps_differential/result.json)
 set_tests_properties(lammps_differential PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS "lammps;differential")
+
+# Output tables as researchers read them (docs/config.md "Output tables"): a tiny triaxial test, a tiny oedometer
+# and a three-run box sweep; every table read by pandas.read_csv(sep="\t", comment="#") and
+# numpy.genfromtxt(names=True), checked column by column against results.h5 / collect.h5. About 6-10 s on 2 cores.
+# Skipped (exit 77) only without python3-pandas, python3-numpy or python3-h5py (scripts/install-deps.sh).
+add_test(NAME output_tables
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tables/read_tables.py
+          --grainlab $<TARGET_FILE:grainlab> --source ${CMAKE_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/output_tables)
+set_tests_properties(output_tables PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS "python;output")
+
+# GrainLearning round trip (docs/grainlearning.md): a table written by GrainLearning's write_to_table drives a
+# sweep of three box runs; `collect --sim` must leave what GrainLearning's IODynamicSystem loads (its reader
+# reproduced from GrainLearning 2.0.5 in the script, or the package itself when installed). About 3 s.
+add_test(NAME grainlearning_layout
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/grainlearning/grainlearning_layout.py
+          --grainlab $<TARGET_FILE:grainlab> --work ${CMAKE_CURRENT_BINARY_DIR}/grainlearning_layout)
+set_tests_properties(grainlearning_layout PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS "python;grainlearning")

@@ -273,10 +273,42 @@ TEST_CASE("batch: flat JSON manifests and collect with runs not started", "[batc
   const std::string tsv = format_collect_tsv(t);
   CHECK(lines(tsv) == 4);
   CHECK(tsv.rfind("description\tkey\tstatus\tmu\tphi_peak_deg\te0\twall_seconds\nr_0\t0\tfinished\t0.3\t38.5\t0.61\tnan\n", 0) == 0);
-  CHECK(write_grainlearning_files(dir.path().string(), {"eps_a", "q"}, dir.file("gl")) == 1);
-  CHECK(read_text(dir.file("gl/r_0_sim.txt")) == "# eps_a q\n0 0\n0.01 1e+05\n");
-  CHECK(read_text(dir.file("gl/r_0_param.txt")) == "# mu\n0.3\n");
-  CHECK(contains(input_error([&] { write_grainlearning_files(dir.path().string(), {"p"}, dir.file("gl")); }), "no column 'p'"));
+  // GrainLearning's layout (tests/grainlearning/ checks it with GrainLearning's own reader logic): iter0/, the
+  // parameter table of every run, a file pair per finished run at the observation's control points.
+  write_text(dir.file("obs.txt"), "# eps_a q\n0.005 4e4\n0.01 9e4\n");
+  GrainLearningOptions gl{{"q"}, dir.file("obs.txt"), "", "triax", -1, dir.file("gl")};
+  const GrainLearningReport rep = write_grainlearning_files(dir.path().string(), gl);
+  CHECK(rep.written == 1);
+  CHECK(rep.samples == 3);
+  CHECK(rep.table == dir.file("gl/iter0/triax_Iter0_Samples.txt"));
+  CHECK(read_text(rep.table) ==
+        "!OMP_NUM_THREADS description key mu\n1 triax_Iter0_Sample0 0 0.3\n"
+        "1 triax_Iter0_Sample1 1 0.5\n1 triax_Iter0_Sample2 2 0.7\n");
+  CHECK(read_text(dir.file("gl/iter0/triax_Iter0_Sample0_sim.txt")) == "# eps_a q\n0.005 50000\n0.01 1e+05\n");
+  CHECK(read_text(dir.file("gl/iter0/triax_Iter0_Sample0_param.txt")) == "# mu\n0.3\n");
+  CHECK_FALSE(fs::exists(dir.file("gl/iter0/triax_Iter0_Sample1_sim.txt")));  // not started
+  gl.iteration = 2;
+  write_grainlearning_files(dir.path().string(), gl);
+  CHECK(fs::is_regular_file(dir.file("gl/iter2/triax_Iter2_Sample0_sim.txt")));
+  auto gl_err = [&](GrainLearningOptions bad) {
+    return input_error([&] { write_grainlearning_files(dir.path().string(), bad); });
+  };
+  GrainLearningOptions bad = gl;
+  bad.columns = {"p"};
+  CHECK(contains(gl_err(bad), "no column 'p'"));
+  bad = gl;
+  bad.sim_name = "triax_sim";
+  CHECK(contains(gl_err(bad), "'_sim'"));
+  bad = gl;
+  bad.control = "strain";
+  CHECK(contains(gl_err(bad), "obs.txt: no control column 'strain'"));
+  write_text(dir.file("far.txt"), "# eps_a q\n0.005 4e4\n0.02 9e4\n");
+  bad = gl;
+  bad.observation_file = dir.file("far.txt");
+  CHECK(contains(gl_err(bad), "far.txt: control point eps_a = 0.02 (row 2) lies outside run r_0 (0 to 0.01)"));
+  bad = gl;
+  bad.observation_file.clear();
+  CHECK(contains(gl_err(bad), "needs --obs"));
 }
 
 TEST_CASE("batch: a parallel sweep killed part-way resumes without redoing finished runs", "[batch]") {

@@ -478,13 +478,7 @@ namespace {
 
 std::string config(std::uint64_t steps) { return small_box_config(steps); }
 
-std::size_t series_rows(const std::string& series) {
-  std::size_t rows = 0;
-  std::istringstream in(series);
-  for (std::string line; std::getline(in, line);)
-    if (!line.empty() && line[0] != '#') ++rows;
-  return rows;
-}
+std::size_t series_rows(const std::string& series) { return table_rows(series).size(); }
 
 /// The manifest keys that must agree between an uninterrupted run and a resumed one.
 void require_same_result(const std::string& ref_dir, const std::string& dir) {

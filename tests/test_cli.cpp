@@ -35,7 +35,7 @@ struct CommandOptions {
 const CommandOptions kCommands[] = {
     {"run", {"--set", "--out", "--threads", "--quiet", "--check"}},
     {"sweep", {"--out", "--jobs", "--threads", "--emit", "--throttle", "--dry-run", "--quiet"}},
-    {"collect", {"--sim", "--sim-dir"}},
+    {"collect", {"--sim", "--obs", "--ctrl", "--sim-name", "--iter", "--sim-dir"}},
     {"sensitivity", {"--metrics"}},
     {"compare", {"--out", "--measured"}},
     {"calibrate", {"--out", "--jobs", "--threads", "--quiet"}},

@@ -133,7 +133,7 @@ class JsonSyntax {
 
 bool json_parses(const std::string& text) { return JsonSyntax(text).valid(); }
 
-/// series.tsv of a box run: the two header lines, then complete rows of `columns` numbers each, every line
+/// series.tsv of a box run: the names and units lines, then complete rows of `columns` numbers each, every line
 /// ending in '\n'. Returns the step column of the rows.
 std::vector<double> complete_series_steps(const std::string& path, std::size_t columns) {
   const std::string text = read_text(path);
@@ -143,10 +143,10 @@ std::vector<double> complete_series_steps(const std::string& path, std::size_t c
   std::istringstream in(text);
   std::string line;
   std::vector<double> steps;
-  for (int h = 0; h < 2; ++h) {
-    REQUIRE(std::getline(in, line));
-    REQUIRE(line.rfind("#", 0) == 0);
-  }
+  REQUIRE(std::getline(in, line));
+  REQUIRE(line.rfind("step\t", 0) == 0);  // the names line
+  REQUIRE(std::getline(in, line));
+  REQUIRE(line.rfind("# units:\t", 0) == 0);
   while (std::getline(in, line)) {
     std::istringstream row(line);
     std::vector<double> v;

@@ -10,6 +10,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "runtime/errors.hpp"
@@ -127,12 +128,14 @@ inline std::string json_value(const std::string& json, const std::string& key) {
   return json.substr(begin, end - begin);
 }
 
-/// Numeric rows of a run-directory table (series.tsv, stages.tsv): `#` lines skipped, whitespace separated.
+/// Numeric rows of a run-directory table (series.tsv, stages.tsv): the first line (names) and `#` lines
+/// skipped, whitespace separated.
 inline std::vector<std::vector<double>> table_rows(const std::string& text) {
   std::vector<std::vector<double>> rows;
   std::istringstream in(text);
+  bool names = true;
   for (std::string line; std::getline(in, line);) {
-    if (line.empty() || line[0] == '#') continue;
+    if (line.empty() || line[0] == '#' || std::exchange(names, false)) continue;
     std::istringstream fields(line);
     rows.emplace_back();
     for (double v; fields >> v;) rows.back().push_back(v);

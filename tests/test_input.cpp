@@ -369,8 +369,8 @@ TEST_CASE("CLI: a run writes manifest and series and a rerun is a no-op", "[inpu
   std::string header;
   std::getline(lines, header);
   REQUIRE(!header.empty());
-  CHECK(header[0] == '#');
-  std::istringstream names(header.substr(1));
+  CHECK(header[0] != '#');  // the names line: pandas reads a '#' line as a comment
+  std::istringstream names(header);
   std::vector<std::string> columns;
   for (std::string w; names >> w;) columns.push_back(w);
   for (const char* want : {"step", "time", "kinetic_energy", "Z"}) {

@@ -195,7 +195,9 @@ TEST_CASE("a small oedometer compresses monotonically, unloads stiffer, and meet
   CHECK(t[4][4] < t[3][4]);  // swelling on unloading
   // the series: header, then rows from the seated state through the last stage
   const std::string series = read_text(out + "/series.tsv");
-  CHECK(contains(series, "# step time stage sigma_top sigma_bottom sigma_a eps_a e sigma_r K0 R_avg"));
+  CHECK(series.rfind(
+            "step\ttime\tstage\tsigma_top\tsigma_bottom\tsigma_a\teps_a\te\tsigma_r\tK0\tR_avg\n# units:\t-\ts\t", 0) ==
+        0);
   const auto rows = table_rows(series);
   REQUIRE(rows.size() > 5);
   CHECK(rows.front()[2] == -1.0);

@@ -1,7 +1,7 @@
 #pragma once
 /// @file collect.hpp
 /// @brief `grainlab collect DIR`: one row per run of a sweep (parameters, status, every numeric top-level
-/// manifest key) as a typed table, written as TSV; GrainLearning `<description>_sim.txt` / `_param.txt`.
+/// manifest key) as a typed table, written as TSV; GrainLearning's `iter<i>/` files of a sweep.
 #include <map>
 #include <string>
 #include <vector>
@@ -42,17 +42,38 @@ CollectTable collect_sweep(const std::string& sweep_dir);
 /// `text_columns`; root attribute `rows`.
 void write_collect_hdf5(const CollectTable& table, const std::string& path);
 
-/// Tab-separated, one header line of column names, numbers as the shortest text that reads back exactly ("nan" for missing).
+/// The table format of run_directory.hpp: a names line (no units line: the columns have none in common), numbers
+/// as the shortest text that reads back exactly ("nan" for missing).
 std::string format_collect_tsv(const CollectTable& table);
 
-/// For each run whose series.tsv exists: `<out_dir>/<description>_sim.txt` (`# c1 c2 …` header, then the
-/// chosen series columns) and `<description>_param.txt` (`# p1 p2 …` then the run's parameter values), as
-/// GrainLearning's IODynamicSystem reads them. Returns the number of runs written; InputError names a
-/// series file that lacks a requested column.
-std::size_t write_grainlearning_files(const std::string& sweep_dir, const std::vector<std::string>& columns,
-                                      const std::string& out_dir);
+/// What `collect --sim` writes for GrainLearning's IODynamicSystem (docs/grainlearning.md): GrainLearning's
+/// obs_names, obs_data_file, ctrl_name, sim_name, curr_iter and sim_data_dir.
+struct GrainLearningOptions {
+  std::vector<std::string> columns;  ///< series columns written per sample (obs_names)
+  std::string observation_file;      ///< its control points are where the series are interpolated
+  std::string control;               ///< control column of the observation file and series.tsv; "": its first
+  std::string sim_name;  ///< "": from the runs' descriptions `<sim_name>_Iter<i>_Sample<j>`, else "grainlab"
+  int iteration = -1;    ///< -1: from those descriptions, else 0
+  std::string out_dir;   ///< sim_data_dir: the files go into `<out_dir>/iter<i>/`
+};
 
-/// A series.tsv (`# name …` header line, `# units:` line, rows) as named columns.
+/// What write_grainlearning_files wrote.
+struct GrainLearningReport {
+  std::string folder;       ///< `<out_dir>/iter<i>`
+  std::string table;        ///< the parameter table `<sim_name>_Iter<i>_Samples.txt` in it
+  std::size_t samples = 0;  ///< rows of that table (runs of the sweep)
+  std::size_t written = 0;  ///< samples with a `_sim.txt` / `_param.txt` pair (finished runs)
+};
+
+/// GrainLearning's layout for one iteration, in `<out_dir>/iter<i>/`: the parameter table
+/// `<sim_name>_Iter<i>_Samples.txt` as its write_to_table writes it (`!OMP_NUM_THREADS description key p…`, one
+/// row per run of runs.tsv), and for each finished run `<sim_name>_Iter<i>_Sample<j>_sim.txt` (`# ctrl c1 c2 …`,
+/// the chosen series columns interpolated linearly in the control column onto the observation file's control
+/// points) and `<…>_Sample<j>_param.txt` (`# p1 p2 …`, the run's parameter values). InputError names the file
+/// and column when a column is missing, the control column goes back, or a control point lies outside a run.
+GrainLearningReport write_grainlearning_files(const std::string& sweep_dir, const GrainLearningOptions& options);
+
+/// A series.tsv (or any numeric table, read_numeric_table) as named columns.
 std::map<std::string, std::vector<double>> read_series_file(const std::string& path);
 
 }  // namespace grainlab::batch

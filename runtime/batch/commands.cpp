@@ -97,10 +97,15 @@ int sweep_command(const SweepOptions& o) {
 int collect_command(const CollectOptions& o) {
   write_collect(o.dir);
   std::printf("%s\n", (fs::path(o.dir) / "collect.tsv").string().c_str());
-  if (!o.sim_columns.empty()) {
-    const std::string d = o.sim_dir.empty() ? (fs::path(o.dir) / "grainlearning").string() : o.sim_dir;
-    const std::size_t n = write_grainlearning_files(o.dir, o.sim_columns, d);
-    std::fprintf(stderr, "[collect] %zu GrainLearning file pair(s) in %s\n", n, d.c_str());
+  if (!o.grainlearning.columns.empty()) {
+    GrainLearningOptions gl = o.grainlearning;
+    if (gl.out_dir.empty()) gl.out_dir = (fs::path(o.dir) / "grainlearning").string();
+    const GrainLearningReport r = write_grainlearning_files(o.dir, gl);
+    std::fprintf(stderr, "[collect] GrainLearning: %s: %zu of %zu samples, parameter table %s\n", r.folder.c_str(),
+                 r.written, r.samples, fs::path(r.table).filename().string().c_str());
+    if (r.written < r.samples)
+      std::fprintf(stderr, "[collect] %zu run(s) not finished: GrainLearning expects a file pair per sample\n",
+                   r.samples - r.written);
   }
   return 0;
 }

@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "runtime/batch/collect.hpp"
+
 namespace grainlab::batch {
 
 struct SweepOptions {
@@ -24,13 +26,12 @@ struct SweepOptions {
 int sweep_command(const SweepOptions& options);
 
 struct CollectOptions {
-  std::string dir;                       ///< sweep directory
-  std::vector<std::string> sim_columns;  ///< series columns of the GrainLearning files; none: no files
-  std::string sim_dir;                   ///< where they go; "": DIR/grainlearning
+  std::string dir;                     ///< sweep directory
+  GrainLearningOptions grainlearning;  ///< no columns: no GrainLearning files; out_dir "": DIR/grainlearning
 };
 
-/// `grainlab collect DIR`: DIR/collect.tsv (and collect.h5); with sim_columns also the GrainLearning
-/// `<description>_sim.txt` / `_param.txt` files.
+/// `grainlab collect DIR`: DIR/collect.tsv (and collect.h5); with GrainLearning columns also GrainLearning's
+/// `iter<i>/` folder (write_grainlearning_files).
 int collect_command(const CollectOptions& options);
 
 }  // namespace grainlab::batch

@@ -433,10 +433,10 @@ RunTable expand_plan(const SweepPlan& plan) {
 }
 
 std::string format_run_table(const RunTable& table) {
+  std::vector<std::string> names{"!THREADS", "description", "key"};  // yade-batch's runner column first
+  names.insert(names.end(), table.columns.begin(), table.columns.end());
   std::ostringstream s;
-  s << "!THREADS\tdescription\tkey";
-  for (const auto& c : table.columns) s << "\t" << c;
-  s << "\n";
+  s << table_header(names);
   for (const auto& run : table.runs) {
     s << run.threads << "\t" << run.description << "\t" << run.key;
     for (const auto& v : run.values) s << "\t" << v;

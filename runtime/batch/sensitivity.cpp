@@ -1,6 +1,5 @@
 #include "runtime/batch/sensitivity.hpp"
 
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -72,16 +71,11 @@ std::vector<SensitivityRow> linear_sensitivity(const CollectTable& table, const 
 }
 
 std::string format_sensitivity_tsv(const std::vector<SensitivityRow>& rows) {
-  const auto num = [](double v) {
-    char buf[40];
-    const auto r = std::to_chars(buf, buf + sizeof buf, v);
-    return std::string(buf, r.ptr);
-  };
   std::ostringstream s;
-  s << "metric\tparameter\tslope\telasticity\tstandardized\tr_squared\truns\n";
+  s << table_header({"metric", "parameter", "slope", "elasticity", "standardized", "r_squared", "runs"});
   for (const auto& r : rows)
-    s << r.metric << "\t" << r.parameter << "\t" << num(r.slope) << "\t" << num(r.elasticity) << "\t" << num(r.standardized)
-      << "\t" << num(r.r_squared) << "\t" << r.runs << "\n";
+    s << r.metric << "\t" << r.parameter << "\t"
+      << table_row({r.slope, r.elasticity, r.standardized, r.r_squared, static_cast<double>(r.runs)});
   return s.str();
 }
 

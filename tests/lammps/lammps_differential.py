@@ -289,7 +289,7 @@ def run_grainlab(args, packing, work, steps, interval, physics_sets, extra_sets)
         raise RuntimeError(f"grainlab failed (exit {r.returncode}): {' '.join(cmd)}\n{r.stdout[-3000:]}")
     rows = {}
     with open(os.path.join(work, "series.tsv")) as f:
-        header = f.readline().lstrip("#").split()
+        header = f.readline().lstrip("#").split()  # the names line (docs/config.md "Output tables")
         col = {c: k for k, c in enumerate(header)}
         for line in f:
             if line.startswith("#") or not line.strip():
