@@ -104,7 +104,22 @@ target_link_libraries(grainlab_protocols PUBLIC grainlab_runtime)
 file(GLOB GRAINLAB_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/app/*.cpp)
 add_executable(grainlab ${GRAINLAB_APP_SOURCES})
 target_link_libraries(grainlab PRIVATE grainlab_protocols CLI11::CLI11)
-target_compile_definitions(grainlab PRIVATE GRAINLAB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+# Installation: bin/grainlab, share/grainlab/{assets,docs,README.md,ARCHITECTURE.md}. The program finds its
+# default job and assets relative to its own executable (no compile-time source path, so an installed tree can
+# move): first <exe dir>/${GRAINLAB_DATA_FROM_BIN} (the installed layout), then <exe dir>/share/grainlab, which
+# the build tree links to the source tree here.
+include(GNUInstallDirs)
+set(GRAINLAB_DATA_DIR "${CMAKE_INSTALL_DATADIR}/grainlab")
+file(RELATIVE_PATH GRAINLAB_DATA_FROM_BIN "/prefix/${CMAKE_INSTALL_BINDIR}" "/prefix/${GRAINLAB_DATA_DIR}")
+target_compile_definitions(grainlab PRIVATE GRAINLAB_DATA_FROM_BIN="${GRAINLAB_DATA_FROM_BIN}")
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/grainlab)
+foreach(dir assets docs)
+  file(CREATE_LINK ${CMAKE_SOURCE_DIR}/${dir} ${CMAKE_BINARY_DIR}/share/grainlab/${dir} SYMBOLIC)
+endforeach()
+install(TARGETS grainlab RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY assets docs DESTINATION ${GRAINLAB_DATA_DIR})
+install(FILES README.md ARCHITECTURE.md DESTINATION ${GRAINLAB_DATA_DIR})
 
 if(GRAINLAB_BUILD_TESTS)
   enable_testing()

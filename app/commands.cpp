@@ -15,6 +15,7 @@
 #include "protocols/calibration.hpp"
 #include "protocols/job.hpp"
 #include "runtime/batch/commands.hpp"
+#include "runtime/batch/pool.hpp"
 #include "runtime/batch/sensitivity.hpp"
 #include "runtime/config.hpp"
 #include "runtime/errors.hpp"
@@ -99,8 +100,19 @@ std::vector<std::string> column_list(const std::string& option, const std::strin
   return names;
 }
 
+/// The built-in default job, found relative to this executable (CMakeLists.txt "Installation"): the installed
+/// layout `<bin>/../share/grainlab`, then the build tree's `share/grainlab` (links into the source tree).
 std::string default_config() {
-  return (fs::path(GRAINLAB_SOURCE_DIR) / "assets" / "triaxial" / "dense_300kPa.toml").string();
+  const fs::path exe_dir = fs::path(batch::self_executable()).parent_path();
+  const fs::path job = fs::path("assets") / "triaxial" / "dense_300kPa.toml";
+  std::string tried;
+  for (const fs::path& data : {exe_dir / GRAINLAB_DATA_FROM_BIN, exe_dir / "share" / "grainlab"}) {
+    const fs::path candidate = (data / job).lexically_normal();
+    if (fs::is_regular_file(candidate)) return candidate.string();
+    tried += (tried.empty() ? "" : ", ") + candidate.string();
+  }
+  throw InputError("no CONFIG given and the default job is not installed (looked for " + tried +
+                   "); give a config file: grainlab run CONFIG");
 }
 
 // ---- the commands: options, then the work they feed

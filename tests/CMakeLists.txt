@@ -34,3 +34,9 @@ add_test(NAME grainlearning_layout
   COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/grainlearning/grainlearning_layout.py
           --grainlab $<TARGET_FILE:grainlab> --work ${CMAKE_CURRENT_BINARY_DIR}/grainlearning_layout)
 set_tests_properties(grainlearning_layout PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS "python;grainlearning")
+
+# Installation (CMakeLists.txt "Installation"): cmake --install into a temporary prefix, move it, and run the
+# installed `grainlab run --check` (the default job) from another directory. About 1 s.
+add_test(NAME install_check
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_check.sh ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/install_check)
+set_tests_properties(install_check PROPERTIES TIMEOUT 120 LABELS "install")
