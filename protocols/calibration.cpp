@@ -1,7 +1,6 @@
 #include "protocols/calibration.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -41,12 +40,7 @@ bool safe_name(const std::string& s) {
   });
 }
 
-std::string num(double v) {
-  if (!std::isfinite(v)) return std::isnan(v) ? "nan" : (v > 0 ? "inf" : "-inf");
-  char buf[40];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
-}
+std::string num(double v) { return table_number(v); }  // calibration.tsv is an output table (run_directory.hpp)
 
 std::string json_num(double v) { return std::isfinite(v) ? num(v) : "null"; }
 

@@ -324,9 +324,9 @@ GrainLearningReport write_grainlearning_files(const std::string& sweep_dir, cons
   const NumericTable obs = read_numeric_table(o.observation_file);
   const std::string control = o.control.empty() ? obs.names.front() : o.control;
   if (!obs.columns.count(control)) {
-    std::string names;
-    for (const auto& n : obs.names) names += (names.empty() ? "" : ", ") + n;
-    throw InputError(o.observation_file + ": no control column '" + control + "' (--ctrl; the file names " + names +
+    std::string listed;
+    for (const auto& n : obs.names) listed += (listed.empty() ? "" : ", ") + n;
+    throw InputError(o.observation_file + ": no control column '" + control + "' (--ctrl; the file names " + listed +
                      ")");
   }
   const std::vector<double>& points = obs.columns.at(control);

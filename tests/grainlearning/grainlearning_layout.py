@@ -10,13 +10,13 @@ arguments. When the real package is importable it is used instead (the same call
 
 Usage: grainlearning_layout.py --grainlab BIN --work DIR     (exit 0 pass, 1 fail)
 """
-import argparse
 import math
 import os
-import shutil
-import subprocess
 import sys
 from glob import glob
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from script_support import Checks, arguments, box_config, run, write_lattice_packing  # noqa: E402
 
 try:
     import numpy as np
@@ -153,72 +153,12 @@ def make_system(**kw):
 
 # ---- the round trip
 
-PACKING_EDGE = 6 * 2.02e-3
-
-
-def write_packing(path):
-    """6^3 balls of radius ~1 mm on a slightly jittered lattice (as tests/test_files.hpp write_small_packing)."""
-    rng = np.random.default_rng(99)
-    a, r0 = 2.02e-3, 1.0e-3
-    with open(path, "w") as f:
-        f.write(f"# 216 {PACKING_EDGE!r}\n")
-        for i in range(6):
-            for j in range(6):
-                for k in range(6):
-                    x, y, z = ((np.array([i, j, k]) + 0.5) * a + 0.01 * r0 * rng.uniform(-1, 1, 3))
-                    f.write(f"{x!r} {y!r} {z!r} {r0 * (1 + 0.02 * rng.uniform(-1, 1))!r}\n")
-
-
-BOX = """[job]
-kind = "box"
-steps = 1500
-warmup_steps = 10
-[packing]
-file = "packing.txt"
-density = 2650.0
-[box]
-wall_speed = 0.05
-[timestep]
-mode = "fixed"
-value = 1.0e-7
-[damping]
-local = 0.0
-[neighbor]
-skin = 2.0e-6
-[contact.ball_ball]
-model = "rrlinear"
-kn = 1.0e5
-ks = 2.0e4
-friction = 0.42
-rolling_friction = 0.36
-[contact.ball_wall]
-model = "linear"
-kn = 1.0e5
-ks = 2.0e4
-friction = 0.2
-[output]
-series_interval = 50
-"""
-
-
-def run(cmd):
-    r = subprocess.run(cmd, capture_output=True, text=True)
-    if r.returncode != 0:
-        sys.exit(f"FAIL: {' '.join(cmd)} exited {r.returncode}\n{r.stdout}\n{r.stderr}")
-    return r
-
-
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--grainlab", required=True)
-    ap.add_argument("--work", required=True)
-    a = ap.parse_args()
-    work = os.path.abspath(a.work)
-    shutil.rmtree(work, ignore_errors=True)
-    os.makedirs(work)
-    write_packing(os.path.join(work, "packing.txt"))
+    a = arguments()
+    work = a.work
+    write_lattice_packing(os.path.join(work, "packing.txt"), 6)
     with open(os.path.join(work, "box.toml"), "w") as f:
-        f.write(BOX)
+        f.write(box_config(steps=1500, series_interval=50))
 
     # 1. GrainLearning's first iteration: three samples of (friction, wall speed), its own table writer.
     names = ["mu", "v"]
@@ -245,12 +185,7 @@ def main():
          "--sim-dir", sim_dir])
 
     # 3. GrainLearning's loading step, with the parameter table and without it (recovered from the files).
-    failures = []
-    def check(ok, what):
-        if not ok:
-            failures.append(what)
-        print(("ok    " if ok else "FAIL  ") + what)
-
+    check = Checks()
     expected_files = sorted(f"box_Iter0_Sample{j}_{kind}.txt" for j in range(3) for kind in ("sim", "param"))
     listed = sorted(os.listdir(os.path.join(sim_dir, "iter0")))
     check(listed == sorted(expected_files + ["box_Iter0_Samples.txt"]), f"iter0/ holds {listed}")
@@ -277,11 +212,7 @@ def main():
                       f"{label}: sample {j} {col} at the control points = series.tsv interpolated")
     # the sample values must differ, or the check above could not tell the samples apart
     check(not np.allclose(system.sim_data[0, 0], system.sim_data[2, 0]), "the samples' Z curves differ")
-    if failures:
-        print(f"{len(failures)} check(s) failed")
-        return 1
-    print("GrainLearning layout: all checks passed")
-    return 0
+    return check.finish("GrainLearning layout")
 
 
 if __name__ == "__main__":

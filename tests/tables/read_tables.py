@@ -8,11 +8,11 @@ Runs a tiny triaxial test (~290 grains, 1 % strain), a tiny oedometer (~200 grai
 three short box runs; about 10 s on 2 cores.
 Usage: read_tables.py --grainlab BIN --source SRC --work DIR     (exit 0 pass, 1 fail)
 """
-import argparse
 import os
-import shutil
-import subprocess
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+from script_support import Checks, arguments, box_config, run, write_lattice_packing  # noqa: E402
 
 try:
     import h5py
@@ -22,19 +22,7 @@ except ImportError as e:  # exit 77: ctest reports a skip, not a pass
     print(f"SKIP: {e}; scripts/install-deps.sh installs python3-numpy, python3-pandas and python3-h5py")
     sys.exit(77)
 
-failures = []
-
-
-def check(ok, what):
-    if not ok:
-        failures.append(what)
-    print(("ok    " if ok else "FAIL  ") + what)
-
-
-def run(cmd, cwd=None):
-    r = subprocess.run(cmd, capture_output=True, text=True, cwd=cwd)
-    if r.returncode != 0:
-        sys.exit(f"FAIL: {' '.join(cmd)} exited {r.returncode}\n{r.stdout}\n{r.stderr}")
+check = Checks()
 
 
 def h5_strings(values):
@@ -75,14 +63,8 @@ def check_numeric_table(path, dataset, label):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--grainlab", required=True)
-    ap.add_argument("--source", required=True)
-    ap.add_argument("--work", required=True)
-    a = ap.parse_args()
-    work = os.path.abspath(a.work)
-    shutil.rmtree(work, ignore_errors=True)
-    os.makedirs(work)
+    a = arguments("--source")
+    work = a.work
     sand = os.path.join(os.path.abspath(a.source), "assets", "cuxhaven_sand.toml")
 
     # triaxial: series.tsv against results.h5 /series; compare_summary.tsv
@@ -119,20 +101,9 @@ def main():
           and s.shape[0] > 2, f"oedometer series.tsv: the same {s.shape[0]} rows in pandas and numpy")
 
     # a sweep: runs.tsv, collect.tsv against collect.h5, sensitivity.tsv
+    write_lattice_packing(os.path.join(work, "packing.txt"), 4)
     with open(os.path.join(work, "box.toml"), "w") as f:
-        f.write('[job]\nkind = "box"\nsteps = 600\nwarmup_steps = 10\n[packing]\nfile = "packing.txt"\n'
-                'density = 2650.0\n[box]\nwall_speed = 0.05\n[timestep]\nmode = "fixed"\nvalue = 1.0e-7\n'
-                '[contact.ball_ball]\nmodel = "linear"\nkn = 1.0e5\nks = 2.0e4\nfriction = 0.42\n'
-                '[contact.ball_wall]\nmodel = "linear"\nkn = 1.0e5\nks = 2.0e4\nfriction = 0.2\n'
-                '[output]\nseries_interval = 100\n')
-    rng = np.random.default_rng(5)
-    with open(os.path.join(work, "packing.txt"), "w") as f:
-        f.write(f"# 64 {8 * 1.01e-3!r}\n")
-        for i in range(4):
-            for j in range(4):
-                for k in range(4):
-                    x, y, z = (np.array([i, j, k]) + 0.5) * 2.02e-3 + 1e-5 * rng.uniform(-1, 1, 3)
-                    f.write(f"{x!r} {y!r} {z!r} 1e-3\n")
+        f.write(box_config(steps=600, series_interval=100))
     with open(os.path.join(work, "plan.toml"), "w") as f:
         f.write('[sweep]\nconfig = "box.toml"\nname = "box"\njobs = 2\nthreads = 1\nout = "sweep"\n'
                 '[sweep.parameters.v]\nkey = "box.wall_speed"\nvalues = [0.02, 0.04, 0.06]\n')
@@ -166,11 +137,7 @@ def main():
           and list(sens["runs"]) == [3] and list(sens["parameter"]) == ["v"],
           "sensitivity.tsv: one row, parameter v, 3 runs")
 
-    if failures:
-        print(f"{len(failures)} check(s) failed")
-        return 1
-    print("tables: all checks passed")
-    return 0
+    return check.finish("tables")
 
 
 if __name__ == "__main__":
