@@ -34,3 +34,26 @@ set_tests_properties(slurm_real PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_S
 add_test(NAME paper_campaign_quick
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/campaign_test.sh $<TARGET_FILE:grainlab> ${CMAKE_CURRENT_BINARY_DIR}/paper_campaign_quick)
 set_tests_properties(paper_campaign_quick PROPERTIES TIMEOUT 600 LABELS "campaign;batch")
+
+# Output tables as researchers read them (docs/config.md "Output tables"): a tiny triaxial test, a tiny oedometer
+# and a three-run box sweep; every table read by pandas.read_csv(sep="\t", comment="#") and
+# numpy.genfromtxt(names=True), checked column by column against results.h5 / collect.h5. About 6-10 s on 2 cores.
+# Skipped (exit 77) only without python3-pandas, python3-numpy or python3-h5py (scripts/install-deps.sh).
+add_test(NAME output_tables
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tables/read_tables.py
+          --grainlab $<TARGET_FILE:grainlab> --source ${CMAKE_SOURCE_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/output_tables)
+set_tests_properties(output_tables PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS "python;output")
+
+# GrainLearning round trip (docs/grainlearning.md): a table written by GrainLearning's write_to_table drives a
+# sweep of three box runs; `collect --sim` must leave what GrainLearning's IODynamicSystem loads (its reader
+# reproduced from GrainLearning 2.0.5 in the script, or the package itself when installed). About 3 s.
+add_test(NAME grainlearning_layout
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/grainlearning/grainlearning_layout.py
+          --grainlab $<TARGET_FILE:grainlab> --work ${CMAKE_CURRENT_BINARY_DIR}/grainlearning_layout)
+set_tests_properties(grainlearning_layout PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS "python;grainlearning")
+
+# Installation (CMakeLists.txt "Installation"): cmake --install into a temporary prefix, move it, and run the
+# installed `grainlab run --check` (the default job) from another directory. About 1 s.
+add_test(NAME install_check
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_check.sh ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/install_check)
+set_tests_properties(install_check PROPERTIES TIMEOUT 120 LABELS "install")
