@@ -529,6 +529,94 @@ std::string misfit_definition(const MisfitWeights& w) {
 
 }  // namespace
 
+namespace {
+
+/// A point `r` from `c` along axis j (towards `sign`, or the other way where that leaves the unit box).
+std::vector<double> axis_point(const std::vector<double>& c, std::size_t j, double r, int sign) {
+  std::vector<double> u = c;
+  double t = c[j] + sign * r;
+  if (t > 1.0 || t < 0.0) t = c[j] - sign * r;
+  u[j] = std::clamp(t, 0.0, 1.0);
+  return u;
+}
+
+/// Iteration 0: the start and one point per parameter at ±radius (inside the box), more axis points to fill the pool.
+std::vector<Point> initial_sets(const Plan& plan, const std::vector<double>& start, double radius) {
+  const std::size_t d = plan.parameters.size(), nc = plan.curves.size();
+  std::size_t n0 = d + 1;
+  while ((n0 * nc) % static_cast<std::size_t>(plan.jobs) != 0 && n0 < 2 * d + 1) ++n0;
+  std::vector<Point> sets;
+  for (std::size_t i = 0; i < n0; ++i) {
+    Point p;
+    p.role = "initial";
+    p.u = i == 0 ? start : axis_point(start, (i - 1) % d, radius, (i - 1) / d == 0 ? +1 : -1);
+    sets.push_back(p);
+  }
+  return sets;
+}
+
+/// Uncertainty of the best set: Gauss–Newton covariance of the model there, σ² (JᵀJ)⁻¹ = σ² 2 H⁻¹ with
+/// σ² = F_min / (residuals − parameters); NaN where it is not defined.
+std::vector<double> standard_deviations(const Plan& plan, const std::vector<Point>& pts, const Point& best,
+                                        double radius) {
+  const std::size_t d = plan.parameters.size();
+  std::vector<double> sd(d, kNaN);
+  const std::size_t residuals = best.misfit.residuals;
+  std::vector<std::vector<double>> hess;
+  try {
+    std::vector<Sample> samples;
+    for (const auto& p : pts)
+      if (p.status == "finished") samples.push_back(p.sample);
+    const CurveModel model = fit_model(samples, best.u, std::max(radius, plan.min_radius));
+    std::vector<double> g;
+    double f0 = 0;
+    model_quadratic(model, plan.curves, plan.weights, g, hess, f0);
+    Eigen::MatrixXd h(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(d));
+    for (std::size_t j = 0; j < d; ++j)
+      for (std::size_t k = 0; k < d; ++k) h(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(k)) = hess[j][k];
+    const auto lu = h.fullPivLu();
+    if (lu.isInvertible() && residuals > d) {
+      const Eigen::MatrixXd cov = 2.0 * best.misfit.total / static_cast<double>(residuals - d) * lu.inverse();
+      for (std::size_t j = 0; j < d; ++j) {
+        const double v = cov(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(j));
+        if (v >= 0) sd[j] = std::sqrt(v) * unit_derivative(plan.parameters[j], best.u[j]);
+      }
+    }
+  } catch (const std::runtime_error&) {}
+  return sd;
+}
+
+/// result.json of a calibration: the best set, its misfit per curve, uncertainties and how the search ended.
+std::string result_json(const Plan& plan, const Point& best, const std::vector<double>& sd, std::size_t sets,
+                        int runs_used, int iteration, double radius, const std::string& stop_reason) {
+  const std::size_t d = plan.parameters.size(), nc = plan.curves.size();
+  std::ostringstream js;
+  js << "{\n  \"best_set\": \"" << set_name(best.id) << "\",\n  \"misfit\": " << json_num(best.misfit.total)
+     << ",\n  \"misfit_definition\": \"" << misfit_definition(plan.weights) << "\",\n"
+     << "  \"parameters\": {";
+  for (std::size_t j = 0; j < d; ++j)
+    js << (j ? ", " : "") << "\"" << plan.parameters[j].name << "\": " << json_num(best.values[j]);
+  js << "},\n  \"keys\": {";
+  for (std::size_t j = 0; j < d; ++j)
+    js << (j ? ", " : "") << "\"" << plan.parameters[j].name << "\": \"" << plan.parameters[j].key << "\"";
+  js << "},\n  \"standard_deviation\": {";
+  for (std::size_t j = 0; j < d; ++j)
+    js << (j ? ", " : "") << "\"" << plan.parameters[j].name << "\": " << json_num(sd[j]);
+  js << "},\n  \"uncertainty_method\": \"Gauss-Newton covariance of the local linear curve model at the best set: "
+        "sigma^2 * 2 H^-1, sigma^2 = misfit / (residuals - parameters)\",\n  \"curves\": {";
+  for (std::size_t c = 0; c < nc; ++c)
+    js << (c ? ", " : "") << "\"" << plan.curves[c].name
+       << "\": {\"q_nrmse\": " << json_num(best.misfit.curves[c].q_nrmse)
+       << ", \"eps_v_nrmse\": " << json_num(best.misfit.curves[c].eps_v_nrmse)
+       << ", \"stiffness_error\": " << json_num(best.misfit.stiffness_error[c])
+       << ", \"points\": " << best.misfit.curves[c].points << "}";
+  js << "},\n  \"parameter_sets\": " << sets << ",\n  \"runs\": " << runs_used << ",\n  \"iterations\": " << iteration
+     << ",\n  \"final_radius\": " << json_num(radius) << ",\n  \"stop_reason\": \"" << stop_reason << "\"\n}\n";
+  return js.str();
+}
+
+}  // namespace
+
 int calibrate_command(const CalibrateOptions& o) {
   Plan plan = read_plan(o.plan_file);
   if (!o.out_dir.empty()) plan.out_dir = fs::absolute(o.out_dir).lexically_normal().string();
@@ -588,27 +676,11 @@ int calibrate_command(const CalibrateOptions& o) {
         b = i;
     return b;
   };
-  // Iteration 0: the start and one point per parameter at ±radius (inside the box), more axis points to fill the pool.
   double radius = plan.initial_radius;
   std::vector<double> start(d);
   for (std::size_t j = 0; j < d; ++j) start[j] = to_unit(plan.parameters[j], plan.parameters[j].start);
-  const auto axis_point = [&](const std::vector<double>& c, std::size_t j, double r, int sign) {
-    std::vector<double> u = c;
-    double t = c[j] + sign * r;
-    if (t > 1.0 || t < 0.0) t = c[j] - sign * r;
-    u[j] = std::clamp(t, 0.0, 1.0);
-    return u;
-  };
   {
-    std::size_t n0 = d + 1;
-    while ((n0 * nc) % static_cast<std::size_t>(plan.jobs) != 0 && n0 < 2 * d + 1) ++n0;
-    std::vector<Point> sets;
-    for (std::size_t i = 0; i < n0; ++i) {
-      Point p;
-      p.role = "initial";
-      p.u = i == 0 ? start : axis_point(start, (i - 1) % d, radius, (i - 1) / d == 0 ? +1 : -1);
-      sets.push_back(p);
-    }
+    std::vector<Point> sets = initial_sets(plan, start, radius);
     log("iteration 0: " + std::to_string(sets.size()) + " parameter set(s) x " + std::to_string(nc) + " curve(s)");
     run_sets(sets);
   }
@@ -678,52 +750,9 @@ int calibrate_command(const CalibrateOptions& o) {
     return stopped ? kExitInterrupted : 3;
   }
   const Point& best = pts[b];
-  // Uncertainty: Gauss–Newton covariance of the model at the best set, σ² (JᵀJ)⁻¹ = σ² 2 H⁻¹ with
-  // σ² = F_min / (residuals − parameters).
-  std::vector<double> sd(d, kNaN);
-  const std::size_t residuals = best.misfit.residuals;
-  std::vector<std::vector<double>> hess;
-  try {
-    std::vector<Sample> samples;
-    for (const auto& p : pts)
-      if (p.status == "finished") samples.push_back(p.sample);
-    const CurveModel model = fit_model(samples, best.u, std::max(radius, plan.min_radius));
-    std::vector<double> g;
-    double f0 = 0;
-    model_quadratic(model, plan.curves, plan.weights, g, hess, f0);
-    Eigen::MatrixXd h(static_cast<Eigen::Index>(d), static_cast<Eigen::Index>(d));
-    for (std::size_t j = 0; j < d; ++j)
-      for (std::size_t k = 0; k < d; ++k) h(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(k)) = hess[j][k];
-    const auto lu = h.fullPivLu();
-    if (lu.isInvertible() && residuals > d) {
-      const Eigen::MatrixXd cov = 2.0 * best.misfit.total / static_cast<double>(residuals - d) * lu.inverse();
-      for (std::size_t j = 0; j < d; ++j) {
-        const double v = cov(static_cast<Eigen::Index>(j), static_cast<Eigen::Index>(j));
-        if (v >= 0) sd[j] = std::sqrt(v) * unit_derivative(plan.parameters[j], best.u[j]);
-      }
-    }
-  } catch (const std::runtime_error&) {
-  }
-  std::ostringstream js;
-  js << "{\n  \"best_set\": \"" << set_name(best.id) << "\",\n  \"misfit\": " << json_num(best.misfit.total)
-     << ",\n  \"misfit_definition\": \"" << misfit_definition(plan.weights) << "\",\n"
-     << "  \"parameters\": {";
-  for (std::size_t j = 0; j < d; ++j)
-    js << (j ? ", " : "") << "\"" << plan.parameters[j].name << "\": " << json_num(best.values[j]);
-  js << "},\n  \"keys\": {";
-  for (std::size_t j = 0; j < d; ++j) js << (j ? ", " : "") << "\"" << plan.parameters[j].name << "\": \"" << plan.parameters[j].key << "\"";
-  js << "},\n  \"standard_deviation\": {";
-  for (std::size_t j = 0; j < d; ++j) js << (j ? ", " : "") << "\"" << plan.parameters[j].name << "\": " << json_num(sd[j]);
-  js << "},\n  \"uncertainty_method\": \"Gauss-Newton covariance of the local linear curve model at the best set: "
-        "sigma^2 * 2 H^-1, sigma^2 = misfit / (residuals - parameters)\",\n  \"curves\": {";
-  for (std::size_t c = 0; c < nc; ++c)
-    js << (c ? ", " : "") << "\"" << plan.curves[c].name << "\": {\"q_nrmse\": " << json_num(best.misfit.curves[c].q_nrmse)
-       << ", \"eps_v_nrmse\": " << json_num(best.misfit.curves[c].eps_v_nrmse)
-       << ", \"stiffness_error\": " << json_num(best.misfit.stiffness_error[c]) << ", \"points\": " << best.misfit.curves[c].points
-       << "}";
-  js << "},\n  \"parameter_sets\": " << pts.size() << ",\n  \"runs\": " << runs_used << ",\n  \"iterations\": " << iteration
-     << ",\n  \"final_radius\": " << json_num(radius) << ",\n  \"stop_reason\": \"" << stop_reason << "\"\n}\n";
-  write_file_atomically((fs::path(plan.out_dir) / "result.json").string(), js.str());
+  const std::vector<double> sd = standard_deviations(plan, pts, best, radius);
+  const std::string js = result_json(plan, best, sd, pts.size(), runs_used, iteration, radius, stop_reason);
+  write_file_atomically((fs::path(plan.out_dir) / "result.json").string(), js);
   std::vector<std::string> files = {(fs::path(plan.out_dir) / "calibration.tsv").string(),
                                     (fs::path(plan.out_dir) / "result.json").string()};
   if (best.status != "failed") write_fit_plots(plan, best, files);

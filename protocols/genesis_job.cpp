@@ -1,8 +1,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "protocols/job.hpp"
-#include "protocols/job_common.hpp"
+#include "protocols/driver.hpp"
 #include "protocols/specimen.hpp"
 #include "runtime/checkpoint.hpp"
 #include "runtime/diagnostics.hpp"
@@ -59,66 +58,59 @@ InteriorVoidRatio record_specimen(JsonObject& manifest, const SpecimenBuild& b, 
   return interior;
 }
 
-int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
-  // ---- read and validate everything first
-  const CubeGenesisInputs in = read_cube_genesis_inputs(cfg, 300e3);
-  cfg.reject_unknown_keys();
-  if (opt.check_only) return 0;
-  if (report_if_finished(opt.out_dir, cfg)) return 0;
+namespace {
 
-  write_resolved_config(cfg, opt.out_dir);
-  JsonObject manifest = start_manifest("genesis", cfg, opt);
-  manifest.set("sand", in.sand.name).set("gsd_assumed", in.sand.gsd.assumed)
-      .set("seed", static_cast<std::int64_t>(in.spec.seed))
-      .set("grains", static_cast<std::int64_t>(in.spec.diameters.size()))
-      .set("packing_friction", in.spec.packing_friction);
-  if (in.target_mode) manifest.set("target_void_ratio", in.target.target).set("target_tolerance", in.target.tolerance);
-  write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
-  const auto t0 = JobClock::now();
-  ProgressReporter reporter("genesis", opt.progress);
-  reporter.set_status_file(opt.out_dir + "/status.json");
-  JobStatus status;
-  status.stage = "genesis";
-  reporter.report(status);
-  SpecimenBuild b;
-  try {
-    b = build_specimen(in, genesis_progress_reporter(reporter, t0));
-  } catch (const StopRequested& e) {
-    manifest.set("status", "interrupted").set("exit_reason", e.what()).set("wall_seconds", seconds_since(t0))
-        .set("interrupted_utc", utc_timestamp());
-    write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
-    status.state = "interrupted";
-    status.last_error = e.what();
-    reporter.report(status);
-    std::fprintf(stderr, "[genesis] interrupted: %s (exit code %d)\n", e.what(), kExitInterrupted);
-    return kExitInterrupted;
-  } catch (const std::exception& e) {
-    record_failure(opt.out_dir, manifest, reporter, status, e, seconds_since(t0));
-    throw;
+/// Specimen genesis in a cube (protocols/genesis.hpp) from a sand asset: the specimen file, and the manifest with
+/// void ratio, relative densities, stresses and grain count. A build keeps no checkpoint (a rerun builds again).
+class GenesisJob final : public LabTest {
+ public:
+  explicit GenesisJob(ConfigReader& cfg) : in_(read_cube_genesis_inputs(cfg, 300e3)) {}
+  std::string name() const override { return "genesis"; }
+  void describe(JsonObject& m) const override {
+    m.set("sand", in_.sand.name)
+        .set("gsd_assumed", in_.sand.gsd.assumed)
+        .set("seed", static_cast<std::int64_t>(in_.spec.seed))
+        .set("grains", static_cast<std::int64_t>(in_.spec.diameters.size()))
+        .set("packing_friction", in_.spec.packing_friction);
+    if (in_.target_mode) m.set("target_void_ratio", in_.target.target).set("target_tolerance", in_.target.tolerance);
   }
-  for (const auto& [mu, e] : b.tried)
-    std::fprintf(stderr, "[genesis] target e = %.3f: mu_pack %.4f gives e = %.4f\n", in.target.target, mu, e);
-  const std::string fingerprint = specimen_fingerprint(in);
-  write_specimen(opt.out_dir + "/specimen.h5", b, in);
-  const Diagnostics d = compute_diagnostics(*b.specimen.simulation);
-  const InteriorVoidRatio interior = record_specimen(manifest, b, in.sand);
-  manifest.set("status", b.ok() ? "finished" : "failed")
-      .set("exit_reason", b.ok() ? std::string("every stage met its criterion") : b.failure())
-      .set("specimen_file", opt.out_dir + "/specimen.h5").set("specimen_fingerprint", fingerprint)
-      .set("Z", d.coordination).set("Z_mechanical", d.mechanical_coordination)
-      .set("contacts_per_particle", d.contacts_per_particle).set("ratio_average", d.ratio_average)
-      .set("state_hash", hex64(b.specimen.simulation->state_hash()))
-      .set("wall_seconds", seconds_since(t0)).set("finished_utc", utc_timestamp());
-  write_file_atomically(opt.out_dir + "/manifest.json", manifest.str());
-  status.state = b.ok() ? "finished" : "failed";
-  status.progress = 1.0;
-  status.last_error = b.ok() ? "" : b.failure();
-  reporter.report(status);
-  std::fprintf(stderr, "[genesis] %s: e = %.4f (walls; measurement sphere of %u grains: %.4f), p = %.4g Pa, %zu grains, "
-               "Z = %.2f, %s\n", b.ok() ? "finished" : "FAILED", b.specimen.void_ratio, interior.grains,
-               interior.void_ratio, b.specimen.mean_stress, in.spec.diameters.size(), d.coordination,
-               opt.out_dir.c_str());
-  return b.ok() ? 0 : 4;
-}
+  std::optional<Ending> start(RunContext& run, Resumed*) override {
+    run.status.stage = "genesis";
+    build_ = build_specimen(in_, genesis_progress_reporter(run.reporter, run.started));
+    return std::nullopt;
+  }
+  Simulation& simulation() override { return *build_.specimen.simulation; }
+  bool finished() const override { return true; }  // the build is the whole job
+  void step(RunContext&) override {}
+  Progress progress(const RunContext&) const override { return {1.0, ""}; }
+  Ending finish(RunContext& run) override {
+    const SpecimenBuild& b = build_;
+    for (const auto& [mu, e] : b.tried)
+      std::fprintf(stderr, "[genesis] target e = %.3f: mu_pack %.4f gives e = %.4f\n", in_.target.target, mu, e);
+    write_specimen(run.path("specimen.h5"), b, in_);
+    const Diagnostics d = compute_diagnostics(*b.specimen.simulation);
+    const InteriorVoidRatio interior = record_specimen(run.manifest, b, in_.sand);
+    run.manifest.set("specimen_file", run.path("specimen.h5"))
+        .set("specimen_fingerprint", specimen_fingerprint(in_))
+        .set("Z", d.coordination)
+        .set("Z_mechanical", d.mechanical_coordination)
+        .set("contacts_per_particle", d.contacts_per_particle)
+        .set("ratio_average", d.ratio_average);
+    std::fprintf(stderr,
+                 "[genesis] %s: e = %.4f (walls; measurement sphere of %u grains: %.4f), p = %.4g Pa, %zu "
+                 "grains, Z = %.2f, %s\n",
+                 b.ok() ? "finished" : "FAILED", b.specimen.void_ratio, interior.grains, interior.void_ratio,
+                 b.specimen.mean_stress, in_.spec.diameters.size(), d.coordination, run.options.out_dir.c_str());
+    return b.ok() ? Ending::finished("every stage met its criterion") : Ending::not_reached(b.failure());
+  }
+
+ private:
+  CubeGenesisInputs in_;
+  SpecimenBuild build_;
+};
+
+}  // namespace
+
+std::unique_ptr<LabTest> make_genesis_job(ConfigReader& cfg) { return std::make_unique<GenesisJob>(cfg); }
 
 }  // namespace grainlab

@@ -1,6 +1,6 @@
 #pragma once
 /// @file job.hpp
-/// @brief What every job (lab-test protocol) receives from the CLI, and the jobs it can run.
+/// @brief What every job (lab-test protocol) receives from the CLI, and the entry points the CLI calls.
 #include <cstddef>
 #include <string>
 #include <vector>
@@ -16,18 +16,6 @@ struct JobOptions {
   bool check_only = false;   ///< read and validate every input, then return 0 without touching the run directory
 };
 
-/// The dense-box job: a packing in a box of six planar walls with prescribed inward speed
-/// (bench/README.md). Returns the process exit code.
-int run_box_job(ConfigReader& cfg, const JobOptions& options);
-
-/// Specimen genesis in a cube (protocols/genesis.hpp) from a sand asset: writes the run directory's
-/// manifest with void ratio, relative densities, stresses and grain count. Returns the exit code.
-int run_genesis_job(ConfigReader& cfg, const JobOptions& options);
-
-/// Triaxial test in a cubical cell (protocols/triaxial.hpp): specimen genesis (or a specimen file), shearing
-/// to the target axial strain with lateral servos, summary and outputs. Returns the exit code.
-int run_triaxial_job(ConfigReader& cfg, const JobOptions& options);
-
 struct CompareOptions {
   std::vector<std::string> dirs;      ///< run directories, or sweep directories (standing for their runs/*)
   std::string out_dir;                ///< "": the first directory
@@ -38,15 +26,8 @@ struct CompareOptions {
 /// runs, on one set of plots with their summaries in one table.
 int compare_runs_command(const CompareOptions& options);
 
-/// Oedometer (protocols/oedometer.hpp): cylinder genesis at the target height, then the loading stages;
-/// writes manifest.json, series.tsv and stages.tsv. Returns 0, or 4 when a stage does not converge.
-int run_oedometer_job(ConfigReader& cfg, const JobOptions& options);
-
-/// Run the job that `job.kind` names ("box" default, "genesis", "triaxial", "oedometer", "simple_shear"). Returns the process exit code.
+/// Run the lab test that `job.kind` names (protocols/registry.cpp: "box" default, "genesis", "triaxial", "oedometer",
+/// "simple_shear") through the protocol driver (protocols/driver.hpp). Returns the process exit code.
 int run_job(ConfigReader& cfg, const JobOptions& options);
-
-/// Stacked-ring simple shear (protocols/simple_shear.hpp): specimen preparation in the ring cell, laminar shear
-/// with the cap servo-held, records, full records and outputs. Returns the exit code.
-int run_simple_shear_job(ConfigReader& cfg, const JobOptions& options);
 
 }  // namespace grainlab

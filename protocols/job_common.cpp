@@ -19,18 +19,6 @@ namespace grainlab {
 
 namespace fs = std::filesystem;
 
-int run_job(ConfigReader& cfg, const JobOptions& opt) {
-  const std::string kind = cfg.string("job.kind", "box", {"box", "genesis", "triaxial", "oedometer", "simple_shear"});
-  // Every job polls a stop flag: SIGTERM/SIGINT end a run with a checkpoint, a specimen build (genesis job, or the
-  // specimen phase of a lab test) without one; all exit with code 75.
-  install_stop_signal_handlers();
-  if (kind == "genesis") return run_genesis_job(cfg, opt);
-  if (kind == "triaxial") return run_triaxial_job(cfg, opt);
-  if (kind == "oedometer") return run_oedometer_job(cfg, opt);
-  if (kind == "simple_shear") return run_simple_shear_job(cfg, opt);
-  return run_box_job(cfg, opt);
-}
-
 std::string hex64(std::uint64_t v) {
   char buf[24];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
@@ -195,10 +183,9 @@ void ProgressReporter::report(const JobStatus& status) const {
   }
 }
 
-
-CheckpointSettings read_checkpoint_settings(ConfigReader& cfg) {
+CheckpointSettings read_checkpoint_settings(ConfigReader& cfg, double default_seconds) {
   CheckpointSettings c;
-  c.seconds = cfg.number("output.checkpoint_seconds", 600.0, Range::non_negative(), "s (0: off)");
+  c.seconds = cfg.number("output.checkpoint_seconds", default_seconds, Range::non_negative(), "s (0: off)");
   c.interval = static_cast<std::uint64_t>(cfg.integer("output.checkpoint_interval", 0, 0, 1000000000000));
   c.stop_after_steps = static_cast<std::uint64_t>(cfg.integer("output.stop_after_steps", 0, 0, 1000000000000));
   return c;

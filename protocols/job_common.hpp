@@ -128,7 +128,8 @@ struct CheckpointSettings {
   std::uint64_t interval = 0;          ///< simulation steps between periodic checkpoints (0: off)
   std::uint64_t stop_after_steps = 0;  ///< test hook: after this step behave as on SIGTERM (0: off)
 };
-CheckpointSettings read_checkpoint_settings(ConfigReader& cfg);
+/// `default_seconds`: output.checkpoint_seconds when the key is not given (the box job: 0, no wall-clock checkpoints).
+CheckpointSettings read_checkpoint_settings(ConfigReader& cfg, double default_seconds = 600.0);
 
 /// 16 hex digits over what fixes the trajectory of a run: every resolved key except output.*, measured.* and
 /// health.* (they change what is written or checked, not the states), and the bytes of `files` (e.g. the sand

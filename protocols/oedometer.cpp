@@ -179,16 +179,21 @@ OedometerResult run_oedometer(Simulation& sim, const CylinderCell& cell, double 
   return test.result();
 }
 
-std::vector<SeriesColumn> oedometer_series_columns() {
-  return {{"step", "-"},       {"time", "s"},        {"stage", "-"}, {"sigma_top", "Pa"},
-          {"sigma_bottom", "Pa"}, {"sigma_a", "Pa"}, {"eps_a", "-"}, {"e", "-"},
-          {"sigma_r", "Pa"},   {"K0", "-"},          {"R_avg", "-"}};
-}
-
-std::vector<double> oedometer_series_row(const OedometerState& s) {
-  return {static_cast<double>(s.step), s.time,    static_cast<double>(s.stage), s.sigma_top, s.sigma_bottom,
-          s.sigma_a,                   s.eps_a,   s.void_ratio,                 s.sigma_r,   s.k0,
-          s.ratio_average};
+const std::vector<RecordColumn<OedometerState>>& oedometer_record_fields() {
+  using S = OedometerState;
+  static const std::vector<RecordColumn<S>> fields{
+      {"step", "-", [](const S& s) { return static_cast<double>(s.step); }},
+      {"time", "s", &S::time},
+      {"stage", "-", [](const S& s) { return static_cast<double>(s.stage); }},
+      {"sigma_top", "Pa", &S::sigma_top},
+      {"sigma_bottom", "Pa", &S::sigma_bottom},
+      {"sigma_a", "Pa", &S::sigma_a},
+      {"eps_a", "-", &S::eps_a},
+      {"e", "-", &S::void_ratio},
+      {"sigma_r", "Pa", &S::sigma_r},
+      {"K0", "-", &S::k0},
+      {"R_avg", "-", &S::ratio_average}};
+  return fields;
 }
 
 MeasuredCompression read_measured_compression(const std::string& path) {

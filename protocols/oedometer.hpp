@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "protocols/genesis.hpp"
+#include "protocols/record_column.hpp"
 #include "runtime/run_directory.hpp"
 #include "runtime/servo.hpp"
 
@@ -126,7 +127,7 @@ OedometerResult run_oedometer(Simulation& sim, const CylinderCell& cell, double 
                               const OedometerSpec& spec, const OedometerSample& sample = {});
 
 /// Write the run directory's stage table `DIR/stages.tsv` (one row per stage: target, σ_a, ε_a, e, σ_r, K0,
-/// M, steps, converged). The series rows are written while running (SeriesWriter, `oedometer_series_columns`).
+/// M, steps, converged). The series rows are written while running (SeriesWriter, `oedometer_record_fields`).
 /// Plots (ε_a and e against log σ_a, measured curves overlaid) belong here once runtime/output/ lands.
 /// A measured compression curve: σ_a (Pa, > 0) and ε_a (fraction), optionally e, per row.
 struct MeasuredCompression {
@@ -143,7 +144,7 @@ void write_oedometer_outputs(const std::string& out_dir, const OedometerResult& 
                              const std::vector<MeasuredCompression>& measured = {});
 
 /// Columns of `series.tsv`: step, time, stage, sigma_top, sigma_bottom, sigma_a, eps_a, e, sigma_r, K0, R_avg.
-std::vector<SeriesColumn> oedometer_series_columns();
-std::vector<double> oedometer_series_row(const OedometerState& s);
+/// The record columns of series.tsv (one row per criterion check).
+const std::vector<RecordColumn<OedometerState>>& oedometer_record_fields();
 
 }  // namespace grainlab

@@ -8,20 +8,19 @@
 #include <memory>
 #include <utility>
 
+#include "protocols/driver.hpp"
 #include "protocols/genesis.hpp"
-#include "protocols/job.hpp"
-#include "protocols/job_common.hpp"
 #include "protocols/oedometer.hpp"
+#include "protocols/record_fields.hpp"
 #include "protocols/specimen.hpp"
 #include "runtime/checkpoint.hpp"
 #include "runtime/diagnostics.hpp"
 #include "runtime/engine_config.hpp"
+#include "runtime/fields.hpp"
 #include "runtime/grain_size.hpp"
 #include "runtime/run_directory.hpp"
 
 namespace grainlab {
-
-namespace fs = std::filesystem;
 
 namespace {
 
@@ -46,139 +45,138 @@ struct SeatedSpecimen {
   std::vector<std::pair<std::string, std::uint64_t>> stage_steps;
 };
 
-
-std::string encode_specimen(const SeatedSpecimen& s) {
-  BlobWriter w;
-  w.put(std::uint32_t{1});
-  w.put(s.cell.bottom).put(s.cell.top).put(s.cell.side).put(s.cell.radius).put(s.cell.facets_around);
-  w.put(s.solid_volume).put(s.height).put(s.void_ratio).put(s.seconds);
-  w.put_bool(s.ok);
-  w.put_string(s.builds).put(static_cast<std::uint64_t>(s.stage_steps.size()));
-  for (const auto& [name, steps] : s.stage_steps) w.put_string(name).put(steps);
-  return w.bytes();
-}
-
-SeatedSpecimen decode_specimen(const std::string& bytes, const std::string& file) {
-  BlobReader r(bytes, file + " oedometer.specimen");
-  if (r.get<std::uint32_t>() != 1)
-    throw InputError(file + ": unknown oedometer specimen record (written by another grainlab)");
-  SeatedSpecimen s;
-  s.cell.bottom = r.get<std::uint32_t>();
-  s.cell.top = r.get<std::uint32_t>();
-  s.cell.side = r.get<std::uint32_t>();
-  s.cell.radius = r.get<double>();
-  s.cell.facets_around = r.get<std::uint32_t>();
-  s.solid_volume = r.get<double>();
-  s.height = r.get<double>();
-  s.void_ratio = r.get<double>();
-  s.seconds = r.get<double>();
-  s.ok = r.get_bool();
-  s.builds = r.get_string();
-  s.stage_steps.resize(r.get<std::uint64_t>());
-  for (auto& [name, steps] : s.stage_steps) {
-    name = r.get_string();
-    steps = r.get<std::uint64_t>();
-  }
-  return s;
-}
-
-void put_state(BlobWriter& w, const OedometerState& s) {
-  w.put(s.step).put(s.time).put(s.stage).put(s.sigma_top).put(s.sigma_bottom).put(s.sigma_a).put(s.height)
-      .put(s.eps_a).put(s.void_ratio).put(s.sigma_r).put(s.k0).put(s.ratio_average);
-}
-
-OedometerState get_state(BlobReader& r) {
-  OedometerState s;
-  s.step = r.get<std::uint64_t>();
-  s.time = r.get<double>();
-  s.stage = r.get<int>();
-  for (double* v : {&s.sigma_top, &s.sigma_bottom, &s.sigma_a, &s.height, &s.eps_a, &s.void_ratio, &s.sigma_r, &s.k0,
-                    &s.ratio_average})
-    *v = r.get<double>();
-  return s;
-}
-
-std::string encode_progress(const OedometerProgressState& st) {
-  BlobWriter w;
-  w.put(std::uint32_t{1});
-  w.put(st.initial_height).put(st.solid_volume).put(st.mean_diameter).put(st.grain_density);
-  put_state(w, st.result.initial);
-  w.put(static_cast<std::uint64_t>(st.result.stages.size()));
-  for (const OedometerStage& s : st.result.stages) {
-    w.put(s.target);
-    w.put_bool(s.loading);
-    put_state(w, s.end);
-    w.put(s.modulus).put(s.steps);
-    w.put_bool(s.converged);
-    w.put_bool(s.stress_met);
-    w.put_bool(s.ratio_met);
-    w.put_string(s.message);
-  }
-  w.put_bool(st.result.ok);
-  w.put_string(st.result.message);
-  const ServoStageProgress& p = st.stage_last;
-  w.put(st.stage_steps).put(p.steps).put(p.max_stress_error).put(p.ratio_average);
-  w.put_bool(p.stresses_converged);
-  w.put_bool(p.ratio_converged);
-  w.put_string(encode_servo_state(st.servo));
-  return w.bytes();
-}
-
-OedometerProgressState decode_progress(const std::string& bytes, const std::string& file) {
-  BlobReader r(bytes, file + " oedometer.state");
-  if (r.get<std::uint32_t>() != 1)
-    throw InputError(file + ": unknown oedometer state version (written by another grainlab)");
-  OedometerProgressState st;
-  st.initial_height = r.get<double>();
-  st.solid_volume = r.get<double>();
-  st.mean_diameter = r.get<double>();
-  st.grain_density = r.get<double>();
-  st.result.initial = get_state(r);
-  st.result.stages.resize(r.get<std::uint64_t>());
-  for (OedometerStage& s : st.result.stages) {
-    s.target = r.get<double>();
-    s.loading = r.get_bool();
-    s.end = get_state(r);
-    s.modulus = r.get<double>();
-    s.steps = r.get<std::uint64_t>();
-    s.converged = r.get_bool();
-    s.stress_met = r.get_bool();
-    s.ratio_met = r.get_bool();
-    s.message = r.get_string();
-  }
-  st.result.ok = r.get_bool();
-  st.result.message = r.get_string();
-  ServoStageProgress& p = st.stage_last;
-  st.stage_steps = r.get<std::uint64_t>();
-  p.steps = r.get<std::uint64_t>();
-  p.max_stress_error = r.get<double>();
-  p.ratio_average = r.get<double>();
-  p.stresses_converged = r.get_bool();
-  p.ratio_converged = r.get_bool();
-  st.servo = decode_servo_state(r.get_string(), file + " oedometer plate servo");
-  return st;
-}
-
 }  // namespace
 
-int run_oedometer_job(ConfigReader& cfg, const JobOptions& opt) {
-  // ---- read and validate everything first
-  const auto seed = static_cast<std::uint64_t>(cfg.integer("job.seed", 1, 0, INT64_MAX));
+// The checkpoint records of the job, one field list each (runtime/fields.hpp).
+template <>
+struct Fields<SeatedSpecimen> {
+  static constexpr std::uint32_t version = 1;
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("cell", x.cell...);
+    v("solid_volume", x.solid_volume...);
+    v("height", x.height...);
+    v("void_ratio", x.void_ratio...);
+    v("seconds", x.seconds...);
+    v("ok", x.ok...);
+    v("builds", x.builds...);
+    v("stage_steps", x.stage_steps...);
+  }
+};
+template <>
+struct Fields<CylinderCell> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("bottom", x.bottom...);
+    v("top", x.top...);
+    v("side", x.side...);
+    v("radius", x.radius...);
+    v("facets_around", x.facets_around...);
+  }
+};
+template <>
+struct Fields<OedometerState> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("step", x.step...);
+    v("time", x.time...);
+    v("stage", x.stage...);
+    v("sigma_top", x.sigma_top...);
+    v("sigma_bottom", x.sigma_bottom...);
+    v("sigma_a", x.sigma_a...);
+    v("height", x.height...);
+    v("eps_a", x.eps_a...);
+    v("void_ratio", x.void_ratio...);
+    v("sigma_r", x.sigma_r...);
+    v("k0", x.k0...);
+    v("ratio_average", x.ratio_average...);
+  }
+};
+template <>
+struct Fields<OedometerStage> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("target", x.target...);
+    v("loading", x.loading...);
+    v("end", x.end...);
+    v("modulus", x.modulus...);
+    v("steps", x.steps...);
+    v("converged", x.converged...);
+    v("stress_met", x.stress_met...);
+    v("ratio_met", x.ratio_met...);
+    v("message", x.message...);
+  }
+};
+template <>
+struct Fields<OedometerResult> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("initial", x.initial...);
+    v("stages", x.stages...);
+    v("ok", x.ok...);
+    v("message", x.message...);
+  }
+};
+template <>
+struct Fields<ServoStageProgress> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("steps", x.steps...);
+    v("max_stress_error", x.max_stress_error...);
+    v("ratio_average", x.ratio_average...);
+    v("stresses_converged", x.stresses_converged...);
+    v("ratio_converged", x.ratio_converged...);
+  }
+};
+template <>
+struct Fields<OedometerProgressState> {
+  static constexpr std::uint32_t version = 1;
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("initial_height", x.initial_height...);
+    v("solid_volume", x.solid_volume...);
+    v("mean_diameter", x.mean_diameter...);
+    v("grain_density", x.grain_density...);
+    v("result", x.result...);
+    v("stage_steps", x.stage_steps...);
+    v("stage_last", x.stage_last...);
+    v("servo", nested(x.servo)...);
+  }
+};
+
+namespace {
+
+/// Everything the job reads from its config, validated.
+struct OedometerJobInputs {
+  std::uint64_t seed = 1;
   std::string sand_file;
-  const SandAsset sand = load_job_sand(cfg, sand_file);
-
-  const double diameter = cfg.number("oedometer.diameter", 0.1, Range::positive(), "m");
-  const double height = cfg.number("oedometer.height", 0.03, Range::positive(), "m");
-  const double scale = cfg.number("oedometer.scale", 10.0, Range::positive(), "-");
-  const double lo = cfg.number("oedometer.truncate_low", sand.sampling.trunc_lo, Range::half_open(0.0, 1.0), "-");
-  const double hi = cfg.number("oedometer.truncate_high", sand.sampling.trunc_hi, Range{0.0, 1.0, false, true}, "-");
-  if (!(lo < hi))
-    throw InputError(cfg.source() + ": key 'oedometer.truncate_low': must be smaller than oedometer.truncate_high");
-  const double e_guess = cfg.number("oedometer.expected_void_ratio", 0.65, Range::positive(), "-");
-  const double height_tolerance = cfg.number("oedometer.height_tolerance", 0.03, Range::positive(), "-");
-
+  SandAsset sand;
+  double diameter = 0.1, height = 0.03, scale = 10.0, lo = 0.0, hi = 1.0, e_guess = 0.65,
+         height_tolerance = 0.03;  ///< m, -
   CylinderGenesisSpec gen;
-  gen.radius = 0.5 * diameter;
+  OedometerSpec spec;
+  std::vector<MeasuredCompression> measured;
+  CheckpointSettings checkpoint;
+};
+
+OedometerJobInputs read_inputs(ConfigReader& cfg) {
+  OedometerJobInputs in;
+  const auto seed = in.seed = static_cast<std::uint64_t>(cfg.integer("job.seed", 1, 0, INT64_MAX));
+  in.sand = load_job_sand(cfg, in.sand_file);
+  const SandAsset& sand = in.sand;
+
+  in.diameter = cfg.number("oedometer.diameter", 0.1, Range::positive(), "m");
+  in.height = cfg.number("oedometer.height", 0.03, Range::positive(), "m");
+  in.scale = cfg.number("oedometer.scale", 10.0, Range::positive(), "-");
+  in.lo = cfg.number("oedometer.truncate_low", sand.sampling.trunc_lo, Range::half_open(0.0, 1.0), "-");
+  in.hi = cfg.number("oedometer.truncate_high", sand.sampling.trunc_hi, Range{0.0, 1.0, false, true}, "-");
+  if (!(in.lo < in.hi))
+    throw InputError(cfg.source() + ": key 'oedometer.truncate_low': must be smaller than oedometer.truncate_high");
+  in.e_guess = cfg.number("oedometer.expected_void_ratio", 0.65, Range::positive(), "-");
+  in.height_tolerance = cfg.number("oedometer.height_tolerance", 0.03, Range::positive(), "-");
+
+  CylinderGenesisSpec& gen = in.gen;
+  gen.radius = 0.5 * in.diameter;
   gen.density = sand.density;
   gen.seating_stress = cfg.number("oedometer.seating_stress", 10e3, Range::positive(), "Pa");
   gen.cloud_porosity = cfg.number("oedometer.cloud_porosity", 0.6, Range{0.0, 1.0, false, false}, "-");
@@ -197,7 +195,7 @@ int run_oedometer_job(ConfigReader& cfg, const JobOptions& opt) {
   gen.seed = seed;
   gen.stress_tolerance = cfg.number("oedometer.stress_tolerance", 0.01, Range{0.0, 1.0, false, true}, "-");
 
-  OedometerSpec spec;
+  OedometerSpec& spec = in.spec;
   if (cfg.has("oedometer.stages")) {
     spec.stages = cfg.numbers("oedometer.stages", "Pa");
     if (spec.stages.empty())
@@ -220,188 +218,184 @@ int run_oedometer_job(ConfigReader& cfg, const JobOptions& opt) {
   MaterialPair wall_default;
   wall_default.emod = 700e6;
   wall_default.kratio = 5.0;
-  gen.ball_wall = cfg.has("contact.ball_wall") ? read_material_pair(cfg, "contact.ball_wall", "linear", wall_default) : wall_default;
-  std::vector<MeasuredCompression> measured;
+  gen.ball_wall = cfg.has("contact.ball_wall") ? read_material_pair(cfg, "contact.ball_wall", "linear", wall_default)
+                                               : wall_default;
   for (const std::string& f : cfg.strings("measured.files"))
-    measured.push_back(read_measured_compression(config_relative_path(cfg, f)));
-  const CheckpointSettings checkpoint_settings = read_checkpoint_settings(cfg);
-  cfg.reject_unknown_keys();
-  if (opt.check_only) return 0;  // `grainlab run --check`: every input read and valid, nothing written
-  if (report_if_finished(opt.out_dir, cfg)) return 0;
-  // An unfinished run directory with a checkpoint resumes from it (validated before anything is written).
-  JobCheckpoint checkpoint("oedometer", opt.out_dir, checkpoint_settings, trajectory_fingerprint(cfg, {sand_file}));
-  std::unique_ptr<Checkpoint> resumed = checkpoint.read_previous(cfg.source());
-
-  write_resolved_config(cfg, opt.out_dir);
-  JsonObject manifest = start_manifest("oedometer", cfg, opt);
-  manifest.set("sand", sand.name).set("gsd_assumed", sand.gsd.assumed).set("seed", static_cast<std::int64_t>(seed))
-      .set("diameter", diameter).set("target_height", height).set("scale", scale)
-      .set("packing_friction", gen.packing_friction).set("seating_stress", gen.seating_stress)
-      .set("stages", static_cast<std::int64_t>(spec.stages.size()));
-  auto write_manifest = [&]() { write_file_atomically(opt.out_dir + "/manifest.json", manifest.str()); };
-  write_manifest();
-
-  const auto t0 = JobClock::now();
-  auto seconds = [&] { return seconds_since(t0); };
-  ProgressReporter reporter("oedometer", opt.progress, 2.0);
-  reporter.set_status_file(opt.out_dir + "/status.json");
-  JobStatus status;
-  status.stage = "genesis";
-  reporter.report(status);
-  const std::string series_path = opt.out_dir + "/series.tsv";
-  const double n_stages = static_cast<double>(spec.stages.size());
-  try {
-    std::unique_ptr<Simulation> sim_owner;
-    std::unique_ptr<OedometerTest> test;
-    std::unique_ptr<SeriesWriter> series;
-    SeatedSpecimen seated;
-    auto record_seated = [&](std::size_t grains) {
-      manifest.set("grains", static_cast<std::int64_t>(grains))
-          .set("facets_around", static_cast<std::int64_t>(seated.cell.facets_around))
-          .set("genesis_builds", seated.builds).set("genesis_ok", seated.ok).set("genesis_seconds", seated.seconds)
-          .set("initial_height", seated.height).set("initial_void_ratio", seated.void_ratio)
-          .set("initial_relative_density", (sand.e_max - seated.void_ratio) / (sand.e_max - sand.e_min))
-          .set("initial_relative_density_simulated_limits",
-               (sand.sim_e_max - seated.void_ratio) / (sand.sim_e_max - sand.sim_e_min))
-          .set("height_within_tolerance", std::fabs(seated.height - height) <= height_tolerance * height);
-      for (const auto& [name, steps] : seated.stage_steps) manifest.set("genesis_steps_" + name, steps);
-    };
-    const bool resuming = static_cast<bool>(resumed);
-    if (resuming) {
-      const std::string& file = checkpoint.path();
-      seated = decode_specimen(checkpoint.blob(*resumed, "oedometer.specimen"), file);
-      const OedometerProgressState state = decode_progress(checkpoint.blob(*resumed, "oedometer.state"), file);
-      truncate_to_cursor(series_path, checkpoint.blob(*resumed, "oedometer.series_bytes"), file);
-      sim_owner = std::make_unique<Simulation>(std::move(resumed->simulation));
-      resumed.reset();
-      test = std::make_unique<OedometerTest>(*sim_owner, seated.cell, spec, state);
-      series = std::make_unique<SeriesWriter>(SeriesWriter::append(series_path, oedometer_series_columns().size()));
-      record_seated(sim_owner->particles().size());
-      manifest.set("resumed_from_step", static_cast<std::int64_t>(sim_owner->step_count()));
-      reporter.print("resuming loading stage " + std::to_string(test->stage() + 1) + " at step " +
-                     std::to_string(sim_owner->step_count()) + " from " + file);
-    } else {
-      // ---- genesis: fill the ring so that the seated height is about H0 (one bounded correction, §6.2)
-      const SieveTable& table = sand.gsd;
-      const GrainSampler sampler = [&](double solid) { return sample_diameters(table, solid, scale, lo, hi, seed); };
-      CylinderHeightSearch search = build_cylinder_specimen_at_height(gen, height, e_guess, height_tolerance, sampler,
-                                                                      genesis_progress_reporter(reporter, t0));
-      GenesisResult& g = search.specimen;
-      seated.cell = g.cylinder;
-      seated.solid_volume = g.solid_volume;
-      seated.height = g.edge[2];
-      seated.void_ratio = g.void_ratio;
-      seated.seconds = seconds();
-      seated.ok = g.ok;
-      for (std::size_t b = 0; b < search.heights.size(); ++b) {
-        char buf[96];
-        std::snprintf(buf, sizeof buf, "%s%zu grains: H %.5g m", b ? "; " : "", search.grains[b], search.heights[b]);
-        seated.builds += buf;
-      }
-      for (const GenesisStage& st : g.stages) seated.stage_steps.emplace_back(st.name, st.steps);
-      record_seated(g.simulation->particles().size());
-      std::fprintf(stderr, "[oedometer] genesis %s: %s; e0 = %.4f, %.0f s\n", g.ok ? "done" : "FAILED",
-                   seated.builds.c_str(), g.void_ratio, seated.seconds);
-      if (!g.ok) {
-        const std::string why = "genesis: " + g.stages.back().name + ": " + g.stages.back().message;
-        manifest.set("status", "failed").set("exit_reason", why).set("wall_seconds", seconds())
-            .set("finished_utc", utc_timestamp());
-        write_manifest();
-        status.state = "failed";
-        status.last_error = why;
-        reporter.report(status);
-        std::fprintf(stderr, "grainlab: protocol criterion not reached: %s\n", why.c_str());
-        return 4;
-      }
-      sim_owner = std::move(g.simulation);
-      test = std::make_unique<OedometerTest>(*sim_owner, seated.cell, seated.solid_volume, spec);
-      series = std::make_unique<SeriesWriter>(series_path, oedometer_series_columns());
-      series->write_row(oedometer_series_row(test->result().initial));
-    }
-    write_manifest();
-
-    // ---- loading stages
-    Simulation& sim = *sim_owner;
-    auto save_checkpoint = [&]() {
-      CheckpointBlobs b;
-      b["oedometer.specimen"] = encode_specimen(seated);
-      b["oedometer.state"] = encode_progress(test->state());
-      b["oedometer.series_bytes"] = file_cursor(series_path);
-      checkpoint.write(sim, b);
-    };
-    if (!resuming) save_checkpoint();  // the seated specimen: a rerun resumes here instead of rebuilding it
-    status.stage = "loading";
-    int shown_stage = -2;
-    const OedometerSample sample = [&](const OedometerState& s) {
-      series->write_row(oedometer_series_row(s));
-      if (s.stage == shown_stage && !reporter.due()) return;
-      shown_stage = s.stage;
-      status.step = s.step;
-      status.progress = static_cast<double>(s.stage) / n_stages;
-      reporter.report(status);
-      char buf[200];
-      std::snprintf(buf, sizeof buf,
-                    "stage %d: step %llu  sigma_top %.4g Pa  eps_a %.4g  e %.4f  K0 %.3f  R_avg %.2e  %.0f s",
-                    s.stage + 1, static_cast<unsigned long long>(s.step), s.sigma_top, s.eps_a, s.void_ratio, s.k0,
-                    s.ratio_average, seconds());
-      reporter.print(buf);
-    };
-    while (!test->finished()) {
-      test->step(sample);
-      const CheckpointDue due = checkpoint.due(sim.step_count());
-      if (due != CheckpointDue::no) save_checkpoint();
-      if (due == CheckpointDue::write_and_stop) {
-        status.progress = std::min(1.0, static_cast<double>(test->stage()) / n_stages);
-        return checkpoint.stop(sim, manifest, reporter, status, seconds());
-      }
-    }
-    const OedometerResult& r = test->result();
-    write_oedometer_outputs(opt.out_dir, r, measured);
-
-    const Diagnostics d = compute_diagnostics(sim);
-    double m_load = 0.0, m_unload = 0.0;  // last loading and first unloading modulus (the summary's stiffnesses)
-    for (std::size_t k = 0; k < r.stages.size(); ++k) {
-      if (r.stages[k].loading) m_load = r.stages[k].modulus;
-      else if (m_unload == 0.0) m_unload = r.stages[k].modulus;
-    }
-    manifest.set("status", r.ok ? "finished" : "failed").set("exit_reason", r.message)
-        .set("stages_completed", static_cast<std::int64_t>(r.ok ? r.stages.size() : r.stages.size() - 1))
-        .set("final_sigma_a", r.stages.empty() ? 0.0 : r.stages.back().end.sigma_a)
-        .set("final_eps_a", r.stages.empty() ? 0.0 : r.stages.back().end.eps_a)
-        .set("final_void_ratio", r.stages.empty() ? 0.0 : r.stages.back().end.void_ratio)
-        .set("last_loading_modulus", m_load).set("first_unloading_modulus", m_unload)
-        .set("Z", d.coordination).set("Z_mechanical", d.mechanical_coordination)
-        .set("steps", static_cast<std::int64_t>(sim.step_count())).set("state_hash", hex64(sim.state_hash()))
-        .set("wall_seconds", seconds())
-        .set("peak_resident_bytes", static_cast<std::int64_t>(peak_resident_bytes()))
-        .set("finished_utc", utc_timestamp());
-    for (std::size_t k = 0; k < r.stages.size(); ++k) {
-      const OedometerStage& s = r.stages[k];
-      const std::string p = "stage" + std::to_string(k + 1) + "_";
-      manifest.set(p + "target", s.target).set(p + "sigma_a", s.end.sigma_a).set(p + "eps_a", s.end.eps_a)
-          .set(p + "e", s.end.void_ratio).set(p + "K0", s.end.k0).set(p + "M", s.modulus)
-          .set(p + "steps", s.steps).set(p + "converged", s.converged);
-    }
-    write_manifest();
-    status.state = r.ok ? "finished" : "failed";
-    status.step = sim.step_count();
-    status.progress = r.ok ? 1.0 : status.progress;
-    status.last_error = r.ok ? "" : r.message;
-    reporter.report(status);
-    if (!r.ok) {  // the checkpoint stays: a rerun ends the same way without recomputing
-      std::fprintf(stderr, "grainlab: protocol criterion not reached: %s\n", r.message.c_str());
-      return 4;
-    }
-    checkpoint.remove();  // the finished run does not need it
-    std::fprintf(stderr, "[oedometer] finished: %zu stages, e %.4f -> %.4f, %.0f s, %s\n", r.stages.size(),
-                 seated.void_ratio, r.stages.back().end.void_ratio, seconds(), opt.out_dir.c_str());
-  } catch (const StopRequested& e) {  // during genesis: nothing to checkpoint, a rerun rebuilds (same seed)
-    return end_interrupted(opt.out_dir, manifest, reporter, status, e, seconds());
-  } catch (const std::exception& e) {
-    record_failure(opt.out_dir, manifest, reporter, status, e, seconds());
-    throw;
-  }
-  return 0;
+    in.measured.push_back(read_measured_compression(config_relative_path(cfg, f)));
+  in.checkpoint = read_checkpoint_settings(cfg);
+  return in;
 }
+
+/// The oedometer as the driver runs it: cylinder genesis at the target height, then the loading stages.
+class OedometerJob final : public LabTest {
+ public:
+  explicit OedometerJob(ConfigReader& cfg) : in_(read_inputs(cfg)) {
+    settings_.inputs = trajectory_fingerprint(cfg, {in_.sand_file});
+    settings_.checkpoint = in_.checkpoint;
+    settings_.series = field_columns(oedometer_record_fields());
+  }
+  std::string name() const override { return "oedometer"; }
+  void describe(JsonObject& m) const override {
+    m.set("sand", in_.sand.name)
+        .set("gsd_assumed", in_.sand.gsd.assumed)
+        .set("seed", static_cast<std::int64_t>(in_.seed))
+        .set("diameter", in_.diameter)
+        .set("target_height", in_.height)
+        .set("scale", in_.scale)
+        .set("packing_friction", in_.gen.packing_friction)
+        .set("seating_stress", in_.gen.seating_stress)
+        .set("stages", static_cast<std::int64_t>(in_.spec.stages.size()));
+  }
+
+  std::optional<Ending> start(RunContext& run, Resumed* resumed) override {
+    run.status.stage = "genesis";
+    if (resumed) {
+      const std::string& file = resumed->file();
+      seated_ = decode<SeatedSpecimen>(resumed->blob("oedometer.specimen"), file + " oedometer.specimen");
+      const auto state = decode<OedometerProgressState>(resumed->blob("oedometer.state"), file + " oedometer.state");
+      sim_ = std::make_unique<Simulation>(resumed->take_simulation());
+      test_ = std::make_unique<OedometerTest>(*sim_, seated_.cell, in_.spec, state);
+      record_seated(run, sim_->particles().size());
+    } else if (auto failed = build(run)) {
+      return failed;
+    }
+    run.status.stage = "loading";
+    sample_ = [this, &run](const OedometerState& s) {
+      run.series->write_row(field_row(s, oedometer_record_fields()));
+      last_ = s;
+      if (s.stage == shown_stage_) return;
+      shown_stage_ = s.stage;  // a line at every new stage, others on the driver's schedule
+      run.status.step = s.step;
+      run.status.progress = progress(run).fraction;
+      run.reporter.report(run.status);
+      run.reporter.print(progress(run).line);
+    };
+    return std::nullopt;
+  }
+  bool begin(RunContext& run) override {
+    run.series->write_row(field_row(test_->result().initial, oedometer_record_fields()));
+    return true;  // the seated specimen: a rerun resumes here instead of rebuilding it
+  }
+  Simulation& simulation() override { return *sim_; }
+  bool finished() const override { return test_->finished(); }
+  void step(RunContext&) override { test_->step(sample_); }
+  CheckpointBlobs state() const override {
+    return {{"oedometer.specimen", encode(seated_)}, {"oedometer.state", encode(test_->state())}};
+  }
+  Progress progress(const RunContext& run) const override {
+    const OedometerState& s = last_;
+    char buf[200];
+    std::snprintf(buf, sizeof buf,
+                  "stage %d: step %llu  sigma_top %.4g Pa  eps_a %.4g  e %.4f  K0 %.3f  R_avg %.2e  %.0f s",
+                  s.stage + 1, static_cast<unsigned long long>(s.step), s.sigma_top, s.eps_a, s.void_ratio, s.k0,
+                  s.ratio_average, run.seconds());
+    const double stages = static_cast<double>(in_.spec.stages.size());
+    return {std::min(1.0, static_cast<double>(test_->stage()) / stages), buf};
+  }
+  Ending finish(RunContext& run) override;
+
+ private:
+  std::optional<Ending> build(RunContext& run);
+  void record_seated(RunContext& run, std::size_t grains) const;
+
+  OedometerJobInputs in_;
+  SeatedSpecimen seated_;
+  std::unique_ptr<Simulation> sim_;
+  std::unique_ptr<OedometerTest> test_;
+  OedometerSample sample_;
+  OedometerState last_;
+  int shown_stage_ = -2;
+};
+
+void OedometerJob::record_seated(RunContext& run, std::size_t grains) const {
+  const SandAsset& sand = in_.sand;
+  const SeatedSpecimen& seated = seated_;
+  run.manifest.set("grains", static_cast<std::int64_t>(grains))
+      .set("facets_around", static_cast<std::int64_t>(seated.cell.facets_around))
+      .set("genesis_builds", seated.builds)
+      .set("genesis_ok", seated.ok)
+      .set("genesis_seconds", seated.seconds)
+      .set("initial_height", seated.height)
+      .set("initial_void_ratio", seated.void_ratio)
+      .set("initial_relative_density", (sand.e_max - seated.void_ratio) / (sand.e_max - sand.e_min))
+      .set("initial_relative_density_simulated_limits",
+           (sand.sim_e_max - seated.void_ratio) / (sand.sim_e_max - sand.sim_e_min))
+      .set("height_within_tolerance", std::fabs(seated.height - in_.height) <= in_.height_tolerance * in_.height);
+  for (const auto& [name, steps] : seated.stage_steps) run.manifest.set("genesis_steps_" + name, steps);
+}
+
+/// Genesis: fill the ring so that the seated height is about H0 (one bounded correction, docs/physics.md §6.2).
+std::optional<Ending> OedometerJob::build(RunContext& run) {
+  const OedometerJobInputs& in = in_;
+  const GrainSampler sampler = [&in](double solid) {
+    return sample_diameters(in.sand.gsd, solid, in.scale, in.lo, in.hi, in.seed);
+  };
+  CylinderHeightSearch search =
+      build_cylinder_specimen_at_height(in.gen, in.height, in.e_guess, in.height_tolerance, sampler,
+                                        genesis_progress_reporter(run.reporter, run.started));
+  GenesisResult& g = search.specimen;
+  seated_.cell = g.cylinder;
+  seated_.solid_volume = g.solid_volume;
+  seated_.height = g.edge[2];
+  seated_.void_ratio = g.void_ratio;
+  seated_.seconds = run.seconds();
+  seated_.ok = g.ok;
+  for (std::size_t b = 0; b < search.heights.size(); ++b) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%s%zu grains: H %.5g m", b ? "; " : "", search.grains[b], search.heights[b]);
+    seated_.builds += buf;
+  }
+  for (const GenesisStage& st : g.stages) seated_.stage_steps.emplace_back(st.name, st.steps);
+  record_seated(run, g.simulation->particles().size());
+  std::fprintf(stderr, "[oedometer] genesis %s: %s; e0 = %.4f, %.0f s\n", g.ok ? "done" : "FAILED",
+               seated_.builds.c_str(), g.void_ratio, seated_.seconds);
+  if (!g.ok) return Ending::not_reached("genesis: " + g.stages.back().name + ": " + g.stages.back().message);
+  sim_ = std::move(g.simulation);
+  test_ = std::make_unique<OedometerTest>(*sim_, seated_.cell, seated_.solid_volume, in.spec);
+  return std::nullopt;
+}
+
+Ending OedometerJob::finish(RunContext& run) {
+  const Simulation& sim = *sim_;
+  const OedometerResult& r = test_->result();
+  write_oedometer_outputs(run.options.out_dir, r, in_.measured);
+  const Diagnostics d = compute_diagnostics(sim);
+  double m_load = 0.0, m_unload = 0.0;  // last loading and first unloading modulus (the summary's stiffnesses)
+  for (std::size_t k = 0; k < r.stages.size(); ++k) {
+    if (r.stages[k].loading)
+      m_load = r.stages[k].modulus;
+    else if (m_unload == 0.0)
+      m_unload = r.stages[k].modulus;
+  }
+  run.manifest.set("stages_completed", static_cast<std::int64_t>(r.ok ? r.stages.size() : r.stages.size() - 1))
+      .set("final_sigma_a", r.stages.empty() ? 0.0 : r.stages.back().end.sigma_a)
+      .set("final_eps_a", r.stages.empty() ? 0.0 : r.stages.back().end.eps_a)
+      .set("final_void_ratio", r.stages.empty() ? 0.0 : r.stages.back().end.void_ratio)
+      .set("last_loading_modulus", m_load)
+      .set("first_unloading_modulus", m_unload)
+      .set("Z", d.coordination)
+      .set("Z_mechanical", d.mechanical_coordination)
+      .set("steps", static_cast<std::int64_t>(sim.step_count()));
+  for (std::size_t k = 0; k < r.stages.size(); ++k) {
+    const OedometerStage& s = r.stages[k];
+    const std::string p = "stage" + std::to_string(k + 1) + "_";
+    run.manifest.set(p + "target", s.target)
+        .set(p + "sigma_a", s.end.sigma_a)
+        .set(p + "eps_a", s.end.eps_a)
+        .set(p + "e", s.end.void_ratio)
+        .set(p + "K0", s.end.k0)
+        .set(p + "M", s.modulus)
+        .set(p + "steps", s.steps)
+        .set(p + "converged", s.converged);
+  }
+  if (!r.ok) return Ending::not_reached(r.message);
+  std::fprintf(stderr, "[oedometer] finished: %zu stages, e %.4f -> %.4f, %.0f s, %s\n", r.stages.size(),
+               seated_.void_ratio, r.stages.back().end.void_ratio, run.seconds(), run.options.out_dir.c_str());
+  return Ending::finished(r.message);
+}
+
+}  // namespace
+
+std::unique_ptr<LabTest> make_oedometer_job(ConfigReader& cfg) { return std::make_unique<OedometerJob>(cfg); }
 
 }  // namespace grainlab

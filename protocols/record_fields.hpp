@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "protocols/record_column.hpp"
 #include "runtime/output/hdf5.hpp"
 #include "runtime/run_directory.hpp"
 

@@ -404,9 +404,9 @@ ShearSnapshot SimpleShearTest::full_record() {
   return s;
 }
 
-const std::vector<ShearRecordField>& shear_record_fields() {
-  static const std::vector<ShearRecordField> fields = [] {
-    std::vector<ShearRecordField> f = {
+const std::vector<RecordColumn<ShearRecord>>& shear_record_fields() {
+  static const std::vector<RecordColumn<ShearRecord>> fields = [] {
+    std::vector<RecordColumn<ShearRecord>> f = {
         {"step", "-", [](const ShearRecord& r) { return r.step; }},
         {"time", "s", [](const ShearRecord& r) { return r.time; }},
         {"gamma", "-", [](const ShearRecord& r) { return r.gamma; }},

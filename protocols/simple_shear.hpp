@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "kernels/contact_stiffness.hpp"
+#include "protocols/record_column.hpp"
 #include "runtime/analysis/measurement_sphere.hpp"
 #include "runtime/analysis/snapshot.hpp"
 #include "runtime/servo.hpp"
@@ -176,14 +177,8 @@ struct ShearRecord {
   double grains_outside = 0;            ///< grains_outside_cell (leak check)
 };
 
-struct ShearRecordField {
-  const char* name;
-  const char* unit;
-  std::function<double(const ShearRecord&)> get;
-  double value(const ShearRecord& r) const { return get(r); }
-};
-/// Names, units and getters of the record columns (series.tsv and results.h5 share them).
-const std::vector<ShearRecordField>& shear_record_fields();
+/// The record columns (series.tsv and results.h5 share them).
+const std::vector<RecordColumn<ShearRecord>>& shear_record_fields();
 
 /// State of a full record (γ = 0, 5, 10, …): what the outputs draw.
 struct ShearSnapshot {

@@ -9,8 +9,8 @@
 #include <memory>
 #include <type_traits>
 
-#include "protocols/job.hpp"
-#include "protocols/job_common.hpp"
+#include "protocols/driver.hpp"
+#include "protocols/record_fields.hpp"
 #include "protocols/simple_shear.hpp"
 #include "protocols/simple_shear_outputs.hpp"
 #include "protocols/specimen.hpp"
@@ -18,6 +18,7 @@
 #include "runtime/diagnostics.hpp"
 #include "runtime/engine_config.hpp"
 #include "runtime/errors.hpp"
+#include "runtime/fields.hpp"
 #include "runtime/grain_size.hpp"
 
 namespace grainlab {
@@ -131,109 +132,9 @@ struct PreparedSpecimen {
   std::uint64_t shear_start_step = 0;  ///< step count when shearing started
 };
 
-void put_vec3(BlobWriter& w, const Vec3& v) { w.put(v.x).put(v.y).put(v.z); }
-Vec3 get_vec3(BlobReader& r) {
-  Vec3 v;
-  v.x = r.get<double>();
-  v.y = r.get<double>();
-  v.z = r.get<double>();
-  return v;
-}
-
-void put_vec3s(BlobWriter& w, const std::vector<Vec3>& v) {
-  w.put(static_cast<std::uint64_t>(v.size()));
-  for (const Vec3& x : v) put_vec3(w, x);
-}
-std::vector<Vec3> get_vec3s(BlobReader& r) {
-  std::vector<Vec3> v(r.get<std::uint64_t>());
-  for (Vec3& x : v) x = get_vec3(r);
-  return v;
-}
-
-void put_grains(BlobWriter& w, const GrainState& g) {
-  put_vec3s(w, g.position);
-  put_vec3s(w, g.velocity);
-  w.put(static_cast<std::uint64_t>(g.radius.size()));
-  for (double r : g.radius) w.put(r);
-}
-GrainState get_grains(BlobReader& r) {
-  GrainState g;
-  g.position = get_vec3s(r);
-  g.velocity = get_vec3s(r);
-  g.radius.resize(r.get<std::uint64_t>());
-  for (double& x : g.radius) x = r.get<double>();
-  return g;
-}
-
-std::string encode_specimen(const PreparedSpecimen& p) {
-  BlobWriter w;
-  w.put(std::uint32_t{1});
-  w.put(static_cast<std::uint64_t>(p.cell.rings.size()));
-  for (std::uint32_t ring : p.cell.rings) w.put(ring);
-  w.put(p.cell.bottom).put(p.cell.top).put(p.cell.radius).put(p.cell.stack_height).put(p.cell.ring_height)
-      .put(p.cell.headroom);
-  w.put_string(p.stages).put(p.seconds).put(p.void_ratio).put(p.height).put(p.radius).put(p.vertical_stress)
-      .put(p.radial_stress).put(p.shear_start_step);
-  return w.bytes();
-}
-
-PreparedSpecimen decode_specimen(const std::string& bytes, const std::string& file) {
-  BlobReader r(bytes, file + " simple_shear.specimen");
-  if (r.get<std::uint32_t>() != 1)
-    throw InputError(file + ": unknown simple shear specimen record (written by another grainlab)");
-  PreparedSpecimen p;
-  p.cell.rings.resize(r.get<std::uint64_t>());
-  for (std::uint32_t& ring : p.cell.rings) ring = r.get<std::uint32_t>();
-  p.cell.bottom = r.get<std::uint32_t>();
-  p.cell.top = r.get<std::uint32_t>();
-  for (double* v : {&p.cell.radius, &p.cell.stack_height, &p.cell.ring_height, &p.cell.headroom}) *v = r.get<double>();
-  p.stages = r.get_string();
-  for (double* v : {&p.seconds, &p.void_ratio, &p.height, &p.radius, &p.vertical_stress, &p.radial_stress})
-    *v = r.get<double>();
-  p.shear_start_step = r.get<std::uint64_t>();
-  return p;
-}
-
 /// Layout versions of the shear stage's checkpoint records (a checkpoint of another version is refused, naming both).
 constexpr std::uint32_t kShearStateVersion = 2;   // 2: σ_v0 of the shear start (constant-height mode)
 constexpr std::uint32_t kShearRecordsVersion = 2;  // 2: σ_v change, interior and sphere void ratios
-
-void check_version(std::uint32_t found, std::uint32_t expected, const std::string& file, const char* what) {
-  if (found != expected)
-    throw InputError(file + ": simple shear " + what + " of format version " + std::to_string(found) +
-                     "; this grainlab reads version " + std::to_string(expected) +
-                     " (the checkpoint was written by another grainlab: rerun in a fresh output directory)");
-}
-
-std::string encode_state(const SimpleShearState& s) {
-  BlobWriter w;
-  w.put(kShearStateVersion);
-  w.put(s.radius).put(s.x0_bottom).put(s.next_record).put(s.next_full).put(s.last_gamma).put(s.last_time);
-  w.put_bool(s.have_previous);
-  put_grains(w, s.previous);
-  put_grains(w, s.initial);
-  w.put_string(encode_servo_state(s.cap));
-  w.put(s.sigma_v0);
-  return w.bytes();
-}
-
-SimpleShearState decode_state(const std::string& bytes, const std::string& file) {
-  BlobReader r(bytes, file + " simple_shear.state");
-  check_version(r.get<std::uint32_t>(), kShearStateVersion, file, "state");
-  SimpleShearState s;
-  s.radius = r.get<double>();
-  s.x0_bottom = r.get<double>();
-  s.next_record = r.get<double>();
-  s.next_full = r.get<std::uint64_t>();
-  s.last_gamma = r.get<double>();
-  s.last_time = r.get<double>();
-  s.have_previous = r.get_bool();
-  s.previous = get_grains(r);
-  s.initial = get_grains(r);
-  s.cap = decode_servo_state(r.get_string(), file + " simple shear cap servo");
-  s.sigma_v0 = r.get<double>();
-  return s;
-}
 
 // A record is a plain block of doubles (ShearRecord has no other member): stored as such, with its length as the
 // layout check.
@@ -256,7 +157,7 @@ std::vector<ShearRecord> decode_records(const std::string& bytes, const std::str
   BlobReader r(bytes, file + " simple_shear.records");
   // version 1 had no version field and began with the record length (a uint64 of 45): read as version 1
   const std::uint32_t version = r.get<std::uint32_t>();
-  check_version(version > 16 ? 1 : version, kShearRecordsVersion, file, "records");
+  check_format_version(version > 16 ? 1 : version, kShearRecordsVersion, file + " simple_shear.records");
   if (r.get<std::uint64_t>() != kRecordDoubles) throw InputError(file + ": simple shear records of another layout");
   std::vector<ShearRecord> out(r.get<std::uint64_t>());
   for (ShearRecord& rec : out) {
@@ -267,345 +168,368 @@ std::vector<ShearRecord> decode_records(const std::string& bytes, const std::str
   return out;
 }
 
-std::string encode_snapshots(const std::vector<ShearSnapshot>& snapshots) {
-  BlobWriter w;
-  w.put(std::uint32_t{1}).put(static_cast<std::uint64_t>(snapshots.size()));
-  for (const ShearSnapshot& s : snapshots) {
-    w.put(s.gamma).put(s.time);
-    put_grains(w, s.grains);
-    w.put(static_cast<std::uint64_t>(s.contacts.ball_ball.size()));
-    for (const BallContact& c : s.contacts.ball_ball) {
-      w.put(c.grain1).put(c.grain2);
-      put_vec3(w, c.point);
-      put_vec3(w, c.normal);
-      put_vec3(w, c.force);
-      w.put(c.overlap);
-    }
-    w.put(static_cast<std::uint64_t>(s.contacts.ball_wall.size()));
-    for (const WallContact& c : s.contacts.ball_wall) {
-      w.put(c.grain).put(c.wall);
-      w.put_bool(c.mesh);
-      put_vec3(w, c.point);
-      put_vec3(w, c.force);
-      w.put(c.overlap);
-    }
+}  // namespace
+
+// The checkpoint records of the job, one field list each (runtime/fields.hpp).
+template <>
+struct Fields<PreparedSpecimen> {
+  static constexpr std::uint32_t version = 1;
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("cell", x.cell...);
+    v("stages", x.stages...);
+    v("seconds", x.seconds...);
+    v("void_ratio", x.void_ratio...);
+    v("height", x.height...);
+    v("radius", x.radius...);
+    v("vertical_stress", x.vertical_stress...);
+    v("radial_stress", x.radial_stress...);
+    v("shear_start_step", x.shear_start_step...);
   }
-  return w.bytes();
+};
+template <>
+struct Fields<ShearCell> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("rings", x.rings...);
+    v("bottom", x.bottom...);
+    v("top", x.top...);
+    v("radius", x.radius...);
+    v("stack_height", x.stack_height...);
+    v("ring_height", x.ring_height...);
+    v("headroom", x.headroom...);
+  }
+};
+template <>
+struct Fields<SimpleShearState> {
+  static constexpr std::uint32_t version = kShearStateVersion;
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("radius", x.radius...);
+    v("x0_bottom", x.x0_bottom...);
+    v("next_record", x.next_record...);
+    v("next_full", x.next_full...);
+    v("last_gamma", x.last_gamma...);
+    v("last_time", x.last_time...);
+    v("have_previous", x.have_previous...);
+    v("previous", x.previous...);
+    v("initial", x.initial...);
+    v("cap", nested(x.cap)...);
+    v("sigma_v0", x.sigma_v0...);
+  }
+};
+template <>
+struct Fields<GrainState> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("position", x.position...);
+    v("velocity", x.velocity...);
+    v("radius", x.radius...);
+  }
+};
+template <>
+struct Fields<BallContact> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("grain1", x.grain1...);
+    v("grain2", x.grain2...);
+    v("point", x.point...);
+    v("normal", x.normal...);
+    v("force", x.force...);
+    v("overlap", x.overlap...);
+  }
+};
+template <>
+struct Fields<WallContact> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("grain", x.grain...);
+    v("wall", x.wall...);
+    v("mesh", x.mesh...);
+    v("point", x.point...);
+    v("force", x.force...);
+    v("overlap", x.overlap...);
+  }
+};
+template <>
+struct Fields<ContactList> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("ball_ball", x.ball_ball...);
+    v("ball_wall", x.ball_wall...);
+  }
+};
+template <>
+struct Fields<ShearSnapshot> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("gamma", x.gamma...);
+    v("time", x.time...);
+    v("grains", x.grains...);
+    v("contacts", x.contacts...);
+  }
+};
+template <>
+struct Fields<vtk::PvdEntry> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("time", x.time...);
+    v("file", x.file...);
+    v("part", x.part...);
+  }
+};
+
+namespace {
+
+/// Layout version of the full records list (simple_shear.snapshots).
+constexpr std::uint32_t kShearSnapshotsVersion = 1;
+
+/// The simple shear as the driver runs it: preparation in the ring cell, then laminar shear with full records.
+class SimpleShearJob final : public LabTest {
+ public:
+  explicit SimpleShearJob(ConfigReader& cfg) : in_(read_inputs(cfg)) {
+    settings_ = {trajectory_fingerprint(cfg, {in_.sand_file}), in_.checkpoint, in_.health, in_.progress_interval,
+                 field_columns(shear_record_fields())};
+    d50_ = sample_gradation(in_.genesis.diameters).d50;
+    density_ = in_.genesis.density;
+  }
+  std::string name() const override { return "simple_shear"; }
+  void describe(JsonObject& m) const override {
+    m.set("sand", in_.sand.name)
+        .set("gsd_assumed", in_.sand.gsd.assumed)
+        .set("seed", static_cast<std::int64_t>(in_.genesis.seed))
+        .set("grains", static_cast<std::int64_t>(in_.genesis.diameters.size()))
+        .set("d50", d50_)
+        .set("scale", in_.scale)
+        .set("truncate_low", in_.truncate_low)
+        .set("rings", static_cast<std::int64_t>(in_.genesis.cell.rings))
+        .set("cell_radius", in_.genesis.cell.radius)
+        .set("cell_height", in_.genesis.cell.height)
+        .set("vertical_stress", in_.shear.vertical_stress)
+        .set("max_shear_strain", in_.shear.max_shear_strain)
+        .set("vertical_control", vertical_control_name(in_.shear.vertical_control));
+  }
+
+  std::optional<Ending> start(RunContext& run, Resumed* resumed) override {
+    run.status.stage = "specimen";
+    if (resumed) {
+      restore(*resumed);
+    } else if (auto failed = prepare(run)) {
+      return failed;
+    }
+    run.manifest.set("preparation_stages", prepared_.stages)
+        .set("preparation_seconds", prepared_.seconds)
+        .set("consolidated_void_ratio", prepared_.void_ratio)
+        .set("consolidated_height", prepared_.height)
+        .set("consolidated_radius", prepared_.radius)
+        .set("consolidated_vertical_stress", prepared_.vertical_stress)
+        .set("consolidated_radial_stress", prepared_.radial_stress)
+        .set("shear_velocity", in_.shear.shear_velocity)
+        .set("target_inertial_number", in_.inertial_number)
+        .set("timestep", sim_->timestep())
+        .set("sphere_radius", in_.shear.sphere_radius);
+    run.status.stage = "shear";
+    return std::nullopt;
+  }
+  bool begin(RunContext& run) override {
+    write_record(run);
+    if (test_->full_record_due()) full_record(run);
+    return true;  // the consolidated specimen: a rerun resumes here instead of preparing it again
+  }
+  Simulation& simulation() override { return *sim_; }
+  bool finished() const override { return test_->finished(); }
+  bool out_of_time(const RunContext& run) override {
+    out_of_time_ =
+        in_.wall_time_limit > 0.0 && sim_->step_count() % 100 == 0 && run.loop_seconds() > in_.wall_time_limit;
+    return out_of_time_;
+  }
+  void step(RunContext&) override { test_->step(); }
+  Trigger record_trigger() const override {
+    return Trigger::when([this] { return test_->record_due() || test_->full_record_due(); });
+  }
+  void record(RunContext& run) override {
+    const bool full = test_->full_record_due();
+    write_record(run);
+    if (full) full_record(run);
+  }
+  CheckpointBlobs state() const override {
+    return {{"simple_shear.specimen", encode(prepared_)},
+            {"simple_shear.state", encode(test_->state())},
+            {"simple_shear.records", encode_records(records_)},
+            {"simple_shear.snapshots", encode_list(kShearSnapshotsVersion, snapshots_)},
+            {"simple_shear.pvd", encode(pvd_)}};
+  }
+  Progress progress(const RunContext&) const override {
+    const double g = test_->shear_strain(), max = in_.shear.max_shear_strain;
+    char b[160];
+    std::snprintf(b, sizeof b, "shear: gamma %.2f %% of %.0f %%  tau %.1f kPa  sigma_v %.1f kPa  e %.4f", 100.0 * g,
+                  100.0 * max, records_.back().tau / 1e3, records_.back().sigma_v / 1e3, records_.back().void_ratio);
+    return {std::min(1.0, std::max(0.0, g / max)), b};
+  }
+  Ending finish(RunContext& run) override;
+
+ private:
+  std::optional<Ending> prepare(RunContext& run);
+  void restore(Resumed& resumed);
+  /// From the consolidated height: the same on a resumed run.
+  void set_shear_speeds() {
+    SimpleShearSpec& spec = in_.shear;
+    if (!(spec.shear_velocity > 0.0))
+      spec.shear_velocity = shear_velocity_for_inertial_number(in_.inertial_number, spec.vertical_stress, density_,
+                                                               d50_, prepared_.height);
+    spec.cap_servo.max_speed = in_.servo_speed_factor * spec.shear_velocity;
+  }
+  void write_record(RunContext& run) {
+    records_.push_back(test_->record());
+    run.series->write_row(field_row(records_.back(), shear_record_fields()));
+  }
+  void full_record(RunContext& run) {
+    snapshots_.push_back(test_->full_record());
+    if (in_.outputs.vtk)
+      write_shear_frame(run.options.out_dir, *sim_, snapshots_.back(), static_cast<int>(snapshots_.size() - 1), pvd_);
+  }
+  void record_full_record_shapes(RunContext& run) const;
+
+  ShearJobInputs in_;
+  double d50_ = 0.0, density_ = 0.0;
+  PreparedSpecimen prepared_;
+  std::unique_ptr<Simulation> sim_;
+  std::unique_ptr<SimpleShearTest> test_;
+  std::vector<ShearRecord> records_;
+  std::vector<ShearSnapshot> snapshots_;
+  std::vector<vtk::PvdEntry> pvd_;
+  bool out_of_time_ = false;
+};
+
+void SimpleShearJob::restore(Resumed& resumed) {
+  const std::string& file = resumed.file();
+  prepared_ = decode<PreparedSpecimen>(resumed.blob("simple_shear.specimen"), file + " simple_shear.specimen");
+  const auto state = decode<SimpleShearState>(resumed.blob("simple_shear.state"), file + " simple_shear.state");
+  records_ = decode_records(resumed.blob("simple_shear.records"), file);
+  snapshots_ = decode_list<ShearSnapshot>(resumed.blob("simple_shear.snapshots"), kShearSnapshotsVersion,
+                                          file + " simple_shear.snapshots");
+  pvd_ = decode<std::vector<vtk::PvdEntry>>(resumed.blob("simple_shear.pvd"), file + " simple_shear.pvd");
+  if (records_.empty()) throw InputError(file + ": simple shear checkpoint without records");
+  sim_ = std::make_unique<Simulation>(resumed.take_simulation());
+  set_shear_speeds();
+  test_ = std::make_unique<SimpleShearTest>(*sim_, prepared_.cell, in_.shear, d50_, density_, state);
 }
 
-std::vector<ShearSnapshot> decode_snapshots(const std::string& bytes, const std::string& file) {
-  BlobReader r(bytes, file + " simple_shear.snapshots");
-  if (r.get<std::uint32_t>() != 1) throw InputError(file + ": simple shear full records of another layout");
-  std::vector<ShearSnapshot> out(r.get<std::uint64_t>());
-  for (ShearSnapshot& s : out) {
-    s.gamma = r.get<double>();
-    s.time = r.get<double>();
-    s.grains = get_grains(r);
-    s.contacts.ball_ball.resize(r.get<std::uint64_t>());
-    for (BallContact& c : s.contacts.ball_ball) {
-      c.grain1 = r.get<std::uint32_t>();
-      c.grain2 = r.get<std::uint32_t>();
-      c.point = get_vec3(r);
-      c.normal = get_vec3(r);
-      c.force = get_vec3(r);
-      c.overlap = r.get<double>();
-    }
-    s.contacts.ball_wall.resize(r.get<std::uint64_t>());
-    for (WallContact& c : s.contacts.ball_wall) {
-      c.grain = r.get<std::uint32_t>();
-      c.wall = r.get<std::uint32_t>();
-      c.mesh = r.get_bool();
-      c.point = get_vec3(r);
-      c.force = get_vec3(r);
-      c.overlap = r.get<double>();
-    }
+std::optional<Ending> SimpleShearJob::prepare(RunContext& run) {
+  run.reporter.print("preparing the specimen: " + std::to_string(in_.genesis.diameters.size()) + " grains in " +
+                     std::to_string(in_.genesis.cell.rings) + " rings");
+  RingSpecimen sp = build_ring_specimen(in_.genesis, genesis_progress_reporter(run.reporter, run.started));
+  prepared_.cell = sp.cell;
+  prepared_.seconds = run.seconds();
+  for (const RingStage& st : sp.stages) {
+    prepared_.stages += (prepared_.stages.empty() ? "" : "; ") + stage_line(st);
+    run.reporter.print(stage_line(st));
   }
-  return out;
+  prepared_.void_ratio = sp.void_ratio;
+  prepared_.height = sp.height;
+  prepared_.radius = sp.radius;
+  prepared_.vertical_stress = sp.vertical_stress;
+  prepared_.radial_stress = sp.radial_stress;
+  if (!sp.ok) return Ending::not_reached("specimen preparation: " + sp.stages.back().message);
+  sim_ = std::move(sp.simulation);
+  prepared_.shear_start_step = sim_->step_count();
+  set_shear_speeds();
+  test_ = std::make_unique<SimpleShearTest>(*sim_, prepared_.cell, in_.shear, d50_, density_);
+  return std::nullopt;
 }
 
-std::string encode_pvd(const std::vector<vtk::PvdEntry>& entries) {
-  BlobWriter w;
-  w.put(static_cast<std::uint64_t>(entries.size()));
-  for (const vtk::PvdEntry& e : entries) w.put(e.time).put_string(e.file).put(e.part);
-  return w.bytes();
+/// Zone void ratios (e_zone/e_tot, bottom first) and column shapes at every full record.
+void SimpleShearJob::record_full_record_shapes(RunContext& run) const {
+  const ParticleColumns cols = shear_columns(*test_, d50_);
+  for (const ShearSnapshot& snap : snapshots_) {
+    const ShearRecord* rec = &records_.front();
+    for (const ShearRecord& r : records_)
+      if (std::abs(r.gamma - snap.gamma) < std::abs(rec->gamma - snap.gamma)) rec = &r;
+    char tag[8];
+    std::snprintf(tag, sizeof tag, "%03d", static_cast<int>(std::lround(100.0 * snap.gamma)));
+    std::string zones, shear, kink;
+    for (double z : rec->zone_e) zones += (zones.empty() ? "" : " ") + std::to_string(z);
+    for (const ColumnShape& c : column_shapes(*test_, cols, snap, d50_)) {
+      shear += (shear.empty() ? "" : " ") + std::to_string(c.max_local_shear);
+      kink += (kink.empty() ? "" : " ") + std::to_string(c.max_deviation);
+    }
+    run.manifest.set(std::string("zone_e_norm_at_") + tag, zones)
+        .set(std::string("void_ratio_at_") + tag, rec->void_ratio)
+        .set(std::string("Z_at_") + tag, rec->Z)
+        .set(std::string("column_max_local_shear_at_") + tag, shear)
+        .set(std::string("column_max_deviation_m_at_") + tag, kink);
+  }
 }
 
-std::vector<vtk::PvdEntry> decode_pvd(const std::string& bytes, const std::string& file) {
-  BlobReader r(bytes, file + " simple_shear.pvd");
-  std::vector<vtk::PvdEntry> out(r.get<std::uint64_t>());
-  for (vtk::PvdEntry& e : out) {
-    e.time = r.get<double>();
-    e.file = r.get_string();
-    e.part = r.get<int>();
+Ending SimpleShearJob::finish(RunContext& run) {
+  const SimpleShearSpec& spec = in_.shear;
+  const Simulation& sim = *sim_;
+  if (records_.back().gamma < test_->shear_strain()) write_record(run);
+  const bool last_full = !snapshots_.empty() && snapshots_.back().gamma < test_->shear_strain() - 1e-9 &&
+                         spec.full_records.size() > 0 && spec.full_records.back() <= test_->shear_strain() + 1e-9 &&
+                         snapshots_.size() < spec.full_records.size();
+  if (last_full) full_record(run);
+  const double shear_seconds = run.loop_seconds();
+  const ShearSummary sum = summarize_simple_shear(records_, spec.vertical_stress, spec.vertical_control);
+  const std::vector<std::string> files = write_simple_shear_outputs(run.options.out_dir, *test_, records_, snapshots_,
+                                                                    sum, d50_, in_.outputs, run.manifest.str());
+  double grains_outside = 0.0;
+  for (const ShearRecord& r : records_) grains_outside = std::max(grains_outside, r.grains_outside);
+  std::string file_list;
+  for (const std::string& f : files) file_list += (file_list.empty() ? "" : " ") + f;
+  run.manifest.set("final_gamma", test_->shear_strain())
+      .set("e0", sum.e0)
+      .set("final_void_ratio", sum.final_void_ratio)
+      .set("e0_interior", sum.e0_interior)
+      .set("final_void_ratio_interior", sum.final_void_ratio_interior)
+      .set("e0_sphere", sum.e0_sphere)
+      .set("final_void_ratio_sphere", sum.final_void_ratio_sphere)
+      .set("sigma_v0", sum.sigma_v0)
+      .set("final_sigma_v", sum.final_sigma_v)
+      .set("min_sigma_v", sum.min_sigma_v)
+      .set("max_sigma_v", sum.max_sigma_v)
+      .set("max_sigma_v_drop", sum.max_sigma_v_drop)
+      .set("peak_stress_ratio", sum.peak_stress_ratio)
+      .set("peak_gamma", sum.peak_gamma)
+      .set("Z0", sum.Z0)
+      .set("Z_final", sum.Z_final)
+      .set("inertial_number", sum.mean_inertial_number)
+      .set("max_inertial_number", sum.max_inertial_number)
+      .set("max_sigma_v_error", sum.max_sigma_v_error)
+      .set("max_grains_outside", static_cast<std::int64_t>(grains_outside))
+      .set("steps", static_cast<std::int64_t>(sim.step_count()))
+      .set("shear_steps", static_cast<std::int64_t>(sim.step_count() - prepared_.shear_start_step))
+      .set("shear_seconds", shear_seconds)
+      .set("records", static_cast<std::int64_t>(records_.size()))
+      .set("full_records", static_cast<std::int64_t>(snapshots_.size()))
+      .set("files", file_list);
+  for (int k = 0; k < 5; ++k) {
+    const std::string tag = std::to_string(static_cast<int>(std::lround(100.0 * kShearSummaryStrains[k])));
+    run.manifest.set("tau_at_" + tag + "_percent", sum.tau_at[k])
+        .set("non_coaxiality_deg_at_" + tag + "_percent", sum.non_coaxiality_at[k])
+        .set("theta_sigma_deg_at_" + tag + "_percent", sum.theta_sigma_at[k]);
   }
-  return out;
+  record_full_record_shapes(run);
+  run.status.progress = std::min(1.0, std::max(0.0, test_->shear_strain() / spec.max_shear_strain));
+  std::fprintf(
+      stderr,
+      "[simple_shear] finished: %zu grains  e0 %.3f (interior %.3f, sphere %.3f)  e_end %.3f (%.3f, "
+      "%.3f)  sigma_v %.1f -> %.1f kPa  max tau/sigma_v %.3f at gamma %.1f %%  I %.1e  prep %s  shear %s  -> %s\n",
+      in_.genesis.diameters.size(), sum.e0, sum.e0_interior, sum.e0_sphere, sum.final_void_ratio,
+      sum.final_void_ratio_interior, sum.final_void_ratio_sphere, sum.sigma_v0 / 1e3, sum.final_sigma_v / 1e3,
+      sum.peak_stress_ratio, 100.0 * sum.peak_gamma, sum.mean_inertial_number,
+      format_duration(prepared_.seconds).c_str(), format_duration(shear_seconds).c_str(), run.options.out_dir.c_str());
+  if (!out_of_time_) return Ending::finished("reached the maximum shear strain");
+  char reason[160];
+  std::snprintf(reason, sizeof reason,
+                "output.wall_time_limit (%.0f s) reached at gamma = %.4f before "
+                "shear.max_shear_strain; outputs written up to there",
+                in_.wall_time_limit, test_->shear_strain());
+  return Ending::not_reached(reason, "incomplete");
 }
 
 }  // namespace
 
-int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
-  ShearJobInputs in = read_inputs(cfg);
-  cfg.reject_unknown_keys();
-  if (opt.check_only) return 0;  // `grainlab run --check`: every input read and valid, nothing written
-  if (report_if_finished(opt.out_dir, cfg)) return 0;
-  // An unfinished run directory with a checkpoint resumes from it (validated before anything is written).
-  JobCheckpoint checkpoint("simple_shear", opt.out_dir, in.checkpoint, trajectory_fingerprint(cfg, {in.sand_file}));
-  std::unique_ptr<Checkpoint> resumed = checkpoint.read_previous(cfg.source());
-  const double d50 = sample_gradation(in.genesis.diameters).d50;
-  const double density = in.genesis.density;
-  write_resolved_config(cfg, opt.out_dir);
-  JsonObject manifest = start_manifest("simple_shear", cfg, opt);
-  manifest.set("sand", in.sand.name).set("gsd_assumed", in.sand.gsd.assumed)
-      .set("seed", static_cast<std::int64_t>(in.genesis.seed))
-      .set("grains", static_cast<std::int64_t>(in.genesis.diameters.size())).set("d50", d50).set("scale", in.scale)
-      .set("truncate_low", in.truncate_low).set("rings", static_cast<std::int64_t>(in.genesis.cell.rings))
-      .set("cell_radius", in.genesis.cell.radius).set("cell_height", in.genesis.cell.height)
-      .set("vertical_stress", in.shear.vertical_stress).set("max_shear_strain", in.shear.max_shear_strain)
-      .set("vertical_control", vertical_control_name(in.shear.vertical_control));
-  auto write_manifest = [&]() { write_file_atomically(opt.out_dir + "/manifest.json", manifest.str()); };
-  write_manifest();
-  const auto t0 = JobClock::now();
-  ProgressReporter reporter("simple_shear", opt.progress, in.progress_interval);
-  reporter.set_status_file(opt.out_dir + "/status.json");
-  JobStatus status;
-  status.stage = "specimen";
-  reporter.report(status);
-  const std::string series_path = opt.out_dir + "/series.tsv";
-  try {
-    PreparedSpecimen prepared;
-    std::unique_ptr<Simulation> sim_owner;
-    SimpleShearSpec& spec = in.shear;
-    const auto& fields = shear_record_fields();
-    std::vector<SeriesColumn> columns;
-    for (const ShearRecordField& f : fields) columns.push_back({f.name, f.unit});
-    std::unique_ptr<SimpleShearTest> test_owner;
-    std::unique_ptr<SeriesWriter> series;
-    std::vector<ShearRecord> records;
-    std::vector<ShearSnapshot> snapshots;
-    std::vector<vtk::PvdEntry> pvd;
-    HealthMonitor health(in.health, "simple_shear");
-    auto shear_speeds = [&]() {  // from the consolidated height: the same on a resumed run
-      if (!(spec.shear_velocity > 0.0))
-        spec.shear_velocity = shear_velocity_for_inertial_number(in.inertial_number, spec.vertical_stress, density,
-                                                                 d50, prepared.height);
-      spec.cap_servo.max_speed = in.servo_speed_factor * spec.shear_velocity;
-    };
-    auto record_prepared = [&]() {
-      manifest.set("preparation_stages", prepared.stages).set("preparation_seconds", prepared.seconds)
-          .set("consolidated_void_ratio", prepared.void_ratio).set("consolidated_height", prepared.height)
-          .set("consolidated_radius", prepared.radius).set("consolidated_vertical_stress", prepared.vertical_stress)
-          .set("consolidated_radial_stress", prepared.radial_stress);
-    };
-    const bool resuming = static_cast<bool>(resumed);
-    if (resuming) {
-      const std::string& file = checkpoint.path();
-      prepared = decode_specimen(checkpoint.blob(*resumed, "simple_shear.specimen"), file);
-      const SimpleShearState state = decode_state(checkpoint.blob(*resumed, "simple_shear.state"), file);
-      records = decode_records(checkpoint.blob(*resumed, "simple_shear.records"), file);
-      snapshots = decode_snapshots(checkpoint.blob(*resumed, "simple_shear.snapshots"), file);
-      pvd = decode_pvd(checkpoint.blob(*resumed, "simple_shear.pvd"), file);
-      health.set_previous_kinetic_energy(
-          BlobReader(checkpoint.blob(*resumed, "health.previous_kinetic_energy"), file).get<double>());
-      if (records.empty()) throw InputError(file + ": simple shear checkpoint without records");
-      truncate_to_cursor(series_path, checkpoint.blob(*resumed, "simple_shear.series_bytes"), file);
-      sim_owner = std::make_unique<Simulation>(std::move(resumed->simulation));
-      resumed.reset();
-      shear_speeds();
-      test_owner = std::make_unique<SimpleShearTest>(*sim_owner, prepared.cell, spec, d50, density, state);
-      series = std::make_unique<SeriesWriter>(SeriesWriter::append(series_path, columns.size()));
-      record_prepared();
-      manifest.set("resumed_from_step", static_cast<std::int64_t>(sim_owner->step_count()));
-      reporter.print("resuming shearing at step " + std::to_string(sim_owner->step_count()) + " from " + file);
-    } else {
-      reporter.print("preparing the specimen: " + std::to_string(in.genesis.diameters.size()) + " grains in " +
-                     std::to_string(in.genesis.cell.rings) + " rings");
-      RingSpecimen sp = build_ring_specimen(in.genesis, genesis_progress_reporter(reporter, t0));
-      prepared.cell = sp.cell;
-      prepared.seconds = seconds_since(t0);
-      for (const RingStage& st : sp.stages) {
-        prepared.stages += (prepared.stages.empty() ? "" : "; ") + stage_line(st);
-        reporter.print(stage_line(st));
-      }
-      prepared.void_ratio = sp.void_ratio;
-      prepared.height = sp.height;
-      prepared.radius = sp.radius;
-      prepared.vertical_stress = sp.vertical_stress;
-      prepared.radial_stress = sp.radial_stress;
-      record_prepared();
-      if (!sp.ok) {
-        manifest.set("status", "failed").set("exit_reason", "specimen preparation: " + sp.stages.back().message)
-            .set("wall_seconds", seconds_since(t0));
-        write_manifest();
-        status.state = "failed";
-        status.last_error = sp.stages.back().message;
-        reporter.report(status);
-        std::fprintf(stderr, "[simple_shear] specimen preparation did not meet its criteria: %s\n",
-                     sp.stages.back().message.c_str());
-        return 4;
-      }
-      sim_owner = std::move(sp.simulation);
-      prepared.shear_start_step = sim_owner->step_count();
-      shear_speeds();
-      test_owner = std::make_unique<SimpleShearTest>(*sim_owner, prepared.cell, spec, d50, density);
-      series = std::make_unique<SeriesWriter>(series_path, columns);
-    }
-    Simulation& sim = *sim_owner;
-    SimpleShearTest& test = *test_owner;
-    manifest.set("shear_velocity", spec.shear_velocity).set("target_inertial_number", in.inertial_number)
-        .set("timestep", sim.timestep()).set("sphere_radius", spec.sphere_radius);
-    write_manifest();
-
-    auto write_record = [&]() {
-      records.push_back(test.record());
-      std::vector<double> row;
-      for (const ShearRecordField& f : fields) row.push_back(f.get(records.back()));
-      series->write_row(row);
-    };
-    auto full_record = [&]() {
-      snapshots.push_back(test.full_record());
-      if (in.outputs.vtk) write_shear_frame(opt.out_dir, sim, snapshots.back(), static_cast<int>(snapshots.size() - 1), pvd);
-    };
-    auto save_checkpoint = [&]() {
-      health.check(sim, false);  // never store a state that fails the checks
-      CheckpointBlobs b;
-      b["simple_shear.specimen"] = encode_specimen(prepared);
-      b["simple_shear.state"] = encode_state(test.state());
-      b["simple_shear.records"] = encode_records(records);
-      b["simple_shear.snapshots"] = encode_snapshots(snapshots);
-      b["simple_shear.pvd"] = encode_pvd(pvd);
-      b["simple_shear.series_bytes"] = file_cursor(series_path);
-      b["health.previous_kinetic_energy"] = BlobWriter().put(health.previous_kinetic_energy()).bytes();
-      checkpoint.write(sim, b);
-    };
-    if (!resuming) {
-      write_record();
-      if (test.full_record_due()) full_record();
-      save_checkpoint();  // the consolidated specimen: a rerun resumes here instead of preparing it again
-    }
-    status.stage = "shear";
-    const auto t_shear = JobClock::now();
-    const std::uint64_t first_step = sim.step_count();
-    const double gamma_at_start = test.shear_strain();
-    bool out_of_time = false;
-    while (!test.finished()) {
-      if (in.wall_time_limit > 0.0 && sim.step_count() % 100 == 0 && seconds_since(t_shear) > in.wall_time_limit) {
-        out_of_time = true;
-        save_checkpoint();  // before the closing record: a rerun continues the shear from here
-        break;
-      }
-      test.step();
-      health.after_step(sim);
-      const bool full = test.full_record_due();
-      if (test.record_due() || full) write_record();
-      if (full) full_record();
-      const CheckpointDue due = checkpoint.due(sim.step_count());
-      if (due != CheckpointDue::no) save_checkpoint();
-      if (due == CheckpointDue::write_and_stop) {
-        status.progress = std::min(1.0, std::max(0.0, test.shear_strain() / spec.max_shear_strain));
-        return checkpoint.stop(sim, manifest, reporter, status, seconds_since(t0));
-      }
-      if (reporter.due()) {
-        const double g = test.shear_strain(), el = seconds_since(t_shear);
-        const double left = time_left_seconds(g, gamma_at_start, spec.max_shear_strain, el);
-        status.step = sim.step_count();
-        status.progress = std::min(1.0, std::max(0.0, g / spec.max_shear_strain));
-        reporter.report(status);
-        char b[200];
-        std::snprintf(b, sizeof b, "shear: gamma %.2f %% of %.0f %%  tau %.1f kPa  sigma_v %.1f kPa  e %.4f  "
-                      "%.0f steps/s  time left %s", 100.0 * g, 100.0 * spec.max_shear_strain, records.back().tau / 1e3,
-                      records.back().sigma_v / 1e3, records.back().void_ratio,
-                      static_cast<double>(sim.step_count() - first_step) / el, format_duration(left).c_str());
-        reporter.print(b);
-      }
-    }
-    if (records.back().gamma < test.shear_strain()) write_record();
-    const bool last_full = !snapshots.empty() && snapshots.back().gamma < test.shear_strain() - 1e-9 &&
-                           spec.full_records.size() > 0 && spec.full_records.back() <= test.shear_strain() + 1e-9 &&
-                           snapshots.size() < spec.full_records.size();
-    if (last_full) full_record();
-    const double shear_seconds = seconds_since(t_shear);
-    const ShearSummary sum = summarize_simple_shear(records, spec.vertical_stress, spec.vertical_control);
-    const std::vector<std::string> files =
-        write_simple_shear_outputs(opt.out_dir, test, records, snapshots, sum, d50, in.outputs, manifest.str());
-    char reason[160];
-    std::snprintf(reason, sizeof reason, "output.wall_time_limit (%.0f s) reached at gamma = %.4f before shear.max_shear_strain; outputs written up to there",
-                  in.wall_time_limit, test.shear_strain());
-    manifest.set("status", out_of_time ? "incomplete" : "finished")
-        .set("exit_reason", out_of_time ? std::string(reason) : std::string("reached the maximum shear strain"))
-        .set("final_gamma", test.shear_strain())
-        .set("e0", sum.e0).set("final_void_ratio", sum.final_void_ratio)
-        .set("e0_interior", sum.e0_interior).set("final_void_ratio_interior", sum.final_void_ratio_interior)
-        .set("e0_sphere", sum.e0_sphere).set("final_void_ratio_sphere", sum.final_void_ratio_sphere)
-        .set("sigma_v0", sum.sigma_v0).set("final_sigma_v", sum.final_sigma_v).set("min_sigma_v", sum.min_sigma_v)
-        .set("max_sigma_v", sum.max_sigma_v).set("max_sigma_v_drop", sum.max_sigma_v_drop)
-        .set("peak_stress_ratio", sum.peak_stress_ratio).set("peak_gamma", sum.peak_gamma)
-        .set("Z0", sum.Z0).set("Z_final", sum.Z_final).set("inertial_number", sum.mean_inertial_number)
-        .set("max_inertial_number", sum.max_inertial_number).set("max_sigma_v_error", sum.max_sigma_v_error)
-        .set("max_grains_outside", [&] {
-          double m = 0.0;
-          for (const ShearRecord& r : records) m = std::max(m, r.grains_outside);
-          return static_cast<std::int64_t>(m);
-        }())
-        .set("steps", static_cast<std::int64_t>(sim.step_count()))
-        .set("shear_steps", static_cast<std::int64_t>(sim.step_count() - prepared.shear_start_step))
-        .set("shear_seconds", shear_seconds).set("records", static_cast<std::int64_t>(records.size()))
-        .set("full_records", static_cast<std::int64_t>(snapshots.size())).set("files", [&] {
-          std::string j;
-          for (const std::string& f : files) j += (j.empty() ? "" : " ") + f;
-          return j;
-        }())
-        .set("state_hash", hex64(sim.state_hash()))
-        .set("peak_resident_bytes", static_cast<std::int64_t>(peak_resident_bytes()))
-        .set("wall_seconds", seconds_since(t0)).set("finished_utc", utc_timestamp());
-    for (int k = 0; k < 5; ++k) {
-      const std::string tag = std::to_string(static_cast<int>(std::lround(100.0 * kShearSummaryStrains[k])));
-      manifest.set("tau_at_" + tag + "_percent", sum.tau_at[k])
-          .set("non_coaxiality_deg_at_" + tag + "_percent", sum.non_coaxiality_at[k])
-          .set("theta_sigma_deg_at_" + tag + "_percent", sum.theta_sigma_at[k]);
-    }
-    {  // zone void ratios (e_zone/e_tot, bottom first) and column shapes at every full record
-      const ParticleColumns cols = shear_columns(test, d50);
-      for (const ShearSnapshot& snap : snapshots) {
-        const ShearRecord* rec = &records.front();
-        for (const ShearRecord& r : records)
-          if (std::abs(r.gamma - snap.gamma) < std::abs(rec->gamma - snap.gamma)) rec = &r;
-        char tag[8];
-        std::snprintf(tag, sizeof tag, "%03d", static_cast<int>(std::lround(100.0 * snap.gamma)));
-        std::string zones, shear, kink;
-        for (double z : rec->zone_e) zones += (zones.empty() ? "" : " ") + std::to_string(z);
-        for (const ColumnShape& c : column_shapes(test, cols, snap, d50)) {
-          shear += (shear.empty() ? "" : " ") + std::to_string(c.max_local_shear);
-          kink += (kink.empty() ? "" : " ") + std::to_string(c.max_deviation);
-        }
-        manifest.set(std::string("zone_e_norm_at_") + tag, zones).set(std::string("void_ratio_at_") + tag, rec->void_ratio)
-            .set(std::string("Z_at_") + tag, rec->Z).set(std::string("column_max_local_shear_at_") + tag, shear)
-            .set(std::string("column_max_deviation_m_at_") + tag, kink);
-      }
-    }
-    write_manifest();
-    status.state = out_of_time ? "incomplete" : "finished";
-    status.step = sim.step_count();
-    status.progress = std::min(1.0, std::max(0.0, test.shear_strain() / spec.max_shear_strain));
-    reporter.report(status);
-    if (!out_of_time) checkpoint.remove();  // the finished run does not need it
-    std::fprintf(stderr, "[simple_shear] finished: %zu grains  e0 %.3f (interior %.3f, sphere %.3f)  e_end %.3f (%.3f, %.3f)  "
-                         "sigma_v %.1f -> %.1f kPa  max tau/sigma_v %.3f at gamma %.1f %%  I %.1e  prep %s  shear %s  -> %s\n",
-                 in.genesis.diameters.size(), sum.e0, sum.e0_interior, sum.e0_sphere, sum.final_void_ratio,
-                 sum.final_void_ratio_interior, sum.final_void_ratio_sphere, sum.sigma_v0 / 1e3, sum.final_sigma_v / 1e3,
-                 sum.peak_stress_ratio,
-                 100.0 * sum.peak_gamma, sum.mean_inertial_number, format_duration(prepared.seconds).c_str(),
-                 format_duration(shear_seconds).c_str(), opt.out_dir.c_str());
-    if (out_of_time) {
-      std::fprintf(stderr, "[simple_shear] %s\n", reason);
-      return 4;
-    }
-  } catch (const StopRequested& e) {  // during the preparation: nothing to checkpoint, a rerun prepares again
-    return end_interrupted(opt.out_dir, manifest, reporter, status, e, seconds_since(t0));
-  } catch (const std::exception& e) {
-    record_failure(opt.out_dir, manifest, reporter, status, e, seconds_since(t0));
-    throw;
-  }
-  return 0;
-}
+std::unique_ptr<LabTest> make_simple_shear_job(ConfigReader& cfg) { return std::make_unique<SimpleShearJob>(cfg); }
 
 }  // namespace grainlab

@@ -13,6 +13,7 @@
 #include "runtime/diagnostics.hpp"
 #include "runtime/engine_config.hpp"
 #include "runtime/errors.hpp"
+#include "runtime/fields.hpp"
 
 namespace grainlab {
 
@@ -113,11 +114,6 @@ SpecimenBuild build_specimen(const CubeGenesisInputs& in, const GenesisProgress&
 
 namespace {
 
-void put_pair(BlobWriter& w, const MaterialPair& m) {
-  w.put(m.kn).put(m.ks).put(m.emod).put(m.kratio).put(m.friction)
-      .put(m.rolling_friction).put(m.normal_damping_ratio).put(m.shear_damping_ratio).put(m.dashpot_mode);
-}
-
 constexpr const char* kSpecimenRecord = "specimen.record";
 constexpr const char* kSpecimenFingerprint = "specimen.fingerprint";
 
@@ -132,8 +128,8 @@ std::string specimen_fingerprint(const CubeGenesisInputs& in) {
   w.put(s.density).put(s.cloud_porosity).put(s.overlap_ratio_limit).put(s.packing_friction)
       .put(s.packing_rolling_friction).put(s.confining_stress).put(s.stress_tolerance).put(s.ratio_limit)
       .put(s.max_wall_speed).put(s.local_damping).put(s.skin_ratio).put(s.seed).put(s.max_steps_per_stage);
-  put_pair(w, s.ball_ball);
-  put_pair(w, s.ball_wall);
+  write_value(w, s.ball_ball);
+  write_value(w, s.ball_wall);
   w.put(static_cast<int>(in.target_mode));
   if (in.target_mode)
     w.put(in.target.target).put(in.target.tolerance).put(in.target.friction_low).put(in.target.friction_high)

@@ -30,9 +30,9 @@ double interpolate(const std::vector<double>& xs, const std::vector<double>& ys,
 
 }  // namespace
 
-const std::vector<RecordField>& triaxial_record_fields() {
+const std::vector<RecordColumn<TriaxialRecord>>& triaxial_record_fields() {
   using R = TriaxialRecord;
-  static const std::vector<RecordField> fields{
+  static const std::vector<RecordColumn<R>> fields{
       {"step", "-", &R::step},
       {"time", "s", &R::time},
       {"eps_a", "-", &R::eps_a},

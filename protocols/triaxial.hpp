@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "protocols/record_column.hpp"
 #include "runtime/servo.hpp"
 #include "runtime/simulation.hpp"
 
@@ -52,14 +53,9 @@ struct TriaxialRecord {
   double p_sphere = 0, q_sphere = 0;  ///< contact-form stress of the sphere: trace/3 and σ_zz − ½(σ_xx + σ_yy), Pa
 };
 
-/// Names and SI units of the record fields, in TriaxialRecord's order (series columns, HDF5 attributes).
-struct RecordField {
-  const char* name;
-  const char* unit;
-  double TriaxialRecord::*member;
-  double value(const TriaxialRecord& r) const { return r.*member; }
-};
-const std::vector<RecordField>& triaxial_record_fields();
+/// The record columns, every member of TriaxialRecord in its order (series columns, HDF5 attributes, and the
+/// records of a checkpoint).
+const std::vector<RecordColumn<TriaxialRecord>>& triaxial_record_fields();
 
 /// What changes the future of a test besides the Simulation (checkpointed with it).
 struct TriaxialState {

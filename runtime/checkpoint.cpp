@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "runtime/errors.hpp"
+#include "runtime/fields.hpp"
 #include "runtime/run_directory.hpp"
 
 namespace grainlab {
@@ -24,183 +25,24 @@ constexpr char kMagic[8] = {'G', 'R', 'L', 'B', 'C', 'K', 'P', 'T'};
 constexpr std::uint32_t kByteOrderMark = 0x01020304u;
 constexpr std::uint32_t kHeaderBytes = 56;
 
-class Out {
- public:
-  template <class T>
-  void put(const T& v) {
-    static_assert(std::is_arithmetic<T>::value, "arithmetic only");
-    s_.append(reinterpret_cast<const char*>(&v), sizeof v);
-  }
-  void put(bool v) { put(static_cast<std::uint8_t>(v ? 1 : 0)); }
-  void put(const Vec3& v) { put(v.x); put(v.y); put(v.z); }
-  template <class T>
-  void put_vector(const std::vector<T>& v) {
-    static_assert(std::is_arithmetic<T>::value, "arithmetic only");
-    put(static_cast<std::uint64_t>(v.size()));
-    if (!v.empty()) s_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
-  }
-  void put_vector(const std::vector<Vec3>& v) {
-    put(static_cast<std::uint64_t>(v.size()));
-    for (const Vec3& x : v) put(x);
-  }
-  void put_bytes(const std::string& b) {
-    put(static_cast<std::uint64_t>(b.size()));
-    s_ += b;
-  }
-  template <std::size_t N>
-  void put_columns(const std::array<std::vector<double>, N>& c) {
-    for (const auto& col : c) put_vector(col);
-  }
-  void put_history(const HistoryColumns& h) {
-    put(static_cast<std::uint64_t>(h.contacts));
-    put_vector(h.values);
-  }
-  /// Start a section: tag, then a length patched by end_section().
-  void begin_section(const char (&tag)[5]) {
-    s_.append(tag, 4);
-    section_at_ = s_.size();
-    put(std::uint64_t{0});
-  }
-  void end_section() {
-    const std::uint64_t len = s_.size() - section_at_ - sizeof(std::uint64_t);
-    std::memcpy(&s_[section_at_], &len, sizeof len);
-  }
-  std::string& str() { return s_; }
-
- private:
-  std::string s_;
-  std::size_t section_at_ = 0;
-};
-
-class In {
- public:
-  In(const char* data, std::size_t size, const std::string& name) : p_(data), end_(data + size), name_(name) {}
-
-  template <class T>
-  T get() {
-    static_assert(std::is_arithmetic<T>::value, "arithmetic only");
-    T v{};
-    need(sizeof v);
-    std::memcpy(&v, p_, sizeof v);
-    p_ += sizeof v;
-    return v;
-  }
-  bool get_bool() {
-    const auto b = get<std::uint8_t>();
-    if (b > 1) fail("a flag holds " + std::to_string(b));
-    return b == 1;
-  }
-  Vec3 get_vec3() {
-    Vec3 v;
-    v.x = get<double>();
-    v.y = get<double>();
-    v.z = get<double>();
-    return v;
-  }
-  std::uint64_t get_count(std::size_t element_bytes) {
-    const auto n = get<std::uint64_t>();
-    if (element_bytes > 0 && n > static_cast<std::uint64_t>(end_ - p_) / element_bytes)
-      fail("an array claims " + std::to_string(n) + " elements, more than the file holds");
-    return n;
-  }
-  template <class T>
-  void get_vector(std::vector<T>& v) {
-    static_assert(std::is_arithmetic<T>::value, "arithmetic only");
-    const std::uint64_t n = get_count(sizeof(T));
-    v.resize(n);
-    if (n) std::memcpy(v.data(), p_, n * sizeof(T));
-    p_ += n * sizeof(T);
-  }
-  void get_vector(std::vector<Vec3>& v) {
-    const std::uint64_t n = get_count(3 * sizeof(double));
-    v.resize(n);
-    for (Vec3& x : v) x = get_vec3();
-  }
-  std::string get_bytes() {
-    const std::uint64_t n = get_count(1);
-    std::string s(p_, p_ + n);
-    p_ += n;
-    return s;
-  }
-  template <std::size_t N>
-  void get_columns(std::array<std::vector<double>, N>& c) {
-    for (auto& col : c) get_vector(col);
-  }
-  void get_history(HistoryColumns& h) {
-    h.contacts = get<std::uint64_t>();
-    get_vector(h.values);
-    if (h.values.size() != 6 * h.contacts) fail("history holds " + std::to_string(h.values.size()) +
-                                                " values for " + std::to_string(h.contacts) + " contacts");
-  }
-  void begin_section(const char (&tag)[5]) {
-    need(4 + sizeof(std::uint64_t));
-    if (std::memcmp(p_, tag, 4) != 0)
-      fail("expected section '" + std::string(tag) + "', found '" + std::string(p_, p_ + 4) + "'");
-    p_ += 4;
-    section_ = tag;
-    const auto len = get<std::uint64_t>();
-    if (len > static_cast<std::uint64_t>(end_ - p_)) fail("section length runs past the end of the file");
-    section_end_ = p_ + len;
-  }
-  void end_section() {
-    if (p_ != section_end_) fail("section length does not match its content");
-    section_.clear();
-  }
-  bool at_end() const { return p_ == end_; }
-  [[noreturn]] void fail(const std::string& what) const {
-    throw InputError(name_ + ": corrupt checkpoint" + (section_.empty() ? "" : " (section " + section_ + ")") + ": " +
-                     what);
-  }
-
- private:
-  void need(std::size_t n) const {
-    if (static_cast<std::size_t>(end_ - p_) < n) fail("truncated");
-  }
-  const char* p_;
-  const char* end_;
-  const char* section_end_ = nullptr;
-  std::string name_;
-  std::string section_;
-};
-
-void put_material(Out& o, const MaterialPair& m) {
-  for (double v : {m.kn, m.ks, m.emod, m.kratio, m.friction, m.rolling_friction, m.normal_damping_ratio,
-                   m.shear_damping_ratio})
-    o.put(v);
-  o.put(static_cast<std::int32_t>(m.dashpot_mode));
+template <std::size_t N>
+void put_columns(BlobWriter& o, const std::array<std::vector<double>, N>& c) {
+  for (const auto& col : c) o.put_vector(col);
 }
-MaterialPair get_material(In& in) {
-  MaterialPair m;
-  for (double* v : {&m.kn, &m.ks, &m.emod, &m.kratio, &m.friction, &m.rolling_friction, &m.normal_damping_ratio,
-                    &m.shear_damping_ratio})
-    *v = in.get<double>();
-  m.dashpot_mode = in.get<std::int32_t>();
-  return m;
+template <std::size_t N>
+void get_columns(BlobReader& in, std::array<std::vector<double>, N>& c) {
+  for (auto& col : c) in.get_vector(col);
 }
-
-void put_load(Out& o, const WallLoad& l) {
-  o.put(l.force);
-  o.put(l.moment);
-  o.put(l.contacts);
-  o.put(l.normal_stiffness);
-  o.put(l.radial_force);
+void put_history(BlobWriter& o, const HistoryColumns& h) {
+  o.put(static_cast<std::uint64_t>(h.contacts));
+  o.put_vector(h.values);
 }
-WallLoad get_load(In& in) {
-  WallLoad l;
-  l.force = in.get_vec3();
-  l.moment = in.get_vec3();
-  l.contacts = in.get<std::uint32_t>();
-  l.normal_stiffness = in.get<double>();
-  l.radial_force = in.get<double>();
-  return l;
-}
-void put_loads(Out& o, const std::vector<WallLoad>& v) {
-  o.put(static_cast<std::uint64_t>(v.size()));
-  for (const WallLoad& l : v) put_load(o, l);
-}
-void get_loads(In& in, std::vector<WallLoad>& v) {
-  v.resize(in.get_count(1));
-  for (WallLoad& l : v) l = get_load(in);
+void get_history(BlobReader& in, HistoryColumns& h) {
+  h.contacts = in.get<std::uint64_t>();
+  in.get_vector(h.values);
+  if (h.values.size() != 6 * h.contacts)
+    in.fail("history holds " + std::to_string(h.values.size()) + " values for " + std::to_string(h.contacts) +
+            " contacts");
 }
 
 }  // namespace
@@ -210,11 +52,11 @@ void get_loads(In& in, std::vector<WallLoad>& v) {
 
 /// The one place that knows the private members of Simulation (friend of the class).
 struct SimulationCheckpointAccess {
-  static void save(const Simulation& s, Out& o);
-  static Simulation load(In& in);
+  static void save(const Simulation& s, BlobWriter& o);
+  static Simulation load(BlobReader& in);
 };
 
-void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
+void SimulationCheckpointAccess::save(const Simulation& sim, BlobWriter& o) {
   const SimulationSettings& st = sim.settings_;
   o.begin_section("SETT");
   o.put(st.timestep);
@@ -232,12 +74,7 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
 
   const MaterialTable& mt = sim.materials_;
   o.begin_section("MATL");
-  o.put(mt.ball_materials);
-  o.put(mt.wall_materials);
-  o.put(static_cast<std::uint64_t>(mt.ball_ball.size()));
-  for (const MaterialPair& m : mt.ball_ball) put_material(o, m);
-  o.put(static_cast<std::uint64_t>(mt.ball_wall.size()));
-  for (const MaterialPair& m : mt.ball_wall) put_material(o, m);
+  write_value(o, mt);
   o.end_section();
 
   const ParticleStore& p = sim.particles_;
@@ -260,7 +97,7 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
   }
   o.put_vector(sim.plane_material_);
   o.put_vector(sim.wall_ref_points_);
-  put_loads(o, sim.wall_loads_);
+  write_value(o, sim.wall_loads_);
   o.end_section();
 
   const MeshWalls& mw = sim.meshes_;
@@ -288,7 +125,7 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
     o.put(w.vertex_count);
   }
   o.put_vector(mw.wall_material);
-  put_loads(o, sim.mesh_loads_);
+  write_value(o, sim.mesh_loads_);
   o.end_section();
 
   const BallBallContacts& bb = sim.pairs_;
@@ -298,7 +135,7 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
   o.put_vector(bb.owner);
   o.put_vector(bb.partner_row_begin);
   o.put_vector(bb.partner_contact);
-  o.put_history(bb.history);
+  put_history(o, bb.history);
   o.put(bb.slab_balls);
   o.put_vector(bb.ball_load);
   o.put_vector(bb.partner_load);
@@ -310,8 +147,8 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
   o.put_vector(bw.row_begin);
   o.put_vector(bw.ball);
   o.put_vector(bw.wall);
-  o.put_history(bw.history);
-  o.put_columns(bw.result.column);
+  put_history(o, bw.history);
+  put_columns(o, bw.result.column);
   o.end_section();
 
   const BallMeshContacts& bm = sim.mesh_pairs_;
@@ -321,9 +158,9 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
   o.put_vector(bm.wall);
   o.put_vector(bm.facet_begin);
   o.put_vector(bm.facet);
-  o.put_history(bm.history);
-  o.put_history(bm.previous_normal);
-  o.put_columns(bm.result.column);
+  put_history(o, bm.history);
+  put_history(o, bm.previous_normal);
+  put_columns(o, bm.result.column);
   o.end_section();
 
   o.begin_section("SCAL");
@@ -339,7 +176,7 @@ void SimulationCheckpointAccess::save(const Simulation& sim, Out& o) {
   o.end_section();
 }
 
-Simulation SimulationCheckpointAccess::load(In& in) {
+Simulation SimulationCheckpointAccess::load(BlobReader& in) {
   SimulationSettings st;
   in.begin_section("SETT");
   st.timestep = in.get<double>();
@@ -358,12 +195,7 @@ Simulation SimulationCheckpointAccess::load(In& in) {
 
   MaterialTable mt;
   in.begin_section("MATL");
-  mt.ball_materials = in.get<std::uint32_t>();
-  mt.wall_materials = in.get<std::uint32_t>();
-  mt.ball_ball.resize(in.get_count(8 * sizeof(double)));
-  for (MaterialPair& m : mt.ball_ball) m = get_material(in);
-  mt.ball_wall.resize(in.get_count(8 * sizeof(double)));
-  for (MaterialPair& m : mt.ball_wall) m = get_material(in);
+  read_value(in, mt);
   in.end_section();
 
   ParticleStore p;
@@ -403,7 +235,7 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   }
   in.get_vector(sim.plane_material_);
   in.get_vector(sim.wall_ref_points_);
-  get_loads(in, sim.wall_loads_);
+  read_value(in, sim.wall_loads_);
   in.end_section();
   const std::size_t planes = sim.planes_.size();
   if (sim.plane_material_.size() != planes || sim.wall_ref_points_.size() != planes || sim.wall_loads_.size() != planes)
@@ -434,7 +266,7 @@ Simulation SimulationCheckpointAccess::load(In& in) {
     w.vertex_count = in.get<std::uint32_t>();
   }
   in.get_vector(mw.wall_material);
-  get_loads(in, sim.mesh_loads_);
+  read_value(in, sim.mesh_loads_);
   in.end_section();
   if (mw.facet_wall.size() != mw.facets.size() || mw.wall_material.size() != mw.walls.size() ||
       sim.mesh_loads_.size() != mw.walls.size())
@@ -450,7 +282,7 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   in.get_vector(bb.owner);
   in.get_vector(bb.partner_row_begin);
   in.get_vector(bb.partner_contact);
-  in.get_history(bb.history);
+  get_history(in, bb.history);
   bb.slab_balls = in.get<std::uint32_t>();
   in.get_vector(bb.ball_load);
   in.get_vector(bb.partner_load);
@@ -462,8 +294,8 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   in.get_vector(bw.row_begin);
   in.get_vector(bw.ball);
   in.get_vector(bw.wall);
-  in.get_history(bw.history);
-  in.get_columns(bw.result.column);
+  get_history(in, bw.history);
+  get_columns(in, bw.result.column);
   in.end_section();
 
   BallMeshContacts& bm = sim.mesh_pairs_;
@@ -473,9 +305,9 @@ Simulation SimulationCheckpointAccess::load(In& in) {
   in.get_vector(bm.wall);
   in.get_vector(bm.facet_begin);
   in.get_vector(bm.facet);
-  in.get_history(bm.history);
-  in.get_history(bm.previous_normal);
-  in.get_columns(bm.result.column);
+  get_history(in, bm.history);
+  get_history(in, bm.previous_normal);
+  get_columns(in, bm.result.column);
   in.end_section();
   bm.scratch_hit.resize(bm.facet.size());
   bm.scratch_dist.resize(bm.facet.size());
@@ -545,18 +377,18 @@ std::uint64_t fnv1a64(const void* data, std::size_t size) {
 }
 
 std::string serialize_checkpoint(const Simulation& sim, const CheckpointBlobs& blobs) {
-  Out o;
-  o.str().assign(kHeaderBytes, '\0');
+  BlobWriter o;
+  o.bytes().assign(kHeaderBytes, '\0');
   SimulationCheckpointAccess::save(sim, o);
   o.begin_section("BLOB");
   o.put(static_cast<std::uint64_t>(blobs.size()));
   for (const auto& [name, bytes] : blobs) {
-    o.put_bytes(name);
-    o.put_bytes(bytes);
+    o.put_string(name);
+    o.put_string(bytes);
   }
   o.end_section();
 
-  std::string& s = o.str();
+  std::string& s = o.bytes();
   const std::uint64_t payload = s.size() - kHeaderBytes;
   const std::uint64_t sum = fnv1a64(s.data() + kHeaderBytes, payload);
   const std::uint32_t version = kCheckpointVersion, bom = kByteOrderMark, header = kHeaderBytes,
@@ -601,17 +433,17 @@ Checkpoint deserialize_checkpoint(const std::string& bytes, const std::string& n
               std::to_string(bytes.size() - kHeaderBytes));
   if (fnv1a64(bytes.data() + kHeaderBytes, payload) != sum) throw bad("checkpoint checksum mismatch (file corrupt)");
 
-  In in(bytes.data() + kHeaderBytes, payload, name);
+  BlobReader in(std::string_view(bytes).substr(kHeaderBytes), name + ": corrupt checkpoint");
   Simulation sim = SimulationCheckpointAccess::load(in);
   CheckpointBlobs blobs;
   in.begin_section("BLOB");
   const std::uint64_t count = in.get_count(2 * sizeof(std::uint64_t));
   for (std::uint64_t k = 0; k < count; ++k) {
-    std::string key = in.get_bytes();
-    blobs[key] = in.get_bytes();
+    std::string key = in.get_string();
+    blobs[key] = in.get_string();
   }
   in.end_section();
-  if (!in.at_end()) in.fail("bytes after the last section");
+  if (!in.done()) in.fail("bytes after the last section");
   return Checkpoint{std::move(sim), std::move(blobs)};
 }
 
@@ -659,49 +491,30 @@ Checkpoint read_checkpoint(const std::string& path) {
 // ---------------------------------------------------------------------------------------------------
 // Blobs
 
-void BlobReader::need(std::size_t n) const {
-  if (bytes_.size() - at_ < n) throw InputError(what_ + ": blob truncated");
+void BlobReader::fail(const std::string& what) const {
+  throw InputError(what_ + (section_.empty() ? "" : " (section " + section_ + ")") + ": " + what);
 }
 
-std::string BlobReader::get_string() {
-  const auto n = get<std::uint64_t>();
-  need(n);
-  std::string s = bytes_.substr(at_, n);
-  at_ += n;
-  return s;
+void BlobReader::begin_section(const char (&tag)[5]) {
+  need(4 + sizeof(std::uint64_t));
+  if (bytes_.compare(at_, 4, tag) != 0)
+    fail("expected section '" + std::string(tag) + "', found '" + std::string(bytes_.substr(at_, 4)) + "'");
+  at_ += 4;
+  section_ = tag;
+  const auto len = get<std::uint64_t>();
+  if (len > bytes_.size() - at_) fail("section length runs past the end of the file");
+  section_end_ = at_ + len;
 }
 
-std::string encode_servo_state(const ServoState& s) {
-  BlobWriter w;
-  w.put(std::uint32_t{1});  // blob layout version
-  w.put(s.target_stress).put(s.relaxation).put(s.max_speed).put(s.gain_interval).put(s.gain);
-  w.put(s.cycles_since_gain).put(s.updates).put_bool(s.measured).put(s.stress);
-  w.put(s.wall_stress[0]).put(s.wall_stress[1]).put(s.area).put(s.normal_stiffness).put(s.contacts);
-  w.put(s.outward_speed);
-  return w.bytes();
+void BlobReader::end_section() {
+  if (at_ != section_end_) fail("section length does not match its content");
+  section_.clear();
 }
+
+std::string encode_servo_state(const ServoState& s) { return encode(s); }
 
 ServoState decode_servo_state(const std::string& bytes, const std::string& what) {
-  BlobReader r(bytes, what);
-  if (r.get<std::uint32_t>() != 1) throw InputError(what + ": unknown servo blob layout");
-  ServoState s;
-  s.target_stress = r.get<double>();
-  s.relaxation = r.get<double>();
-  s.max_speed = r.get<double>();
-  s.gain_interval = r.get<std::uint32_t>();
-  s.gain = r.get<double>();
-  s.cycles_since_gain = r.get<std::uint32_t>();
-  s.updates = r.get<std::uint64_t>();
-  s.measured = r.get_bool();
-  s.stress = r.get<double>();
-  s.wall_stress[0] = r.get<double>();
-  s.wall_stress[1] = r.get<double>();
-  s.area = r.get<double>();
-  s.normal_stiffness = r.get<double>();
-  s.contacts = r.get<std::uint32_t>();
-  s.outward_speed = r.get<double>();
-  if (!r.done()) throw InputError(what + ": trailing bytes in servo blob");
-  return s;
+  return decode<ServoState>(bytes, what);
 }
 
 // ---------------------------------------------------------------------------------------------------

@@ -33,6 +33,7 @@
 #include <cstring>
 #include <map>
 #include <string>
+#include <string_view>
 #include <type_traits>
 #include <vector>
 
@@ -73,9 +74,10 @@ void write_file_durably(const std::string& path, const std::string& bytes);
 /// FNV-1a 64 of a byte range (the checkpoint checksum).
 std::uint64_t fnv1a64(const void* data, std::size_t size);
 
-// ---- blobs: small helpers to pack protocol state
+// ---- the byte streams of checkpoints and their blobs
 
-/// Appends plain values to a byte string (native byte order, as the checkpoint file).
+/// Appends plain values to a byte string (native byte order): the one writer of the checkpoint file and of the
+/// protocol blobs inside it. Vectors are a u64 count then the elements; strings a u64 size then the bytes.
 class BlobWriter {
  public:
   template <class T>
@@ -84,22 +86,49 @@ class BlobWriter {
     bytes_.append(reinterpret_cast<const char*>(&v), sizeof v);
     return *this;
   }
-  BlobWriter& put_bool(bool b) { return put(static_cast<std::uint8_t>(b)); }  ///< one byte, 0 or 1
+  BlobWriter& put(bool b) { return put(static_cast<std::uint8_t>(b ? 1 : 0)); }  ///< one byte, 0 or 1
+  BlobWriter& put_bool(bool b) { return put(b); }
+  BlobWriter& put(const Vec3& v) { return put(v.x).put(v.y).put(v.z); }
   BlobWriter& put_string(const std::string& s) {
     put(static_cast<std::uint64_t>(s.size()));
     bytes_ += s;
     return *this;
   }
+  template <class T>
+  BlobWriter& put_vector(const std::vector<T>& v) {
+    static_assert(std::is_arithmetic<T>::value, "BlobWriter::put_vector: arithmetic elements only");
+    put(static_cast<std::uint64_t>(v.size()));
+    if (!v.empty()) bytes_.append(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(T));
+    return *this;
+  }
+  BlobWriter& put_vector(const std::vector<Vec3>& v) {
+    put(static_cast<std::uint64_t>(v.size()));
+    for (const Vec3& x : v) put(x);
+    return *this;
+  }
+  /// Start a section: a 4-byte tag, then a u64 length that end_section() fills in.
+  void begin_section(const char (&tag)[5]) {
+    bytes_.append(tag, 4);
+    section_at_ = bytes_.size();
+    put(std::uint64_t{0});
+  }
+  void end_section() {
+    const std::uint64_t len = bytes_.size() - section_at_ - sizeof(std::uint64_t);
+    std::memcpy(&bytes_[section_at_], &len, sizeof len);
+  }
   const std::string& bytes() const { return bytes_; }
+  std::string& bytes() { return bytes_; }
 
  private:
   std::string bytes_;
+  std::size_t section_at_ = 0;
 };
 
-/// Reads what a BlobWriter wrote; throws InputError naming `what` when the blob is too short.
+/// Reads what a BlobWriter wrote; throws InputError starting with `what` (e.g. the file and the blob) when the
+/// bytes run short or do not hold what they should.
 class BlobReader {
  public:
-  BlobReader(const std::string& bytes, std::string what) : bytes_(bytes), what_(std::move(what)) {}
+  BlobReader(std::string_view bytes, std::string what) : bytes_(bytes), what_(std::move(what)) {}
   template <class T>
   T get() {
     static_assert(std::is_arithmetic<T>::value, "BlobReader::get: arithmetic types only");
@@ -109,15 +138,57 @@ class BlobReader {
     at_ += sizeof v;
     return v;
   }
-  bool get_bool() { return get<std::uint8_t>() != 0; }
-  std::string get_string();
+  bool get_bool() {
+    const auto b = get<std::uint8_t>();
+    if (b > 1) fail("a flag holds " + std::to_string(b));
+    return b == 1;
+  }
+  Vec3 get_vec3() {
+    Vec3 v;
+    v.x = get<double>();
+    v.y = get<double>();
+    v.z = get<double>();
+    return v;
+  }
+  std::string get_string() {
+    const std::uint64_t n = get_count(1);
+    std::string s(bytes_.substr(at_, n));
+    at_ += n;
+    return s;
+  }
+  /// A u64 element count, refused when `element_bytes` each would run past the end.
+  std::uint64_t get_count(std::size_t element_bytes) {
+    const auto n = get<std::uint64_t>();
+    if (element_bytes > 0 && n > (bytes_.size() - at_) / element_bytes)
+      fail("an array claims " + std::to_string(n) + " elements, more than the bytes hold");
+    return n;
+  }
+  template <class T>
+  void get_vector(std::vector<T>& v) {
+    static_assert(std::is_arithmetic<T>::value, "BlobReader::get_vector: arithmetic elements only");
+    const std::uint64_t n = get_count(sizeof(T));
+    v.resize(n);
+    if (n) std::memcpy(v.data(), bytes_.data() + at_, n * sizeof(T));
+    at_ += n * sizeof(T);
+  }
+  void get_vector(std::vector<Vec3>& v) {
+    v.resize(get_count(3 * sizeof(double)));
+    for (Vec3& x : v) x = get_vec3();
+  }
+  void begin_section(const char (&tag)[5]);
+  void end_section();
   bool done() const { return at_ == bytes_.size(); }
+  [[noreturn]] void fail(const std::string& what) const;
 
  private:
-  void need(std::size_t n) const;
-  const std::string& bytes_;
+  void need(std::size_t n) const {
+    if (bytes_.size() - at_ < n) fail("truncated");
+  }
+  std::string_view bytes_;
   std::string what_;
   std::size_t at_ = 0;
+  std::size_t section_end_ = 0;
+  std::string section_;
 };
 
 /// ServoState as a blob (every field, integrator memory included) and back.
