@@ -6,6 +6,7 @@
 #
 # usage: scripts/compare_runs.sh BASE_BINARY NEW_BINARY [WORK_DIR]
 #   WORK_DIR (default build/compare-runs) receives base/, new/ and resume/ run directories.
+#   env ONLY="name ...": run only these cases (names below).
 # Exit status 0 when every case matches; the first lines of each difference are printed.
 set -euo pipefail
 
@@ -13,7 +14,7 @@ ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BASE="$(realpath "$1")"
 NEW="$(realpath "$2")"
 WORK="${3:-$ROOT/build/compare-runs}"
-rm -rf "$WORK"
+rm -rf "$WORK/base" "$WORK/new" "$WORK/resume"
 mkdir -p "$WORK/base" "$WORK/new" "$WORK/resume" "$WORK/cfg"
 
 # The triaxial case of tests/test_files.hpp small_triaxial_config (a 1.95 mm cube, to 3 %).
@@ -42,7 +43,7 @@ CASES=(
   "triaxial|$WORK/cfg/triaxial.toml||STOP"
   "oedometer|$ROOT/assets/oedometer/small_test.toml|oedometer.stages=[25e3,50e3,25e3]|STOP"
   "shear_stress|$ROOT/assets/simple_shear/tiny.toml|shear.vertical_control=\"stress\" output.vtk=false|STOP"
-  "shear_height|$ROOT/assets/simple_shear/tiny.toml|shear.vertical_control=\"height\" output.vtk=false|0"
+  "shear_height|$ROOT/assets/simple_shear/tiny.toml|shear.vertical_control=\"height\" output.vtk=false|STOP"
 )
 
 run_case() {  # binary out config overrides... ; prints the exit code
@@ -91,6 +92,7 @@ PY
 status=0
 for c in "${CASES[@]}"; do
   IFS='|' read -r name cfg sets stop <<<"$c"
+  if [ -n "${ONLY:-}" ] && [[ " $ONLY " != *" $name "* ]]; then continue; fi
   read -r -a overrides <<<"$sets"
   rb=$(run_case "$BASE" "$WORK/base/$name" "$cfg" "${overrides[@]}")
   rn=$(run_case "$NEW" "$WORK/new/$name" "$cfg" "${overrides[@]}")

@@ -17,3 +17,11 @@ add_test(NAME lammps_differential
           --grainlab $<TARGET_FILE:grainlab> --work ${CMAKE_CURRENT_BINARY_DIR}/lammps_differential
           --json ${CMAKE_CURRENT_BINARY_DIR}/lammps_differential/result.json)
 set_tests_properties(lammps_differential PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS "lammps;differential")
+
+# The results of this build against an earlier grainlab (scripts/compare_runs.sh): every job's series and stage
+# files byte for byte, state hashes and summaries, and resume from the earlier build's checkpoints. Runs only when
+# GRAINLAB_BASELINE names the earlier binary (e.g. built from the commit before a refactoring); skipped (77)
+# otherwise. A few minutes on 2 cores.
+add_test(NAME compare_with_baseline
+  COMMAND /bin/sh -c "[ -n \"$GRAINLAB_BASELINE\" ] || exit 77; exec ${CMAKE_SOURCE_DIR}/scripts/compare_runs.sh \"$GRAINLAB_BASELINE\" $<TARGET_FILE:grainlab> ${CMAKE_CURRENT_BINARY_DIR}/compare_with_baseline")
+set_tests_properties(compare_with_baseline PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200 LABELS "baseline")
