@@ -67,9 +67,7 @@ class GenesisJob final : public LabTest {
   explicit GenesisJob(ConfigReader& cfg) : in_(read_cube_genesis_inputs(cfg, 300e3)) {}
   std::string name() const override { return "genesis"; }
   void describe(JsonObject& m) const override {
-    m.set("sand", in_.sand.name)
-        .set("gsd_assumed", in_.sand.gsd.assumed)
-        .set("seed", static_cast<std::int64_t>(in_.spec.seed))
+    set_sand_fields(m, in_.sand, in_.spec.seed)
         .set("grains", static_cast<std::int64_t>(in_.spec.diameters.size()))
         .set("packing_friction", in_.spec.packing_friction);
     if (in_.target_mode) m.set("target_void_ratio", in_.target.target).set("target_tolerance", in_.target.tolerance);

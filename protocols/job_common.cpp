@@ -126,6 +126,12 @@ JsonObject start_manifest(const std::string& job, const ConfigReader& cfg, const
   return m;
 }
 
+JsonObject& set_sand_fields(JsonObject& manifest, const SandAsset& sand, std::uint64_t seed) {
+  return manifest.set("sand", sand.name)
+      .set("gsd_assumed", sand.gsd.assumed)
+      .set("seed", static_cast<std::int64_t>(seed));
+}
+
 HealthSettings read_health_settings(ConfigReader& cfg) {
   HealthSettings h;
   h.interval = static_cast<std::uint64_t>(cfg.integer("health.check_interval", 100, 0, 1000000000000));

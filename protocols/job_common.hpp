@@ -63,6 +63,9 @@ void write_resolved_config(const ConfigReader& cfg, const std::string& dir);
 /// compiler, config, threads, units and sign convention, start time.
 JsonObject start_manifest(const std::string& job, const ConfigReader& cfg, const JobOptions& opt);
 
+/// The manifest fields of a run's grains: the sand asset's name, whether its grain size curve is assumed, the seed.
+JsonObject& set_sand_fields(JsonObject& manifest, const SandAsset& sand, std::uint64_t seed);
+
 /// Keys health.* (docs/config.md): the numerical health checks of a run.
 HealthSettings read_health_settings(ConfigReader& cfg);
 

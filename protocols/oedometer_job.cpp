@@ -236,9 +236,7 @@ class OedometerJob final : public LabTest {
   }
   std::string name() const override { return "oedometer"; }
   void describe(JsonObject& m) const override {
-    m.set("sand", in_.sand.name)
-        .set("gsd_assumed", in_.sand.gsd.assumed)
-        .set("seed", static_cast<std::int64_t>(in_.seed))
+    set_sand_fields(m, in_.sand, in_.seed)
         .set("diameter", in_.diameter)
         .set("target_height", in_.height)
         .set("scale", in_.scale)

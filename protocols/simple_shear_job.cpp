@@ -295,9 +295,7 @@ class SimpleShearJob final : public LabTest {
   }
   std::string name() const override { return "simple_shear"; }
   void describe(JsonObject& m) const override {
-    m.set("sand", in_.sand.name)
-        .set("gsd_assumed", in_.sand.gsd.assumed)
-        .set("seed", static_cast<std::int64_t>(in_.genesis.seed))
+    set_sand_fields(m, in_.sand, in_.genesis.seed)
         .set("grains", static_cast<std::int64_t>(in_.genesis.diameters.size()))
         .set("d50", d50_)
         .set("scale", in_.scale)

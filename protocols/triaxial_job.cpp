@@ -169,9 +169,7 @@ class TriaxialJob final : public LabTest {
   std::string name() const override { return "triaxial"; }
   void describe(JsonObject& m) const override {
     const TriaxialSpec& s = in_.spec;
-    m.set("sand", in_.genesis.sand.name)
-        .set("gsd_assumed", in_.genesis.sand.gsd.assumed)
-        .set("seed", static_cast<std::int64_t>(in_.genesis.spec.seed))
+    set_sand_fields(m, in_.genesis.sand, in_.genesis.spec.seed)
         .set("grains", static_cast<std::int64_t>(in_.genesis.spec.diameters.size()))
         .set("d50", d50_)
         .set("confining_stress", s.confining_stress)
