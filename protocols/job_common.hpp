@@ -63,6 +63,9 @@ void write_resolved_config(const ConfigReader& cfg, const std::string& dir);
 /// compiler, config, threads, units and sign convention, start time.
 JsonObject start_manifest(const std::string& job, const ConfigReader& cfg, const JobOptions& opt);
 
+/// The manifest fields of a run's grains: the sand asset's name, whether its grain size curve is assumed, the seed.
+JsonObject& set_sand_fields(JsonObject& manifest, const SandAsset& sand, std::uint64_t seed);
+
 /// Keys health.* (docs/config.md): the numerical health checks of a run.
 HealthSettings read_health_settings(ConfigReader& cfg);
 
@@ -128,7 +131,8 @@ struct CheckpointSettings {
   std::uint64_t interval = 0;          ///< simulation steps between periodic checkpoints (0: off)
   std::uint64_t stop_after_steps = 0;  ///< test hook: after this step behave as on SIGTERM (0: off)
 };
-CheckpointSettings read_checkpoint_settings(ConfigReader& cfg);
+/// `default_seconds`: output.checkpoint_seconds when the key is not given (the box job: 0, no wall-clock checkpoints).
+CheckpointSettings read_checkpoint_settings(ConfigReader& cfg, double default_seconds = 600.0);
 
 /// 16 hex digits over what fixes the trajectory of a run: every resolved key except output.*, measured.* and
 /// health.* (they change what is written or checked, not the states), and the bytes of `files` (e.g. the sand

@@ -57,3 +57,11 @@ set_tests_properties(grainlearning_layout PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT
 add_test(NAME install_check
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/install_check.sh ${CMAKE_BINARY_DIR} ${CMAKE_CURRENT_BINARY_DIR}/install_check)
 set_tests_properties(install_check PROPERTIES TIMEOUT 120 LABELS "install")
+
+# The results of this build against an earlier grainlab (scripts/compare_runs.sh): every job's series and stage
+# files byte for byte, state hashes and summaries, and resume from the earlier build's checkpoints. Runs only when
+# GRAINLAB_BASELINE names the earlier binary (e.g. built from the commit before a refactoring); skipped (77)
+# otherwise. A few minutes on 2 cores.
+add_test(NAME compare_with_baseline
+  COMMAND /bin/sh -c "[ -n \"$GRAINLAB_BASELINE\" ] || exit 77; exec ${CMAKE_SOURCE_DIR}/scripts/compare_runs.sh \"$GRAINLAB_BASELINE\" $<TARGET_FILE:grainlab> ${CMAKE_CURRENT_BINARY_DIR}/compare_with_baseline")
+set_tests_properties(compare_with_baseline PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 1200 LABELS "baseline")
