@@ -158,15 +158,7 @@ void write_shear_frame(const std::string& dir, const Simulation& sim, const Shea
   const std::string p = std::string("vtk/particles_") + stem + ".vtp", c = std::string("vtk/contacts_") + stem + ".vtp",
                     w = std::string("vtk/rings_") + stem + ".vtp";
   vtk::write_particles_vtp(dir + "/" + p, sim.particles());
-  vtk::ContactSegments seg;
-  for (const BallContact& b : snap.contacts.ball_ball) {
-    seg.from.push_back(snap.grains.position[b.grain1]);
-    seg.to.push_back(snap.grains.position[b.grain2]);
-    seg.normal_force.push_back(std::abs(b.normal_force()));
-    seg.force.push_back(b.force);
-    seg.ids.push_back({b.grain1, b.grain2});
-  }
-  vtk::write_contacts_vtp(dir + "/" + c, seg);
+  vtk::write_contacts_vtp(dir + "/" + c, vtk::ball_contact_segments(snap.grains, snap.contacts));
   vtk::write_walls_vtp(dir + "/" + w, sim.mesh_walls());
   entries.push_back({snap.time, p, 0});
   entries.push_back({snap.time, c, 1});

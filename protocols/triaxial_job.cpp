@@ -103,6 +103,7 @@ TriaxialJobInputs read_inputs(ConfigReader& cfg) {
   in.outputs.hdf5 = cfg.boolean("output.hdf5", true);
   in.outputs.plots = cfg.boolean("output.plots", true);
   in.outputs.particles = cfg.boolean("output.final_particles", true);
+  in.outputs.vtk = cfg.boolean("output.vtk", true);
   in.health = read_health_settings(cfg);
   in.progress_interval = cfg.number("output.progress_interval", 5.0, Range::positive(), "s");
   in.checkpoint = read_checkpoint_settings(cfg);
@@ -224,6 +225,7 @@ class TriaxialJob final : public LabTest {
   void record(RunContext& run) override {
     records_.push_back(test_->record());
     run.series->write_row(field_row(records_.back(), triaxial_record_fields()));
+    if (in_.outputs.vtk) write_triaxial_frame_if_due(run.options.out_dir, *sim_, records_);
   }
   CheckpointBlobs state() const override {
     return {{"triaxial.state", encode(test_->state())}, {"triaxial.records", encode_records(records_)}};

@@ -1,6 +1,8 @@
 #include "protocols/triaxial_outputs.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include "protocols/record_fields.hpp"
@@ -9,6 +11,8 @@
 #include "runtime/output/csv.hpp"
 #include "runtime/output/hdf5.hpp"
 #include "runtime/output/plot.hpp"
+#include "runtime/output/vtk.hpp"
+#include "runtime/output/xdmf.hpp"
 #include "runtime/servo.hpp"
 
 namespace grainlab {
@@ -20,6 +24,19 @@ std::vector<double> column(const std::vector<TriaxialRecord>& records, double Tr
   v.reserve(records.size());
   for (const TriaxialRecord& r : records) v.push_back(scale * (r.*member));
   return v;
+}
+
+/// Frame index k of record i when it is the first record at or past k · kTriaxialFrameStrain, else -1.
+int frame_of(const std::vector<TriaxialRecord>& records, std::size_t i) {
+  const auto k = [&](std::size_t j) { return static_cast<int>(std::floor(records[j].eps_a / kTriaxialFrameStrain + 1e-9)); };
+  if (i == 0) return std::max(0, k(0));
+  return k(i) > k(i - 1) ? k(i) : -1;
+}
+
+std::string frame_stem(int k) {
+  char b[32];
+  std::snprintf(b, sizeof b, "eps%03d", static_cast<int>(std::lround(100.0 * k * kTriaxialFrameStrain)));
+  return b;
 }
 
 std::vector<double> scaled(const std::vector<double>& v, double scale) {
@@ -69,6 +86,16 @@ void write_contacts(hdf5::Group& group, const ContactList& contacts) {
 }
 
 }  // namespace
+
+void write_triaxial_frame_if_due(const std::string& dir, const Simulation& sim, const std::vector<TriaxialRecord>& records) {
+  if (records.empty()) return;
+  const int k = frame_of(records, records.size() - 1);
+  if (k < 0) return;
+  std::filesystem::create_directories(dir + "/vtk");
+  vtk::write_particles_vtp(dir + "/vtk/particles_" + frame_stem(k) + ".vtp", sim.particles());
+  vtk::write_contacts_vtp(dir + "/vtk/contacts_" + frame_stem(k) + ".vtp",
+                          vtk::ball_contact_segments(grain_state(sim), contact_list(sim)));
+}
 
 void label_triaxial_plots(plot::LinePlot& q, plot::LinePlot& eps_v, plot::LinePlot& phi) {
   q.title("Deviator stress").x_label("axial strain", "%").y_label("q", "kPa");
@@ -140,6 +167,24 @@ TriaxialOutputReport write_triaxial_outputs(const std::string& dir, const Simula
     }
     f.commit();
     report.files.push_back("results.h5");
+    if (options.particles) {
+      xdmf::write_particles_xdmf(dir + "/results.xmf", "results.h5",
+                                 {{sim.time(), "/final/particles", sim.particles().size(),
+                                   {{"radius", "radius", 1}, {"velocity", "velocity", 3}, {"mass", "mass", 1}}}});
+      report.files.push_back("results.xmf");
+    }
+  }
+
+  if (options.vtk) {  // the collection of the frames written along the test (ParaView's time = simulated time, s)
+    std::vector<vtk::PvdEntry> entries;
+    for (std::size_t i = 0; i < records.size(); ++i) {
+      const int k = frame_of(records, i);
+      if (k < 0) continue;
+      entries.push_back({records[i].time, "vtk/particles_" + frame_stem(k) + ".vtp", 0});
+      entries.push_back({records[i].time, "vtk/contacts_" + frame_stem(k) + ".vtp", 1});
+    }
+    vtk::write_pvd(dir + "/triaxial.pvd", entries);
+    report.files.push_back("triaxial.pvd");
   }
 
   if (options.plots) {

@@ -13,6 +13,7 @@
 #include "runtime/output/hdf5.hpp"
 #include "runtime/servo.hpp"
 #include "tests/test_files.hpp"
+#include "tests/vtk_reader.hpp"
 
 using namespace grainlab;
 using namespace grainlab::testing;
@@ -252,6 +253,32 @@ TEST_CASE("triaxial job: run directory outputs, no recompute, and a stopped run 
     const auto wall = h5.open_dataset("final/average_stress_particles").double_array_attribute("wall_stress_xx_yy_zz");
     CHECK(stress.values[8] == Approx(wall[2]).epsilon(0.05));
     CHECK(h5.read<double>("final/contacts/force").cols() == 3);
+    // results.xmf: every dataset it names exists in results.h5 with the dimensions it states.
+    const std::string xmf = read_text(a + "/results.xmf");
+    CHECK(contains(xmf, "TopologyType=\"Polyvertex\" NumberOfElements=\"" + std::to_string(radius.values.size()) + "\""));
+    std::size_t items = 0;
+    for (std::size_t at = xmf.find("<DataItem"); at != std::string::npos; at = xmf.find("<DataItem", at + 1), ++items) {
+      const std::size_t open = xmf.find('>', at) + 1, close = xmf.find("</DataItem>", open);
+      const std::string ref = xmf.substr(open, close - open), tag = xmf.substr(at, open - at);
+      REQUIRE(ref.rfind("results.h5:/", 0) == 0);
+      const auto data = h5.read<double>(ref.substr(std::string("results.h5:/").size()));
+      const std::string dims = tag.substr(tag.find("Dimensions=\"") + 12, tag.find('"', tag.find("Dimensions=\"") + 12) - tag.find("Dimensions=\"") - 12);
+      INFO(ref << " Dimensions " << dims);
+      CHECK(dims == (data.cols() > 1 ? std::to_string(data.rows()) + " " + std::to_string(data.cols()) : std::to_string(data.values.size())));
+    }
+    CHECK(items == 4);  // position, radius, velocity, mass
+  }
+  {  // ParaView frames at 0 % and each 5 % of axial strain reached, with the collection naming them
+    const std::string pvd = read_text(a + "/triaxial.pvd");
+    const double eps_end = std::stod(json_value(manifest, "max_axial_strain"));
+    const int frames = 1 + static_cast<int>(std::floor(eps_end / 0.05 + 1e-9));
+    std::size_t sets = 0;
+    for (std::size_t at = pvd.find("<DataSet"); at != std::string::npos; at = pvd.find("<DataSet", at + 1)) ++sets;
+    CHECK(sets == 2u * static_cast<std::size_t>(frames));
+    const testing::VtpFile p0 = testing::read_vtp(read_text(a + "/vtk/particles_eps000.vtp"));
+    CHECK(p0.piece.at("NumberOfPoints") == static_cast<std::size_t>(std::stoll(json_value(manifest, "grains"))));
+    const testing::VtpFile c0 = testing::read_vtp(read_text(a + "/vtk/contacts_eps000.vtp"));
+    CHECK(c0.piece.at("NumberOfLines") > 0);
   }
   CHECK(std::filesystem::is_regular_file(a + "/config.resolved.toml"));
   // A finished run directory is not recomputed.

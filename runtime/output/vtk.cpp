@@ -3,10 +3,12 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <sstream>
 #include <stdexcept>
 
+#include "runtime/analysis/snapshot.hpp"
 #include "runtime/geometry/wall_mesh.hpp"
 #include "runtime/mesh_walls.hpp"
 #include "runtime/particle_store.hpp"
@@ -141,6 +143,18 @@ void write_particles_vtp(const std::string& path, const ParticleStore& p) {
   f.close("Points");
   f.consecutive_cells("Verts", n, 1);
   f.write(path);
+}
+
+ContactSegments ball_contact_segments(const GrainState& grains, const ContactList& contacts) {
+  ContactSegments seg;
+  for (const BallContact& b : contacts.ball_ball) {
+    seg.from.push_back(grains.position[b.grain1]);
+    seg.to.push_back(grains.position[b.grain2]);
+    seg.normal_force.push_back(std::abs(b.normal_force()));
+    seg.force.push_back(b.force);
+    seg.ids.push_back({b.grain1, b.grain2});
+  }
+  return seg;
 }
 
 void write_contacts_vtp(const std::string& path, const ContactSegments& c) {

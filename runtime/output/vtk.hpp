@@ -16,6 +16,8 @@ namespace grainlab {
 class ParticleStore;
 class MeshWalls;
 struct TriangleMesh;
+struct GrainState;
+struct ContactList;
 }  // namespace grainlab
 
 namespace grainlab::vtk {
@@ -32,6 +34,8 @@ struct ContactSegments {
   std::vector<Vec3> force;                           ///< contact force vector (on `to`), N
   std::vector<std::array<std::uint32_t, 2>> ids;     ///< optional: particle ids of each pair (empty: not written)
 };
+/// The ball–ball contacts of a snapshot as segments between grain centres, with their ids.
+ContactSegments ball_contact_segments(const GrainState& grains, const ContactList& contacts);
 /// Line cells with cell data `normal_force` and `force` (and `ids`, 2 components, if given). Throws
 /// std::invalid_argument when the column lengths differ.
 void write_contacts_vtp(const std::string& path, const ContactSegments& contacts);
