@@ -12,6 +12,7 @@
 #include "runtime/output/csv.hpp"
 #include "runtime/output/hdf5.hpp"
 #include "runtime/output/plot.hpp"
+#include "runtime/output/xdmf.hpp"
 #include "runtime/particle_store.hpp"
 
 namespace grainlab {
@@ -250,6 +251,11 @@ std::vector<std::string> write_simple_shear_outputs(const std::string& dir, cons
     }
     f.commit();
     files.push_back("results.h5");
+    std::vector<xdmf::Frame> frames;  // the full records' grains, for ParaView's XDMF reader
+    for (const ShearSnapshot& snap : snapshots)
+      frames.push_back({snap.time, "/records/gamma_" + percent_tag(snap.gamma), snap.grains.size(), {{"radius", "radius", 1}}});
+    xdmf::write_particles_xdmf(dir + "/results.xmf", "results.h5", frames);
+    files.push_back("results.xmf");
   }
 
   if (options.plots) {

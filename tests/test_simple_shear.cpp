@@ -13,6 +13,7 @@
 #include "runtime/analysis/principal.hpp"
 #include "runtime/output/hdf5.hpp"
 #include "tests/test_files.hpp"
+#include "tests/xdmf_check.hpp"
 
 using namespace grainlab;
 using namespace grainlab::testing;
@@ -300,6 +301,11 @@ TEST_CASE("simple shear job: the tiny preset runs the whole procedure and writes
   CHECK(zones.values.size() == 6);
   CHECK(h5.read<double>("records/gamma_000/columns/0/position").cols() == 3);
   CHECK(h5.read<double>("records/gamma_004/fabric").values.size() == 9);
+  // results.xmf: the four full records' grains (position and radius each), datasets as stated; SVG twins of figures
+  CHECK(check_xdmf_against_h5(a + "/results.xmf", h5, "results.h5") == 8);
+  CHECK(contains(read_text(a + "/results.xmf"), "CollectionType=\"Temporal\""));
+  for (const char* f : {"tau_gamma.svg", "force_chains_front_000.svg", "columns.svg"})
+    CHECK(contains(read_text(a + "/" + f), "<svg"));
   // a wall-time limit ends the shear early with every output up to there, status "incomplete", exit code 4
   const std::string b = dir.file("b");
   REQUIRE(run_grainlab("run " + quoted(cfg) + " --out " + quoted(b) + " --set output.wall_time_limit=1e-9", err) == 4);

@@ -14,6 +14,7 @@
 #include "runtime/servo.hpp"
 #include "tests/test_files.hpp"
 #include "tests/vtk_reader.hpp"
+#include "tests/xdmf_check.hpp"
 
 using namespace grainlab;
 using namespace grainlab::testing;
@@ -256,17 +257,7 @@ TEST_CASE("triaxial job: run directory outputs, no recompute, and a stopped run 
     // results.xmf: every dataset it names exists in results.h5 with the dimensions it states.
     const std::string xmf = read_text(a + "/results.xmf");
     CHECK(contains(xmf, "TopologyType=\"Polyvertex\" NumberOfElements=\"" + std::to_string(radius.values.size()) + "\""));
-    std::size_t items = 0;
-    for (std::size_t at = xmf.find("<DataItem"); at != std::string::npos; at = xmf.find("<DataItem", at + 1), ++items) {
-      const std::size_t open = xmf.find('>', at) + 1, close = xmf.find("</DataItem>", open);
-      const std::string ref = xmf.substr(open, close - open), tag = xmf.substr(at, open - at);
-      REQUIRE(ref.rfind("results.h5:/", 0) == 0);
-      const auto data = h5.read<double>(ref.substr(std::string("results.h5:/").size()));
-      const std::string dims = tag.substr(tag.find("Dimensions=\"") + 12, tag.find('"', tag.find("Dimensions=\"") + 12) - tag.find("Dimensions=\"") - 12);
-      INFO(ref << " Dimensions " << dims);
-      CHECK(dims == (data.cols() > 1 ? std::to_string(data.rows()) + " " + std::to_string(data.cols()) : std::to_string(data.values.size())));
-    }
-    CHECK(items == 4);  // position, radius, velocity, mass
+    CHECK(check_xdmf_against_h5(a + "/results.xmf", h5, "results.h5") == 4);  // position, radius, velocity, mass
   }
   {  // ParaView frames at 0 % and each 5 % of axial strain reached, with the collection naming them
     const std::string pvd = read_text(a + "/triaxial.pvd");
