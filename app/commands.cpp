@@ -1,6 +1,7 @@
 #include "app/commands.hpp"
 
 #include <algorithm>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -18,6 +19,7 @@
 #include "runtime/batch/sensitivity.hpp"
 #include "runtime/config.hpp"
 #include "runtime/errors.hpp"
+#include "runtime/memory_budget.hpp"
 #include "runtime/parallel.hpp"
 
 namespace grainlab::app {
@@ -29,6 +31,8 @@ namespace fs = std::filesystem;
 constexpr const char* kExitCodes =
     "Exit codes: 0 done, 1 internal error, 2 bad input, 3 simulation error (numerical fault),\n"
     "            4 protocol criterion not reached (stage did not converge),\n"
+    "            74 disk full (a write refused: no space, quota or file-size limit; the message names the file;\n"
+    "               free space and rerun the same command to resume),\n"
     "            75 interrupted after a checkpoint (rerun the same command to resume).\n";
 
 /// What a command does once its options are parsed; returns the exit code.
@@ -108,7 +112,8 @@ std::string default_config() {
 Work declare_run(CLI::App& cli) {
   struct Args {
     std::vector<std::string> configs, overrides;
-    std::string out;
+    std::string out, max_memory;
+    CLI::Option* max_memory_option = nullptr;
     CountOption threads;
     bool quiet = false, check = false;
   };
@@ -119,6 +124,9 @@ Work declare_run(CLI::App& cli) {
   repeated(cli, "--set", a->overrides, "KEY=VALUE", "override one config key (the value is TOML); repeatable");
   single(cli, "--out", a->out, "DIR", "run directory (default: runs/<config stem>)");
   count(cli, "--threads", a->threads, "worker threads, 1 to 4096 (default: every CPU allowed)");
+  a->max_memory_option = single(cli, "--max-memory", a->max_memory, "SIZE",
+                                "memory the job may use (e.g. 8G, 512M; default: what is available, the least of "
+                                "MemAvailable and the cgroup limit); a job estimated to need more is refused (exit 2)");
   cli.add_flag("--quiet", a->quiet, "no progress lines on stderr");
   cli.add_flag("--check", a->check,
                "read and validate every input (config, packing, sand, measured curves), exit 0 or 2; runs nothing");
@@ -131,12 +139,14 @@ Work declare_run(CLI::App& cli) {
       throw InputError("more than one config file given ('" + a->configs[0] + "', '" + a->configs[1] + "')");
     const std::string config_path = a->configs.empty() ? default_config() : a->configs[0];
     const int threads = a->threads.value();
+    const std::uint64_t max_memory =
+        a->max_memory_option->count() > 0 ? parse_memory_size(a->max_memory, "--max-memory") : 0;
     ConfigReader cfg = ConfigReader::from_file(config_path);
     for (const auto& o : a->overrides) cfg.apply_override(o);
     const std::string out_dir = a->out.empty() ? "runs/" + fs::path(config_path).stem().string() : a->out;
     std::unique_ptr<ThreadLimit> limit;
     if (threads > 0) limit = std::make_unique<ThreadLimit>(static_cast<std::size_t>(threads));
-    const JobOptions opt{out_dir, available_threads(), !a->quiet, a->check};
+    const JobOptions opt{out_dir, available_threads(), !a->quiet, a->check, max_memory};
     const int rc = run_job(cfg, opt);
     if (a->check && rc == 0) std::fprintf(stderr, "grainlab: %s: every input is valid\n", config_path.c_str());
     return rc;
@@ -326,6 +336,9 @@ int run_command_line(const std::vector<std::string>& args) {
     std::printf("grainlab %s (%s, %s)\n", build_info::version, build_info::build_type, build_info::compiler);
     return 0;
   }
+  // A file-size limit (ulimit -f) must fail the write with EFBIG, reported as a full disk (exit 74), not kill
+  // the process with SIGXFSZ before it can say which file.
+  std::signal(SIGXFSZ, SIG_IGN);
   try {
     const Command* command = nullptr;
     for (const Command& c : kCommands)
@@ -342,6 +355,13 @@ int run_command_line(const std::vector<std::string>& args) {
   } catch (const SimulationError& e) {
     std::fprintf(stderr, "grainlab: simulation error: %s\n", e.what());
     return 3;
+  } catch (const DiskFullError& e) {
+    std::fprintf(stderr, "grainlab: disk full: %s\n", e.what());
+    // HDF5 (1.10) cannot close a file whose writes were refused and crashes in its exit-time cleanup, which
+    // would turn this exit code into a SIGSEGV. Nothing is left to write that a rerun needs (every file is
+    // replaced atomically, every series row flushed), so leave without the exit handlers.
+    std::fflush(nullptr);
+    std::_Exit(kExitDiskFull);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "grainlab: internal error: %s\n", e.what());
     return 1;

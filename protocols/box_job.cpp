@@ -81,6 +81,7 @@ int run_box_job(ConfigReader& cfg, const JobOptions& opt) {
   SimulationSettings settings = read_simulation_settings(cfg, mean_radius);
   cfg.reject_unknown_keys();
   if (opt.check_only) return 0;
+  require_job_memory("box", packing.radii.size(), opt);
 
   if (report_if_finished(opt.out_dir, cfg)) return 0;
   // An unfinished run directory with a checkpoint resumes from it (validated before anything is written).

@@ -64,6 +64,7 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
   const CubeGenesisInputs in = read_cube_genesis_inputs(cfg, 300e3);
   cfg.reject_unknown_keys();
   if (opt.check_only) return 0;
+  require_job_memory("genesis", in.spec.diameters.size(), opt);
   if (report_if_finished(opt.out_dir, cfg)) return 0;
 
   write_resolved_config(cfg, opt.out_dir);
@@ -118,6 +119,7 @@ int run_genesis_job(ConfigReader& cfg, const JobOptions& opt) {
                "Z = %.2f, %s\n", b.ok() ? "finished" : "FAILED", b.specimen.void_ratio, interior.grains,
                interior.void_ratio, b.specimen.mean_stress, in.spec.diameters.size(), d.coordination,
                opt.out_dir.c_str());
+  if (!b.ok()) std::fprintf(stderr, "grainlab: protocol criterion not reached: %s\n", b.failure().c_str());
   return b.ok() ? 0 : 4;
 }
 

@@ -2,6 +2,7 @@
 /// @file job.hpp
 /// @brief What every job (lab-test protocol) receives from the CLI, and the jobs it can run.
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@ struct JobOptions {
   std::size_t threads = 0;   ///< worker threads in use
   bool progress = true;      ///< print progress lines on stderr
   bool check_only = false;   ///< read and validate every input, then return 0 without touching the run directory
+  std::uint64_t max_memory = 0;  ///< `--max-memory`: the memory a job may use, bytes (0: what is available)
 };
 
 /// The dense-box job: a packing in a box of six planar walls with prescribed inward speed

@@ -295,7 +295,11 @@ void truncate_to_cursor(const std::string& path, const std::string& cursor, cons
 void record_failure(const std::string& dir, JsonObject& manifest, ProgressReporter& reporter, JobStatus status,
                     const std::exception& error, double wall_seconds) {
   manifest.set("status", "failed").set("exit_reason", error.what()).set("wall_seconds", wall_seconds);
-  write_file_atomically(dir + "/manifest.json", manifest.str());
+  try {  // on a full disk this may fail too: the error that ended the run is the one to report
+    write_file_atomically(dir + "/manifest.json", manifest.str());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "grainlab: warning: cannot record the failure in %s/manifest.json: %s\n", dir.c_str(), e.what());
+  }
   status.state = "failed";
   status.last_error = error.what();
   reporter.report(status);

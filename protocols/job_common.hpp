@@ -16,6 +16,7 @@
 #include "runtime/config.hpp"
 #include "runtime/grain_size.hpp"
 #include "runtime/health.hpp"
+#include "runtime/memory_budget.hpp"
 #include "runtime/run_directory.hpp"
 
 namespace grainlab {
@@ -55,6 +56,12 @@ SandAsset load_job_sand(ConfigReader& cfg, std::string& path);
 /// that searches μ_pack) is an InputError: it would be ignored. Returns the choice.
 std::string read_compaction_contact(ConfigReader& cfg, const std::string& prefix, const MaterialPair& test,
                                     double& friction, double& rolling_friction, const std::string& extra_conflict = "");
+
+/// Refuse (InputError, exit 2) a job of `grains` particles whose estimated peak memory exceeds `opt.max_memory`,
+/// or without it the memory available (runtime/memory_budget.hpp); called before the job allocates anything.
+inline void require_job_memory(const std::string& job, std::size_t grains, const JobOptions& opt) {
+  require_memory(job, grains, opt.max_memory, "--max-memory");
+}
 
 /// Create the run directory and write `config.resolved.toml` (defaults included).
 void write_resolved_config(const ConfigReader& cfg, const std::string& dir);

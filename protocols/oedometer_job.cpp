@@ -227,6 +227,9 @@ int run_oedometer_job(ConfigReader& cfg, const JobOptions& opt) {
   const CheckpointSettings checkpoint_settings = read_checkpoint_settings(cfg);
   cfg.reject_unknown_keys();
   if (opt.check_only) return 0;  // `grainlab run --check`: every input read and valid, nothing written
+  // The grains of the first build (the ring at H0 and the expected void ratio; the height search corrects it once).
+  require_job_memory("oedometer", sample_diameters(sand.gsd, kPi * gen.radius * gen.radius * height / (1.0 + e_guess),
+                                                   scale, lo, hi, seed).size(), opt);
   if (report_if_finished(opt.out_dir, cfg)) return 0;
   // An unfinished run directory with a checkpoint resumes from it (validated before anything is written).
   JobCheckpoint checkpoint("oedometer", opt.out_dir, checkpoint_settings, trajectory_fingerprint(cfg, {sand_file}));

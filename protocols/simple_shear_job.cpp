@@ -347,6 +347,7 @@ int run_simple_shear_job(ConfigReader& cfg, const JobOptions& opt) {
   ShearJobInputs in = read_inputs(cfg);
   cfg.reject_unknown_keys();
   if (opt.check_only) return 0;  // `grainlab run --check`: every input read and valid, nothing written
+  require_job_memory("simple_shear", in.genesis.diameters.size(), opt);
   if (report_if_finished(opt.out_dir, cfg)) return 0;
   // An unfinished run directory with a checkpoint resumes from it (validated before anything is written).
   JobCheckpoint checkpoint("simple_shear", opt.out_dir, in.checkpoint, trajectory_fingerprint(cfg, {in.sand_file}));

@@ -90,8 +90,16 @@ CubeGenesisInputs read_cube_genesis_inputs(ConfigReader& cfg, double default_con
 }
 
 std::string SpecimenBuild::failure() const {
-  if (!specimen.ok) return specimen.stages.empty() ? "no stage ran" : specimen.stages.back().message;
-  if (!target_hit) return "target void ratio not reached within the builds allowed";
+  if (!specimen.ok)
+    return specimen.stages.empty() ? "no stage ran"
+                                   : "stage " + specimen.stages.back().name + ": " + specimen.stages.back().message;
+  if (!target_hit) {
+    std::string last;
+    if (!tried.empty())
+      last = " (last build: mu_pack " + std::to_string(tried.back().first) + " gives e = " +
+             std::to_string(tried.back().second) + ")";
+    return "target void ratio not reached within the builds allowed" + last;
+  }
   return "";
 }
 

@@ -158,12 +158,10 @@ std::vector<TriaxialRecord> decode_records(const std::string& bytes, const std::
   return out;
 }
 
-/// Copy the run's specimen into the cache under a name no other process writes, then rename (atomic).
+/// Copy the run's specimen into the cache atomically (runs sharing the cache may publish it at once).
 void publish_to_cache(const std::string& specimen_path, const std::string& cache_path) {
   fs::create_directories(fs::path(cache_path).parent_path());
-  const std::string tmp = cache_path + "." + std::to_string(::getpid()) + ".tmp";
-  fs::copy_file(specimen_path, tmp, fs::copy_options::overwrite_existing);
-  fs::rename(tmp, cache_path);
+  copy_file_atomically(specimen_path, cache_path);
 }
 
 }  // namespace
@@ -172,6 +170,7 @@ int run_triaxial_job(ConfigReader& cfg, const JobOptions& opt) {
   TriaxialJobInputs in = read_inputs(cfg);
   cfg.reject_unknown_keys();
   if (opt.check_only) return 0;
+  require_job_memory("triaxial", in.genesis.spec.diameters.size(), opt);
   if (report_if_finished(opt.out_dir, cfg)) return 0;
 
   const std::string specimen_fp = specimen_fingerprint(in.genesis);

@@ -618,33 +618,8 @@ Checkpoint deserialize_checkpoint(const std::string& bytes, const std::string& n
 // ---------------------------------------------------------------------------------------------------
 // Files
 
-void write_file_durably(const std::string& path, const std::string& bytes) {
-  const std::string tmp = path + ".tmp";
-  auto fail = [&](const std::string& what) {
-    const int err = errno;
-    return std::runtime_error(what + ": " + std::strerror(err));
-  };
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw fail(tmp + ": cannot create");
-  const char* p = bytes.data();
-  std::size_t left = bytes.size();
-  while (left > 0) {
-    const ssize_t w = ::write(fd, p, left);
-    if (w < 0) {
-      if (errno == EINTR) continue;
-      const auto e = fail(tmp + ": write failed");
-      ::close(fd);
-      throw e;
-    }
-    p += w;
-    left -= static_cast<std::size_t>(w);
-  }
-  if (::close(fd) != 0) throw fail(tmp + ": close failed");
-  commit_file_durably(tmp, path);
-}
-
 void write_checkpoint(const std::string& path, const Simulation& sim, const CheckpointBlobs& blobs) {
-  write_file_durably(path, serialize_checkpoint(sim, blobs));
+  write_file_atomically(path, serialize_checkpoint(sim, blobs));
 }
 
 Checkpoint read_checkpoint(const std::string& path) {

@@ -2,7 +2,7 @@
 /// @file checkpoint.hpp
 /// @brief Checkpoint and restart (ecosystem.md §5): everything that changes the future of a Simulation,
 /// plus named protocol-level byte blobs (servo states, stage, output cursors), in one versioned, checksummed
-/// binary file written crash-safely (`path.tmp`, fsync, rename, fsync of the folder). Restoring into a fresh
+/// binary file written crash-safely (a unique temporary, fsync, rename, fsync of the folder). Restoring into a fresh
 /// Simulation and stepping on gives bitwise the same states as never stopping (same binary, same thread
 /// count rules as the engine: any thread count, tests/test_checkpoint.cpp).
 ///
@@ -59,16 +59,13 @@ std::string serialize_checkpoint(const Simulation& sim, const CheckpointBlobs& b
 /// for a bad magic, version, byte order, size, checksum or a truncated or inconsistent payload.
 Checkpoint deserialize_checkpoint(const std::string& bytes, const std::string& name);
 
-/// Write a checkpoint crash-safely: to `path + ".tmp"`, fsync, rename over `path`, fsync the folder. A kill
-/// at any moment leaves either the previous file or the new one at `path`, never part of one. Throws
-/// std::runtime_error naming the file if the disk refuses.
+/// Write a checkpoint crash-safely (write_file_atomically: a unique temporary, fsync, rename over `path`, fsync
+/// of the folder). A kill at any moment leaves either the previous file or the new one at `path`, never part of
+/// one. Throws DiskFullError naming the file when the disk is full (the previous checkpoint stays).
 void write_checkpoint(const std::string& path, const Simulation& sim, const CheckpointBlobs& blobs = {});
 
 /// Read and validate a checkpoint file (InputError naming the file on any problem).
 Checkpoint read_checkpoint(const std::string& path);
-
-/// Write `bytes` to `path` crash-safely (the same tmp + fsync + rename protocol as write_checkpoint).
-void write_file_durably(const std::string& path, const std::string& bytes);
 
 /// FNV-1a 64 of a byte range (the checkpoint checksum).
 std::uint64_t fnv1a64(const void* data, std::size_t size);

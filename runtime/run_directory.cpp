@@ -17,42 +17,6 @@
 
 namespace grainlab {
 
-void write_file_atomically(const std::string& path, const std::string& content) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(tmp + ": cannot write");
-    out << content;
-    out.flush();
-    if (!out) throw std::runtime_error(tmp + ": write failed");
-  }
-  std::filesystem::rename(tmp, path);
-}
-
-void commit_file_durably(const std::string& written, const std::string& path) {
-  auto fail = [](const std::string& what) {
-    const int err = errno;
-    return std::runtime_error(what + ": " + std::strerror(err));
-  };
-  const int fd = ::open(written.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) throw fail(written + ": cannot open to sync");
-  if (::fsync(fd) != 0) {
-    const auto e = fail(written + ": fsync failed");
-    ::close(fd);
-    throw e;
-  }
-  ::close(fd);
-  if (std::rename(written.c_str(), path.c_str()) != 0) throw fail(path + ": rename from " + written + " failed");
-  // Make the rename itself durable.
-  std::string dir = std::filesystem::path(path).parent_path().string();
-  if (dir.empty()) dir = ".";
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
-}
-
 namespace {
 std::string json_escape(const std::string& s) {
   std::string o = "\"";
@@ -102,17 +66,18 @@ std::string JsonObject::str() const {
 }
 
 SeriesWriter::SeriesWriter(const std::string& path, std::vector<SeriesColumn> columns)
-    : out_(path, std::ios::trunc), columns_(columns.size()) {
+    : path_(path), out_(path, std::ios::trunc), columns_(columns.size()) {
   if (!out_) throw std::runtime_error(path + ": cannot write");
   out_ << "#";
   for (const auto& c : columns) out_ << ' ' << c.name;
   out_ << "\n# units:";
   for (const auto& c : columns) out_ << ' ' << c.unit;
   out_ << "\n";
-  out_.flush();
+  flush_checked(static_cast<std::size_t>(out_.tellp()));
 }
 
-SeriesWriter::SeriesWriter(const std::string& path, std::size_t columns) : out_(path, std::ios::app), columns_(columns) {
+SeriesWriter::SeriesWriter(const std::string& path, std::size_t columns)
+    : path_(path), out_(path, std::ios::app), columns_(columns) {
   if (!out_) throw std::runtime_error(path + ": cannot append");
 }
 
@@ -120,10 +85,19 @@ SeriesWriter SeriesWriter::append(const std::string& path, std::size_t columns) 
 
 void SeriesWriter::write_row(const std::vector<double>& values) {
   if (values.size() != columns_) throw std::logic_error("SeriesWriter: row has the wrong number of columns");
-  out_.precision(10);
-  for (std::size_t i = 0; i < values.size(); ++i) out_ << (i ? " " : "") << values[i];
-  out_ << "\n";
-  out_.flush();  // a killed run keeps every completed row
+  std::ostringstream row;
+  row.precision(10);
+  for (std::size_t i = 0; i < values.size(); ++i) row << (i ? " " : "") << values[i];
+  row << "\n";
+  out_ << row.str();
+  flush_checked(row.str().size());  // a killed run keeps every completed row
+}
+
+void SeriesWriter::flush_checked(std::size_t bytes) {
+  errno = 0;
+  out_.flush();
+  // A refused row leaves at most a partial last line: a resumed run cuts the file back to its checkpoint cursor.
+  if (!out_) throw_write_error(path_, "cannot append a row", errno != 0 ? errno : EIO, bytes);
 }
 
 std::uint64_t peak_resident_bytes() {

@@ -8,15 +8,9 @@
 #include <utility>
 #include <vector>
 
+#include "runtime/atomic_file.hpp"  // write_file_atomically, the one way every file is replaced
+
 namespace grainlab {
-
-/// Write a file so that readers see either the old or the new content, never half of it.
-void write_file_atomically(const std::string& path, const std::string& content);
-
-/// Publish a completely written and closed file `written` under `path` durably: fsync it, rename it over
-/// `path`, fsync the folder. A kill or power cut at any moment leaves the old `path` or the new one. Throws
-/// std::runtime_error naming the file if the disk refuses.
-void commit_file_durably(const std::string& written, const std::string& path);
 
 /// Flat JSON object built key by key (numbers, strings, booleans), kept in insertion order.
 class JsonObject {
@@ -48,10 +42,13 @@ class SeriesWriter {
   SeriesWriter(const std::string& path, std::vector<SeriesColumn> columns);
   /// Append rows to an existing file of `columns` columns (a resumed run; the header is already there).
   static SeriesWriter append(const std::string& path, std::size_t columns);
+  /// Append one row and flush it; a refused write throws (DiskFullError for a full disk) naming the file.
   void write_row(const std::vector<double>& values);
 
  private:
   SeriesWriter(const std::string& path, std::size_t columns);
+  void flush_checked(std::size_t bytes);
+  std::string path_;
   std::ofstream out_;
   std::size_t columns_;
 };

@@ -178,6 +178,10 @@ const CollectTable::Column* CollectTable::find(const std::string& name) const {
   return nullptr;
 }
 
+bool run_pending(const std::string& status) {
+  return status == "not_started" || status == "running" || status == "interrupted";
+}
+
 CollectTable collect_sweep(const std::string& sweep_dir) {
   const std::string runs_tsv = (fs::path(sweep_dir) / "runs.tsv").string();
   if (!fs::is_regular_file(runs_tsv))
@@ -201,11 +205,16 @@ CollectTable collect_sweep(const std::string& sweep_dir) {
     const std::string manifest = (fs::path(sweep_dir) / "runs" / runs.descriptions[r] / "manifest.json").string();
     if (!fs::is_regular_file(manifest)) {
       status.texts.push_back("not_started");
+      ++t.pending;
       continue;
     }
     const FlatJson j = read_flat_json_file(manifest);
     const auto st = j.strings.find("status");
     status.texts.push_back(st == j.strings.end() ? "unknown" : st->second);
+    if (run_pending(status.texts.back())) {  // a run still going (or stopped to resume): none of its numbers yet
+      ++t.pending;
+      continue;
+    }
     for (const auto& name : j.number_order) {
       auto it = metric_index.find(name);
       if (it == metric_index.end()) {

@@ -27,12 +27,19 @@ struct CollectTable {
   };
   std::vector<Column> columns;
   std::size_t rows = 0;
+  std::size_t pending = 0;  ///< rows of runs not started, running or interrupted (their metrics are NaN)
   const Column* find(const std::string& name) const;
 };
 
+/// True for a run status that is not final: "not_started", "running", "interrupted" (a rerun resumes it).
+bool run_pending(const std::string& status);
+
 /// Gather a sweep directory (runs.tsv + runs/<description>/manifest.json): one row per line of runs.tsv, in
 /// its order; columns description, key, status ("not_started" without a manifest), the parameters, then
-/// every numeric manifest key in order of first appearance. InputError if DIR has no runs.tsv.
+/// every numeric manifest key in order of first appearance. Only runs that have ended (finished, failed,
+/// incomplete) give numbers: a pending run (run_pending; e.g. collect during a sweep) keeps its row and status
+/// with NaN metrics, so no partial result is ever listed; `pending` counts them. InputError if DIR has no
+/// runs.tsv.
 CollectTable collect_sweep(const std::string& sweep_dir);
 
 /// The same table as HDF5 (written to a temporary file, then renamed): dataset `/table` (float64, rows ×

@@ -1,6 +1,12 @@
 #include "runtime/batch/commands.hpp"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 
 #include "runtime/batch/collect.hpp"
@@ -23,11 +29,45 @@ std::vector<PoolJob> pool_jobs(const std::vector<RunSpec>& runs, const std::stri
   return jobs;
 }
 
-void write_collect(const std::string& dir) {
-  const CollectTable t = collect_sweep(dir);
+CollectTable write_collect(const std::string& dir) {
+  CollectTable t = collect_sweep(dir);
   write_file_atomically((fs::path(dir) / "collect.tsv").string(), format_collect_tsv(t));
   write_collect_hdf5(t, (fs::path(dir) / "collect.h5").string());
+  return t;
 }
+
+/// An exclusive flock on DIR/sweep.lock, held while the sweep runs. The descriptor is inherited by the runs the
+/// pool starts, so the lock stays held until the last of them has exited, even if the pool itself was killed:
+/// a second sweep on the directory is refused, never run beside the first. The kernel drops it when they are gone.
+class SweepLock {
+ public:
+  explicit SweepLock(const std::string& dir) : path_((fs::path(dir) / "sweep.lock").string()) {
+    fs::create_directories(dir);
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT, 0644);
+    if (fd_ < 0) throw std::runtime_error(path_ + ": cannot open the sweep lock: " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int e = errno;
+      std::string holder;
+      char buf[32] = {};
+      if (::pread(fd_, buf, sizeof buf - 1, 0) > 0) holder = std::string(buf).substr(0, std::string(buf).find('\n'));
+      ::close(fd_);
+      if (e != EWOULDBLOCK) throw std::runtime_error(path_ + ": cannot lock: " + std::strerror(e));
+      throw InputError(dir + " is in use by another grainlab sweep" + (holder.empty() ? "" : " (pid " + holder + ")") +
+                       " or by runs it started (lock " + path_ + "); wait for it to end or stop it with SIGTERM, " +
+                       "then rerun this command to go on where it stopped");
+    }
+    // The pid only words the message of a refused second sweep: a failure to write it does not stop this one.
+    const std::string pid = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, pid.data(), pid.size(), 0) < 0) errno = 0;
+  }
+  ~SweepLock() { ::close(fd_); }
+  SweepLock(const SweepLock&) = delete;
+  SweepLock& operator=(const SweepLock&) = delete;
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
 
 }  // namespace
 
@@ -38,6 +78,7 @@ int sweep_command(const SweepOptions& o) {
   if (!o.out_dir.empty()) plan.out_dir = fs::absolute(o.out_dir).lexically_normal().string();
   if (o.jobs > 0) plan.jobs = o.jobs;
   if (o.threads > 0) plan.threads = o.threads;
+  const SweepLock lock(plan.out_dir);
   const RunTable table = expand_plan(plan);
   write_or_check_run_table(plan, table);
   const std::string binary = self_executable();
@@ -95,8 +136,10 @@ int sweep_command(const SweepOptions& o) {
 }
 
 int collect_command(const CollectOptions& o) {
-  write_collect(o.dir);
+  const CollectTable t = write_collect(o.dir);
   std::printf("%s\n", (fs::path(o.dir) / "collect.tsv").string().c_str());
+  std::fprintf(stderr, "[collect] %zu run(s): %zu ended, %zu pending (not started, running or interrupted: listed "
+               "without results)\n", t.rows, t.rows - t.pending, t.pending);
   if (!o.sim_columns.empty()) {
     const std::string d = o.sim_dir.empty() ? (fs::path(o.dir) / "grainlearning").string() : o.sim_dir;
     const std::size_t n = write_grainlearning_files(o.dir, o.sim_columns, d);

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <sched.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -58,10 +59,14 @@ pid_t start_child(const PoolJob& job, const std::vector<int>& cpus) {
   std::vector<char*> argv;
   for (const auto& a : job.argv) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
+  const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) throw std::runtime_error("fork failed for run " + job.name);
   if (pid == 0) {
     // child: only async-signal-safe calls from here to exec
+    // A pool that dies (even by SIGKILL) stops its runs as SIGTERM does: checkpoint, exit 75, resumed by a rerun.
+    prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (getppid() != parent) _exit(75);  // the pool died before prctl took effect
     cpu_set_t set;
     CPU_ZERO(&set);
     for (int c : cpus) CPU_SET(c, &set);

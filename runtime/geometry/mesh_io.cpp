@@ -1,6 +1,7 @@
 /// @file mesh_io.cpp
-/// @brief Wall meshes to ParaView (VTK XML PolyData, ASCII) and ASCII STL. No CGAL here.
-#include <fstream>
+/// @brief Wall meshes as ParaView (VTK XML PolyData, ASCII) and ASCII STL text. No CGAL here; the files are
+/// written by runtime/output/vtk.cpp (write_file_atomically).
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -26,23 +27,17 @@ Vec3 facet_normal(const TriangleMesh& mesh, std::size_t f) {
   return n > 0.0 ? (1.0 / n) * w : Vec3{};
 }
 
-std::ofstream open_for_writing(const std::string& path) {
-  std::ofstream out(path, std::ios::trunc);
-  if (!out) throw std::runtime_error(path + ": cannot write");
+std::ostringstream text_stream() {
+  std::ostringstream out;
   out.precision(17);  // doubles round-trip
   return out;
 }
 
-void finish(std::ofstream& out, const std::string& path) {
-  out.flush();
-  if (!out) throw std::runtime_error(path + ": write failed");
-}
-
 }  // namespace
 
-void write_vtp(const std::string& path, const TriangleMesh& mesh) {
+std::string vtp_text(const TriangleMesh& mesh) {
   require_indices("write_vtp", mesh);
-  std::ofstream out = open_for_writing(path);
+  std::ostringstream out = text_stream();
   const std::size_t nf = mesh.triangles.size();
   out << "<?xml version=\"1.0\"?>\n"
       << "<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
@@ -76,14 +71,14 @@ void write_vtp(const std::string& path, const TriangleMesh& mesh) {
       << "    </Piece>\n"
       << "  </PolyData>\n"
       << "</VTKFile>\n";
-  finish(out, path);
+  return out.str();
 }
 
-void write_stl(const std::string& path, const TriangleMesh& mesh, const std::string& solid_name) {
+std::string stl_text(const TriangleMesh& mesh, const std::string& solid_name) {
   require_indices("write_stl", mesh);
   if (solid_name.find_first_of(" \t\r\n") != std::string::npos)
     throw std::invalid_argument("write_stl: solid name '" + solid_name + "' must not contain whitespace");
-  std::ofstream out = open_for_writing(path);
+  std::ostringstream out = text_stream();
   out << "solid " << solid_name << '\n';
   for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
     const Vec3 n = facet_normal(mesh, f);
@@ -95,7 +90,7 @@ void write_stl(const std::string& path, const TriangleMesh& mesh, const std::str
     out << "    endloop\n  endfacet\n";
   }
   out << "endsolid " << solid_name << '\n';
-  finish(out, path);
+  return out.str();
 }
 
 }  // namespace grainlab

@@ -130,12 +130,16 @@ struct MeshCheck {
 MeshCheck check_mesh(const TriangleMesh& mesh, const FacetFacesSample& faces_sample = {});
 
 /// ParaView XML PolyData (ASCII): points, triangles, cell data "normal" (3 components) and "piece".
-/// Throws std::invalid_argument for a mesh with out-of-range indices, std::runtime_error if the file cannot be
-/// written.
+/// Throws std::invalid_argument for a mesh with out-of-range indices.
+std::string vtp_text(const TriangleMesh& mesh);
+/// vtp_text written to `path` by write_file_atomically (defined in runtime/output/vtk.cpp: the geometry library
+/// does no file output); std::runtime_error (DiskFullError for a full disk) if the file cannot be written.
 void write_vtp(const std::string& path, const TriangleMesh& mesh);
 
 /// ASCII STL, one `facet normal` per triangle (the stored normal, or the winding normal if none are stored).
-/// Same errors as write_vtp.
+/// Throws std::invalid_argument as vtp_text and for a solid name with whitespace.
+std::string stl_text(const TriangleMesh& mesh, const std::string& solid_name = "grainlab_wall");
+/// stl_text written by write_file_atomically (runtime/output/vtk.cpp); errors as write_vtp.
 void write_stl(const std::string& path, const TriangleMesh& mesh, const std::string& solid_name = "grainlab_wall");
 
 }  // namespace grainlab

@@ -1,11 +1,15 @@
 #include "runtime/output/hdf5.hpp"
 
 #include "grainlab/build_info.hpp"
+#include "runtime/atomic_file.hpp"
+#include "runtime/errors.hpp"
 
 #include <hdf5.h>
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <limits>
 #include <stdexcept>
@@ -20,16 +24,26 @@ namespace {
 
 void silence_hdf5() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
 
-herr_t innermost_message(unsigned n, const H5E_error2_t* err, void* data) {
-  auto* out = static_cast<std::string*>(data);
-  if (n == 0 && err->desc != nullptr) *out = err->desc;
+/// What fail() reports of HDF5's error stack: the innermost message, and the errno its file driver recorded
+/// ("..., errno = 28, error message = ...": the sec2 driver's words for a failed write), 0 if none.
+struct Hdf5Detail {
+  std::string message;
+  int error_number = 0;
+};
+
+herr_t collect_detail(unsigned n, const H5E_error2_t* err, void* data) {
+  auto* out = static_cast<Hdf5Detail*>(data);
+  if (err->desc == nullptr) return 0;
+  if (n == 0) out->message = err->desc;
+  const char* at = std::strstr(err->desc, "errno = ");
+  if (at != nullptr && out->error_number == 0) out->error_number = std::atoi(at + 8);
   return 0;
 }
 
 /// The innermost message of HDF5's error stack (then cleared), "" if the stack is empty.
-std::string hdf5_detail() {
-  std::string detail;
-  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, innermost_message, &detail);
+Hdf5Detail hdf5_detail() {
+  Hdf5Detail detail;
+  H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, collect_detail, &detail);
   H5Eclear2(H5E_DEFAULT);
   return detail;
 }
@@ -39,8 +53,13 @@ std::string where(const std::string& file, const std::string& path) {
 }
 
 [[noreturn]] void fail(const std::string& what, const std::string& file, const std::string& path) {
-  const std::string detail = hdf5_detail();
-  throw std::runtime_error("HDF5: " + what + where(file, path) + (detail.empty() ? "" : ": " + detail));
+  const Hdf5Detail detail = hdf5_detail();
+  const std::string message =
+      "HDF5: " + what + where(file, path) + (detail.message.empty() ? "" : ": " + detail.message);
+  if (is_disk_full_errno(detail.error_number))
+    throw DiskFullError(message + " (" + std::strerror(detail.error_number) +
+                        "; free space or raise the quota or file-size limit, then rerun the same command)");
+  throw std::runtime_error(message);
 }
 
 [[noreturn]] void misuse(const std::string& what, const std::string& file, const std::string& path) {
@@ -575,7 +594,7 @@ void File::commit() {
     throw std::logic_error("HDF5: commit() with " + std::to_string(open_objects) + " objects still open (file '" +
                            file_ + "')");
   flush();
-  handle_.reset();
+  check(H5Fclose(handle_.release()), "cannot close", file_, "/");  // the last metadata is written here
   commit_file_durably(file_, commit_path_);
   file_ = std::exchange(commit_path_, std::string());
   writable_ = false;

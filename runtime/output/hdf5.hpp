@@ -53,6 +53,12 @@ class Handle {
   std::int64_t get() const { return id_; }
   bool valid() const { return id_ >= 0; }
   void reset();
+  /// Give up ownership (the caller closes it, checking the result).
+  std::int64_t release() {
+    const std::int64_t id = id_;
+    id_ = -1;
+    return id;
+  }
 
  private:
   std::int64_t id_ = -1;

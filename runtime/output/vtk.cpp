@@ -9,6 +9,16 @@
 #include "runtime/particle_store.hpp"
 #include "runtime/run_directory.hpp"
 
+namespace grainlab {
+
+void write_vtp(const std::string& path, const TriangleMesh& mesh) { write_file_atomically(path, vtp_text(mesh)); }
+
+void write_stl(const std::string& path, const TriangleMesh& mesh, const std::string& solid_name) {
+  write_file_atomically(path, stl_text(mesh, solid_name));
+}
+
+}  // namespace grainlab
+
 namespace grainlab::vtk {
 
 namespace {
@@ -136,9 +146,7 @@ void write_walls_vtp(const std::string& path, const MeshWalls& walls) {
     mesh.triangles.push_back({r.vertex[0], r.vertex[1], r.vertex[2]});
     mesh.pieces.push_back(walls.facet_wall[f]);
   }
-  const std::string tmp = path + ".mesh.tmp";  // the mesh writer writes in place: rename makes it atomic
-  write_vtp(tmp, mesh);
-  std::filesystem::rename(tmp, path);
+  write_vtp(path, mesh);
 }
 
 void write_pvd(const std::string& path, const std::vector<PvdEntry>& entries) {
