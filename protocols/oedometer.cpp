@@ -240,10 +240,7 @@ void write_oedometer_outputs(const std::string& out_dir, const OedometerResult& 
     const OedometerStage& s = result.stages[k];
     row(static_cast<int>(k), s.target, s.loading, s.end, s.modulus, s.steps, s.converged);
   }
-  {
-    SeriesWriter table(out_dir + "/stages.tsv", columns);
-    for (const auto& r : rows) table.write_row(r);
-  }
+  write_series_table(out_dir + "/stages.tsv", columns, rows);
   write_csv(out_dir + "/stages.csv", columns, rows);
   {
     // A pending file, committed once complete: a kill while writing never leaves a partial results.h5.

@@ -17,8 +17,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Measured peak resident set of the jobs (manifest peak_resident_bytes; docs/validation.md, Reliability):
-// the fixed part is the largest small-job peak, the slope the largest (peak difference) / (grain difference).
+// Measured peak resident sets (docs/validation.md, Reliability): small jobs of every kind 13-23 MB (the fixed
+// part: program, libraries, HDF5, thread stacks); per grain from 0.9 kB (box, triaxial shear) and 1.4 kB (genesis)
+// to 7.96 kB all included for the largest job measured, a 33,291-grain simple shear run (265 MB, its records and
+// figures). One bound for every job, above all of them: 64 MiB + 8 KiB per grain.
 constexpr std::uint64_t kBaseBytes = 64ull << 20;
 constexpr std::uint64_t kBytesPerGrain = 8192;
 

@@ -65,15 +65,38 @@ std::string JsonObject::str() const {
   return o + "}\n";
 }
 
+std::string series_header(const std::vector<SeriesColumn>& columns) {
+  std::string s = "#";
+  for (const auto& c : columns) s += ' ' + c.name;
+  s += "\n# units:";
+  for (const auto& c : columns) s += ' ' + c.unit;
+  return s + "\n";
+}
+
+std::string series_row(const std::vector<double>& values) {
+  std::ostringstream row;
+  row.precision(10);
+  for (std::size_t i = 0; i < values.size(); ++i) row << (i ? " " : "") << values[i];
+  row << "\n";
+  return row.str();
+}
+
+void write_series_table(const std::string& path, const std::vector<SeriesColumn>& columns,
+                        const std::vector<std::vector<double>>& rows) {
+  std::string text = series_header(columns);
+  for (const auto& r : rows) {
+    if (r.size() != columns.size()) throw std::logic_error("write_series_table: a row has the wrong number of columns");
+    text += series_row(r);
+  }
+  write_file_atomically(path, text);
+}
+
 SeriesWriter::SeriesWriter(const std::string& path, std::vector<SeriesColumn> columns)
     : path_(path), out_(path, std::ios::trunc), columns_(columns.size()) {
   if (!out_) throw std::runtime_error(path + ": cannot write");
-  out_ << "#";
-  for (const auto& c : columns) out_ << ' ' << c.name;
-  out_ << "\n# units:";
-  for (const auto& c : columns) out_ << ' ' << c.unit;
-  out_ << "\n";
-  flush_checked(static_cast<std::size_t>(out_.tellp()));
+  const std::string header = series_header(columns);
+  out_ << header;
+  flush_checked(header.size());
 }
 
 SeriesWriter::SeriesWriter(const std::string& path, std::size_t columns)
@@ -85,12 +108,9 @@ SeriesWriter SeriesWriter::append(const std::string& path, std::size_t columns) 
 
 void SeriesWriter::write_row(const std::vector<double>& values) {
   if (values.size() != columns_) throw std::logic_error("SeriesWriter: row has the wrong number of columns");
-  std::ostringstream row;
-  row.precision(10);
-  for (std::size_t i = 0; i < values.size(); ++i) row << (i ? " " : "") << values[i];
-  row << "\n";
-  out_ << row.str();
-  flush_checked(row.str().size());  // a killed run keeps every completed row
+  const std::string row = series_row(values);
+  out_ << row;
+  flush_checked(row.size());  // a killed run keeps every completed row
 }
 
 void SeriesWriter::flush_checked(std::size_t bytes) {

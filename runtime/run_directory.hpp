@@ -35,6 +35,14 @@ struct SeriesColumn {
   std::string unit;
 };
 
+/// The two header lines of a series file: `# name name ...` and `# units: ...`.
+std::string series_header(const std::vector<SeriesColumn>& columns);
+/// One row of a series file (10 significant digits, space separated, newline).
+std::string series_row(const std::vector<double>& values);
+/// A series table written whole (header and rows) by write_file_atomically: for tables rewritten at once.
+void write_series_table(const std::string& path, const std::vector<SeriesColumn>& columns,
+                        const std::vector<std::vector<double>>& rows);
+
 /// Time series file: `# name name ...` then `# units: ...`, then one row per record.
 class SeriesWriter {
  public:

@@ -10,6 +10,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "runtime/errors.hpp"
@@ -56,19 +57,25 @@ inline std::string read_text(const std::string& path) {
 
 inline bool contains(const std::string& s, const std::string& part) { return s.find(part) != std::string::npos; }
 
-/// Message of the InputError that `f` throws ("" and a failed check if it throws nothing or something else).
-template <class F>
-std::string input_error(F&& f) {
+/// Message of the exception E that `f` throws ("" and a failed check if it throws nothing or something else).
+template <class E, class F>
+std::string message_of(F&& f, const char* expected) {
   try {
     f();
-  } catch (const InputError& e) {
+  } catch (const E& e) {
     return e.what();
   } catch (const std::exception& e) {
-    FAIL_CHECK("expected InputError, got std::exception: " << e.what());
+    FAIL_CHECK("expected " << expected << ", got std::exception: " << e.what());
     return "";
   }
-  FAIL_CHECK("expected an InputError, nothing was thrown");
+  FAIL_CHECK("expected " << expected << ", nothing was thrown");
   return "";
+}
+
+/// Message of the InputError that `f` throws.
+template <class F>
+std::string input_error(F&& f) {
+  return message_of<InputError>(std::forward<F>(f), "an InputError");
 }
 
 inline int exit_code(int system_status) {

@@ -64,19 +64,10 @@ class FileSizeLimit {
   void (*old_handler_)(int) = SIG_DFL;
 };
 
-/// Message of the DiskFullError `f` throws ("" and a failed check otherwise).
+/// Message of the DiskFullError `f` throws.
 template <class F>
 std::string disk_full_error(F&& f) {
-  try {
-    f();
-  } catch (const DiskFullError& e) {
-    return e.what();
-  } catch (const std::exception& e) {
-    FAIL_CHECK("expected DiskFullError, got: " << e.what());
-    return "";
-  }
-  FAIL_CHECK("expected a DiskFullError, nothing was thrown");
-  return "";
+  return message_of<DiskFullError>(std::forward<F>(f), "a DiskFullError");
 }
 
 /// `grainlab ARGS` in a child whose file-size limit is `limit_bytes` (0: none); stderr to `stderr_file`.
