@@ -151,6 +151,8 @@ TEST_CASE("bad inputs: each exits with code 2, names file, key or line and what 
       {"sweep plan with an unknown design", "sweep_design.toml", "", {"sweep_design.toml", "sweep.design", "\"sobol\""}},
       {"`--threads 0`", "box", "--threads 0", {"--threads", "[1, 4096]"}},
       {"malformed `--set`", "box", "--set nonsense", {"nonsense", "expected key=value"}},
+      {"a memory size that is not one", "box", "--max-memory 3q", {"--max-memory '3q'", "2G, 512M"}},
+      {"a job that cannot fit in `--max-memory`", "box", "--max-memory 1M", {"grains needs about", "--max-memory"}},
   };
 
   const char* table_out = std::getenv("GRAINLAB_BAD_INPUT_TABLE");
