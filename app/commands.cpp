@@ -172,7 +172,7 @@ Work declare_sweep(CLI::App& cli) {
   cli.footer("Runs the plan with the local pool (finished runs are skipped), then writes DIR/collect.tsv.\n"
              "Exit codes: 0 every run finished, 2 bad input or the directory in use by another sweep (lock\n"
              "OUT/sweep.lock), 3 some runs failed, 74 disk full, 75 stopped by SIGTERM/SIGINT (forwarded to the\n"
-             "runs; rerun the same command to resume).\n");
+             "runs), or a run stopped by a signal of its own (rerun the same command to resume).\n");
   return [a] {
     if (a->plans.empty()) throw InputError("sweep: a plan file is required (grainlab sweep PLAN.toml)");
     if (a->plans.size() > 1) throw InputError("sweep: more than one plan given ('" + a->plans[0] + "', '" + a->plans[1] + "')");

@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -329,6 +330,14 @@ std::string write_tiny_sweep(const TempDir& dir, int runs, std::uint64_t steps, 
   return dir.file("plan.toml");
 }
 
+/// Direct children of `pid` (/proc/PID/task/PID/children): the runs a sweep pool started, never anyone else's.
+std::vector<pid_t> children_of(pid_t pid) {
+  std::vector<pid_t> out;
+  std::ifstream in("/proc/" + std::to_string(pid) + "/task/" + std::to_string(pid) + "/children");
+  for (long c; in >> c;) out.push_back(static_cast<pid_t>(c));
+  return out;
+}
+
 pid_t start_sweep(const std::string& plan, const std::string& log) {
   const pid_t pid = fork();
   REQUIRE(pid >= 0);
@@ -344,22 +353,27 @@ pid_t start_sweep(const std::string& plan, const std::string& log) {
 }  // namespace
 
 TEST_CASE("sweep lock: a second sweep on a directory in use is refused, and collect during a sweep lists only ended "
-          "runs and says how many are pending",
+          "runs and says how many are pending, and a run stopped by its own signal keeps the sweep from exit 0",
           "[reliability][batch]") {
   TempDir dir("sweep_lock");
-  const std::string plan = write_tiny_sweep(dir, 4, 6000, 1);
+  const std::string plan = write_tiny_sweep(dir, 4, 15000, 1);
   const std::string sweep = dir.file("sweep");
   const pid_t first = start_sweep(plan, dir.file("sweep1.log"));
-  // wait until a run is running (the first sweep then holds the lock)
+  // As soon as the first run says it is running (its stop handler is then installed), stop it with a signal of its
+  // own, as a scheduler would: it checkpoints, and the sweep, which goes on with the others, must not end with 0.
+  const std::string status_file = sweep + "/runs/box_0/status.json";
   const auto t0 = std::chrono::steady_clock::now();
-  bool running = false;
-  while (!running && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
-    for (int k = 0; k < 4 && !running; ++k)
-      running = json_value(read_text(sweep + "/runs/box_" + std::to_string(k) + "/manifest.json"), "status") ==
-                "\"running\"";
-    if (!running) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  pid_t run0 = 0;
+  while (run0 == 0 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(60)) {
+    const std::string st = read_text(status_file);
+    if (json_value(st, "state") == "\"running\"") run0 = static_cast<pid_t>(std::stol(json_value(st, "pid")));
+    else std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
-  REQUIRE(running);
+  REQUIRE(run0 > 0);
+  const std::vector<pid_t> runs = children_of(first);
+  REQUIRE(std::find(runs.begin(), runs.end(), run0) != runs.end());  // only a child of our own sweep is signalled
+  REQUIRE(kill(run0, SIGTERM) == 0);
+  // the first sweep holds the lock while it runs the next runs
   const std::string err = dir.file("err");
   CHECK(run_grainlab("sweep " + quoted(plan), err) == 2);
   const std::string refused = read_text(err);
@@ -388,24 +402,13 @@ TEST_CASE("sweep lock: a second sweep on a directory in use is refused, and coll
   }
   int st = 0;
   REQUIRE(waitpid(first, &st, 0) == first);
-  CHECK(exit_code(st) == 0);
-  // the lock went with the sweep: the same command now finds every run finished
+  CHECK(exit_code(st) == kExitInterrupted);
+  CHECK(json_value(read_text(sweep + "/runs/box_0/manifest.json"), "status") == "\"interrupted\"");
+  // the lock went with the sweep: the same command resumes that run and finds every other finished
   REQUIRE(run_grainlab("sweep " + quoted(plan), err) == 0);
   REQUIRE(run_grainlab("collect " + quoted(sweep), err) == 0);
   CHECK(contains(read_text(err), "4 ended, 0 pending"));
 }
-
-namespace {
-
-/// Direct children of `pid` (/proc/PID/task/PID/children): the runs a sweep pool started, never anyone else's.
-std::vector<pid_t> children_of(pid_t pid) {
-  std::vector<pid_t> out;
-  std::ifstream in("/proc/" + std::to_string(pid) + "/task/" + std::to_string(pid) + "/children");
-  for (long c; in >> c;) out.push_back(static_cast<pid_t>(c));
-  return out;
-}
-
-}  // namespace
 
 TEST_CASE("sweep under fire: a sweep of 100 runs whose pool and runs are killed at random finishes every run "
           "exactly once, bitwise like an undisturbed sweep, and collect never lists a partial run",
@@ -499,10 +502,12 @@ TEST_CASE("sweep under fire: a sweep of 100 runs whose pool and runs are killed 
     INFO(b);
     REQUIRE(fs::is_directory(a));
     const std::string ma = read_text(a + "/manifest.json"), mb = read_text(b + "/manifest.json");
-    if (json_value(mb, "status") != "\"finished\"") ++lost;
-    if (json_value(ma, "state_hash") != json_value(mb, "state_hash") ||
-        read_text(a + "/series.tsv") != read_text(b + "/series.tsv"))
-      ++differ;
+    const bool finished = json_value(mb, "status") == "\"finished\"";
+    const bool same = json_value(ma, "state_hash") == json_value(mb, "state_hash") &&
+                      read_text(a + "/series.tsv") == read_text(b + "/series.tsv");
+    lost += !finished;
+    differ += !same;
+    if (!finished || !same) std::printf("%s: manifest\n%s\nlog\n%s\n", b.c_str(), mb.c_str(), read_text(b + "/log.txt").c_str());
     // "[box] finished" at most once in the run's log: a finished run is never run again
     const std::string log = read_text(b + "/log.txt");
     std::size_t n = 0;

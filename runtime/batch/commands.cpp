@@ -98,12 +98,16 @@ int sweep_command(const SweepOptions& o) {
   std::vector<bool> specimen_ok(table.specimens.size(), true);
   bool stopped = false;
   int failed = 0, skipped = 0, finished = 0;
+  // Runs stopped by a signal of their own (not forwarded by this sweep): checkpointed, not finished, so the sweep
+  // must not report success; it ends as a stopped sweep does, and a rerun resumes them.
+  int interrupted = 0;
   if (!table.specimens.empty()) {
     const PoolReport r = run_pool(pool_jobs(table.specimens, binary), plan.jobs, o.quiet);
     for (std::size_t i = 0; i < r.outcomes.size(); ++i)
       specimen_ok[i] = r.outcomes[i] == JobOutcome::finished || r.outcomes[i] == JobOutcome::skipped_finished;
     stopped = r.stopped;
     failed += r.failed;
+    interrupted += r.interrupted;
   }
   std::vector<RunSpec> runnable;
   for (const auto& run : table.runs)
@@ -125,13 +129,14 @@ int sweep_command(const SweepOptions& o) {
     failed += r.failed;
     skipped += r.skipped;
     finished += r.finished;
+    interrupted += r.interrupted;
   }
   write_collect(plan.out_dir);
   if (!o.quiet)
-    std::fprintf(stderr, "[sweep] %s: %d finished now, %d were finished before (skipped), %d failed%s; %s/collect.tsv\n",
-                 plan.name.c_str(), finished, skipped, failed, stopped ? ", stopped by a signal (rerun to resume)" : "",
-                 plan.out_dir.c_str());
-  if (stopped) return kExitInterrupted;
+    std::fprintf(stderr, "[sweep] %s: %d finished now, %d were finished before (skipped), %d failed, %d interrupted%s; "
+                 "%s/collect.tsv\n", plan.name.c_str(), finished, skipped, failed, interrupted,
+                 stopped || interrupted > 0 ? ", stopped by a signal (rerun to resume)" : "", plan.out_dir.c_str());
+  if (stopped || interrupted > 0) return kExitInterrupted;
   return failed > 0 ? 3 : 0;
 }
 
