@@ -109,6 +109,7 @@ class BoxJob final : public LabTest {
     settings_.inputs = box_inputs_fingerprint(packing_, density_, wall_speed_, materials_, settings);
   }
   std::string name() const override { return "box"; }
+  std::size_t grains() const override { return packing_.radii.size(); }
   void describe(JsonObject& m) const override {
     m.set("packing_file", packing_file_).set("particles", static_cast<std::int64_t>(packing_.radii.size()));
   }

@@ -131,6 +131,7 @@ class Run {
 int drive(LabTest& test, ConfigReader& cfg, const JobOptions& opt) {
   cfg.reject_unknown_keys();
   if (opt.check_only) return 0;  // `grainlab run --check`: every input read and valid, nothing written
+  require_job_memory(test.name(), test.grains(), opt);
   if (report_if_finished(opt.out_dir, cfg)) return 0;
   const std::string job = test.name();
   const RunSettings& settings = test.run_settings();

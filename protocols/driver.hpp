@@ -117,6 +117,8 @@ class LabTest {
   /// job.kind, the manifest's "job", the "[name]" of progress lines and the prefix of its checkpoint blobs.
   virtual std::string name() const = 0;
   const RunSettings& run_settings() const { return settings_; }
+  /// The grains the test will allocate (its first build), for the memory check before any work.
+  virtual std::size_t grains() const = 0;
   /// Manifest fields known before any work.
   virtual void describe(JsonObject&) const {}
   /// Refuse a checkpoint before the run directory is touched (InputError), e.g. one past the test's end.

@@ -66,6 +66,7 @@ class GenesisJob final : public LabTest {
  public:
   explicit GenesisJob(ConfigReader& cfg) : in_(read_cube_genesis_inputs(cfg, 300e3)) {}
   std::string name() const override { return "genesis"; }
+  std::size_t grains() const override { return in_.spec.diameters.size(); }
   void describe(JsonObject& m) const override {
     set_sand_fields(m, in_.sand, in_.spec.seed)
         .set("grains", static_cast<std::int64_t>(in_.spec.diameters.size()))

@@ -235,6 +235,11 @@ class OedometerJob final : public LabTest {
     settings_.series = field_columns(oedometer_record_fields());
   }
   std::string name() const override { return "oedometer"; }
+  /// The grains of the first build: the ring at H0 and the expected void ratio (the height search corrects it once).
+  std::size_t grains() const override {
+    const double solid = kPi * in_.gen.radius * in_.gen.radius * in_.height / (1.0 + in_.e_guess);
+    return sample_diameters(in_.sand.gsd, solid, in_.scale, in_.lo, in_.hi, in_.seed).size();
+  }
   void describe(JsonObject& m) const override {
     set_sand_fields(m, in_.sand, in_.seed)
         .set("diameter", in_.diameter)

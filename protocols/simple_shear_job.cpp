@@ -294,6 +294,7 @@ class SimpleShearJob final : public LabTest {
     density_ = in_.genesis.density;
   }
   std::string name() const override { return "simple_shear"; }
+  std::size_t grains() const override { return in_.genesis.diameters.size(); }
   void describe(JsonObject& m) const override {
     set_sand_fields(m, in_.sand, in_.genesis.seed)
         .set("grains", static_cast<std::int64_t>(in_.genesis.diameters.size()))

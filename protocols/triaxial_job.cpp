@@ -144,12 +144,10 @@ std::vector<TriaxialRecord> decode_records(const std::string& bytes, const std::
   return out;
 }
 
-/// Copy the run's specimen into the cache under a name no other process writes, then rename (atomic).
+/// Copy the run's specimen into the cache atomically (runs sharing the cache may publish it at once).
 void publish_to_cache(const std::string& specimen_path, const std::string& cache_path) {
   fs::create_directories(fs::path(cache_path).parent_path());
-  const std::string tmp = cache_path + "." + std::to_string(::getpid()) + ".tmp";
-  fs::copy_file(specimen_path, tmp, fs::copy_options::overwrite_existing);
-  fs::rename(tmp, cache_path);
+  copy_file_atomically(specimen_path, cache_path);
 }
 
 /// The triaxial test as the driver runs it: specimen, this run's contact set, shearing.
@@ -168,6 +166,7 @@ class TriaxialJob final : public LabTest {
     settings_ = {inputs, in_.checkpoint, in_.health, in_.progress_interval, field_columns(triaxial_record_fields())};
   }
   std::string name() const override { return "triaxial"; }
+  std::size_t grains() const override { return in_.genesis.spec.diameters.size(); }
   void describe(JsonObject& m) const override {
     const TriaxialSpec& s = in_.spec;
     set_sand_fields(m, in_.genesis.sand, in_.genesis.spec.seed)

@@ -31,6 +31,7 @@ class ToyTest final : public LabTest {
                  {{"step", "-"}, {"time", "s"}, {"z", "m"}}};
   }
   std::string name() const override { return "toy"; }
+  std::size_t grains() const override { return 1; }
   std::optional<Ending> start(RunContext&, Resumed* resumed) override {
     if (resumed) {
       sim_ = std::make_unique<Simulation>(resumed->take_simulation());

@@ -1,6 +1,7 @@
 /// @file mesh_io.cpp
-/// @brief Wall meshes to ASCII STL (ParaView files: runtime/output/vtk.hpp). No CGAL here.
-#include <fstream>
+/// @brief Wall meshes as ASCII STL text, and facet normals. No CGAL here; the files are written by
+/// runtime/output/vtk.cpp (write_file_atomically), which also writes the meshes' ParaView VTP files.
+#include <sstream>
 #include <stdexcept>
 #include <string>
 
@@ -17,18 +18,6 @@ void require_indices(const char* who, const TriangleMesh& mesh) {
                                     std::to_string(mesh.vertices.size()) + " vertices)");
 }
 
-std::ofstream open_for_writing(const std::string& path) {
-  std::ofstream out(path, std::ios::trunc);
-  if (!out) throw std::runtime_error(path + ": cannot write");
-  out.precision(17);  // doubles round-trip
-  return out;
-}
-
-void finish(std::ofstream& out, const std::string& path) {
-  out.flush();
-  if (!out) throw std::runtime_error(path + ": write failed");
-}
-
 }  // namespace
 
 Vec3 facet_normal(const TriangleMesh& mesh, std::size_t f) {
@@ -39,11 +28,12 @@ Vec3 facet_normal(const TriangleMesh& mesh, std::size_t f) {
   return n > 0.0 ? (1.0 / n) * w : Vec3{};
 }
 
-void write_stl(const std::string& path, const TriangleMesh& mesh, const std::string& solid_name) {
+std::string stl_text(const TriangleMesh& mesh, const std::string& solid_name) {
   require_indices("write_stl", mesh);
   if (solid_name.find_first_of(" \t\r\n") != std::string::npos)
     throw std::invalid_argument("write_stl: solid name '" + solid_name + "' must not contain whitespace");
-  std::ofstream out = open_for_writing(path);
+  std::ostringstream out;
+  out.precision(17);  // doubles round-trip
   out << "solid " << solid_name << '\n';
   for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
     const Vec3 n = facet_normal(mesh, f);
@@ -55,7 +45,7 @@ void write_stl(const std::string& path, const TriangleMesh& mesh, const std::str
     out << "    endloop\n  endfacet\n";
   }
   out << "endsolid " << solid_name << '\n';
-  finish(out, path);
+  return out.str();
 }
 
 }  // namespace grainlab

@@ -133,8 +133,11 @@ MeshCheck check_mesh(const TriangleMesh& mesh, const FacetFacesSample& faces_sam
 Vec3 facet_normal(const TriangleMesh& mesh, std::size_t f);
 
 /// ASCII STL, one `facet normal` per triangle (the stored normal, or the winding normal if none are stored).
-/// Throws std::invalid_argument for a mesh with out-of-range indices, std::runtime_error if the file cannot be
-/// written. (ParaView's VTP of a mesh: vtk::write_mesh_vtp in runtime/output/vtk.hpp.)
+/// Throws std::invalid_argument for a mesh with out-of-range indices and for a solid name with whitespace.
+/// (ParaView's VTP of a mesh: vtk::write_mesh_vtp in runtime/output/vtk.hpp.)
+std::string stl_text(const TriangleMesh& mesh, const std::string& solid_name = "grainlab_wall");
+/// stl_text written by write_file_atomically (defined in runtime/output/vtk.cpp: the geometry library does no
+/// file output); std::runtime_error (DiskFullError for a full disk) if the file cannot be written.
 void write_stl(const std::string& path, const TriangleMesh& mesh, const std::string& solid_name = "grainlab_wall");
 
 }  // namespace grainlab

@@ -14,6 +14,14 @@
 #include "runtime/particle_store.hpp"
 #include "runtime/run_directory.hpp"
 
+namespace grainlab {
+
+void write_stl(const std::string& path, const TriangleMesh& mesh, const std::string& solid_name) {
+  write_file_atomically(path, stl_text(mesh, solid_name));
+}
+
+}  // namespace grainlab
+
 namespace grainlab::vtk {
 
 namespace {
