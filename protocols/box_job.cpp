@@ -184,10 +184,13 @@ class BoxJob final : public LabTest {
         .set("final_Z", d.coordination)
         .set("final_contacts_per_particle", d.contacts_per_particle)
         .set("final_kinetic_energy", d.kinetic_energy);
-    std::fprintf(stderr, "[box] finished: %llu steps, %.3g particle-steps/s, Z = %.3f, run directory %s\n",
-                 static_cast<unsigned long long>(sim.step_count()), n_particles_ * timed_steps / timed_seconds,
-                 d.coordination, run.options.out_dir.c_str());
-    return Ending::finished("completed the requested steps");
+    char line[512];
+    std::snprintf(line, sizeof line, "[box] finished: %llu steps, %.3g particle-steps/s, Z = %.3f, run directory %s",
+                  static_cast<unsigned long long>(sim.step_count()), n_particles_ * timed_steps / timed_seconds,
+                  d.coordination, run.options.out_dir.c_str());
+    Ending e = Ending::finished("completed the requested steps");
+    e.line = line;
+    return e;
   }
 
  private:

@@ -99,6 +99,7 @@ class Run {
     if (e.criterion_reached) run_.status.progress = 1.0;
     run_.status.last_error = e.criterion_reached ? "" : e.reason;
     run_.reporter.report(run_.status);
+    if (!e.line.empty()) std::fprintf(stderr, "%s\n", e.line.c_str());
     if (e.criterion_reached) {
       if (checkpoint_) checkpoint_->remove();  // the finished run does not need it
       return 0;

@@ -48,9 +48,12 @@ struct Ending {
   bool criterion_reached = true;    ///< false: exit code 4, and the checkpoint is kept (a rerun ends the same way)
   std::string status = "finished";  ///< manifest and status.json state: finished | failed | incomplete
   std::string reason;               ///< manifest exit_reason
-  static Ending finished(std::string reason) { return {true, "finished", std::move(reason)}; }
+  /// The test's closing line for stderr. The driver prints it after manifest.json says how the run ended, so a run
+  /// that printed "finished" is finished on disk (a kill in between never has a rerun compute it again).
+  std::string line;
+  static Ending finished(std::string reason) { return {true, "finished", std::move(reason), {}}; }
   static Ending not_reached(std::string reason, std::string status = "failed") {
-    return {false, std::move(status), std::move(reason)};
+    return {false, std::move(status), std::move(reason), {}};
   }
 };
 

@@ -95,12 +95,15 @@ class GenesisJob final : public LabTest {
         .set("Z_mechanical", d.mechanical_coordination)
         .set("contacts_per_particle", d.contacts_per_particle)
         .set("ratio_average", d.ratio_average);
-    std::fprintf(stderr,
-                 "[genesis] %s: e = %.4f (walls; measurement sphere of %u grains: %.4f), p = %.4g Pa, %zu "
-                 "grains, Z = %.2f, %s\n",
-                 b.ok() ? "finished" : "FAILED", b.specimen.void_ratio, interior.grains, interior.void_ratio,
-                 b.specimen.mean_stress, in_.spec.diameters.size(), d.coordination, run.options.out_dir.c_str());
-    return b.ok() ? Ending::finished("every stage met its criterion") : Ending::not_reached(b.failure());
+    char line[640];
+    std::snprintf(line, sizeof line,
+                  "[genesis] %s: e = %.4f (walls; measurement sphere of %u grains: %.4f), p = %.4g Pa, %zu "
+                  "grains, Z = %.2f, %s",
+                  b.ok() ? "finished" : "FAILED", b.specimen.void_ratio, interior.grains, interior.void_ratio,
+                  b.specimen.mean_stress, in_.spec.diameters.size(), d.coordination, run.options.out_dir.c_str());
+    Ending e = b.ok() ? Ending::finished("every stage met its criterion") : Ending::not_reached(b.failure());
+    e.line = line;
+    return e;
   }
 
  private:

@@ -392,9 +392,12 @@ Ending OedometerJob::finish(RunContext& run) {
         .set(p + "converged", s.converged);
   }
   if (!r.ok) return Ending::not_reached(r.message);
-  std::fprintf(stderr, "[oedometer] finished: %zu stages, e %.4f -> %.4f, %.0f s, %s\n", r.stages.size(),
-               seated_.void_ratio, r.stages.back().end.void_ratio, run.seconds(), run.options.out_dir.c_str());
-  return Ending::finished(r.message);
+  char line[512];
+  std::snprintf(line, sizeof line, "[oedometer] finished: %zu stages, e %.4f -> %.4f, %.0f s, %s", r.stages.size(),
+                seated_.void_ratio, r.stages.back().end.void_ratio, run.seconds(), run.options.out_dir.c_str());
+  Ending e = Ending::finished(r.message);
+  e.line = line;
+  return e;
 }
 
 }  // namespace

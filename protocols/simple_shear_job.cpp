@@ -510,21 +510,23 @@ Ending SimpleShearJob::finish(RunContext& run) {
   }
   record_full_record_shapes(run);
   run.status.progress = std::min(1.0, std::max(0.0, test_->shear_strain() / spec.max_shear_strain));
-  std::fprintf(
-      stderr,
+  char line[640];
+  std::snprintf(
+      line, sizeof line,
       "[simple_shear] finished: %zu grains  e0 %.3f (interior %.3f, sphere %.3f)  e_end %.3f (%.3f, "
-      "%.3f)  sigma_v %.1f -> %.1f kPa  max tau/sigma_v %.3f at gamma %.1f %%  I %.1e  prep %s  shear %s  -> %s\n",
+      "%.3f)  sigma_v %.1f -> %.1f kPa  max tau/sigma_v %.3f at gamma %.1f %%  I %.1e  prep %s  shear %s  -> %s",
       in_.genesis.diameters.size(), sum.e0, sum.e0_interior, sum.e0_sphere, sum.final_void_ratio,
       sum.final_void_ratio_interior, sum.final_void_ratio_sphere, sum.sigma_v0 / 1e3, sum.final_sigma_v / 1e3,
       sum.peak_stress_ratio, 100.0 * sum.peak_gamma, sum.mean_inertial_number,
       format_duration(prepared_.seconds).c_str(), format_duration(shear_seconds).c_str(), run.options.out_dir.c_str());
-  if (!out_of_time_) return Ending::finished("reached the maximum shear strain");
   char reason[160];
   std::snprintf(reason, sizeof reason,
                 "output.wall_time_limit (%.0f s) reached at gamma = %.4f before "
                 "shear.max_shear_strain; outputs written up to there",
                 in_.wall_time_limit, test_->shear_strain());
-  return Ending::not_reached(reason, "incomplete");
+  Ending e = out_of_time_ ? Ending::not_reached(reason, "incomplete") : Ending::finished("reached the maximum shear strain");
+  e.line = line;
+  return e;
 }
 
 }  // namespace

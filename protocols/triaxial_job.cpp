@@ -356,13 +356,16 @@ Ending TriaxialJob::finish(RunContext& run) {
   for (std::size_t k = 0; k < out.misfits.size(); ++k)
     run.manifest.set("misfit_q_" + measured[k].name, out.misfits[k].q_nrmse)
         .set("misfit_eps_v_" + measured[k].name, out.misfits[k].eps_v_nrmse);
-  std::fprintf(stderr,
+  char line[640];
+  std::snprintf(line, sizeof line,
                "[triaxial] finished: e0 %.3f  peak q %.1f kPa at eps_a %.1f %%  phi_peak %.1f deg  "
-               "phi_cs %.1f deg  psi_max %.1f deg  I %.1e  prep %s  shear %s  -> %s\n",
+               "phi_cs %.1f deg  psi_max %.1f deg  I %.1e  prep %s  shear %s  -> %s",
                sum.e0, sum.peak_q / 1e3, 100.0 * sum.peak_axial_strain, sum.phi_peak_deg, sum.phi_cs_deg,
                sum.dilatancy_angle_deg, sum.mean_inertial_number, format_duration(preparation_seconds_).c_str(),
                format_duration(shear_seconds).c_str(), run.options.out_dir.c_str());
-  return Ending::finished("reached the maximum axial strain");
+  Ending e = Ending::finished("reached the maximum axial strain");
+  e.line = line;
+  return e;
 }
 
 }  // namespace

@@ -68,15 +68,15 @@ TEST_CASE("cli: --help and -h on every command print its options and exit 0", "[
   const Result version = grainlab_cli(dir, "--version");
   CHECK(version.rc == 0);
   CHECK(version.out.rfind("grainlab ", 0) == 0);
-  // The git revision is taken at build time: in a git checkout it is HEAD's (abbreviated) hash.
-  CHECK(contains(version.out, ", git "));
-  const std::string head_file = dir.file("head.txt");
-  if (std::system(("git -C " + quoted(GRAINLAB_SOURCE_DIR) + " rev-parse --short=12 HEAD > " + quoted(head_file) +
-                   " 2>/dev/null").c_str()) == 0) {
-    std::string head = read_text(head_file);
-    head.erase(head.find_last_not_of("\n") + 1);
-    CHECK(contains(version.out, ", git " + head));
-  }
+  // The git revision is taken at build time: in a git checkout, a commit of this repository (HEAD when built; a
+  // later commit without a rebuild leaves an older one, so the test asks only that the commit exists).
+  const std::size_t at = version.out.find(", git ");
+  REQUIRE(at != std::string::npos);
+  const std::string revision = version.out.substr(at + 6, version.out.find_first_of("-)", at + 6) - at - 6);
+  CHECK(revision.size() >= 7);
+  if (std::system(("git -C " + quoted(GRAINLAB_SOURCE_DIR) + " rev-parse --git-dir > /dev/null 2>&1").c_str()) == 0)
+    CHECK(std::system(("git -C " + quoted(GRAINLAB_SOURCE_DIR) + " cat-file -e " + revision + "^{commit} 2>/dev/null")
+                          .c_str()) == 0);
 }
 
 TEST_CASE("cli: --opt=value and --opt value are the same", "[cli][app]") {

@@ -186,7 +186,12 @@ TEST_CASE("full disk: a run stopped by a file-size limit exits 74 naming the fil
   const std::string series_a = read_text(a + "/series.tsv");
   const std::string hash_a = json_value(read_text(a + "/manifest.json"), "state_hash");
   REQUIRE(!hash_a.empty());
-  const auto checkpoint_bytes = fs::file_size(a + "/checkpoint.bin");
+  // A finished run removes its checkpoint: take the checkpoint's size from the same run stopped half-way.
+  const std::string half = dir.file("half");
+  REQUIRE(run_grainlab("run " + quoted(cfg) + " --quiet --threads 1 --out " + quoted(half) + every_step +
+                           " --set output.stop_after_steps=600",
+                       err) == 75);
+  const auto checkpoint_bytes = fs::file_size(half + "/checkpoint.bin");
   INFO("series " << series_a.size() << " bytes, checkpoint " << checkpoint_bytes << " bytes");
   REQUIRE(series_a.size() > 2 * checkpoint_bytes);
   struct Case {
@@ -290,14 +295,14 @@ TEST_CASE("stages that cannot converge end with exit code 4 and a message naming
        quoted(genesis) + " --set genesis.stress_tolerance=1e-12 --set genesis.max_steps_per_stage=3000",
        {"stress error", "tolerance", "step limit of 3000 steps"}},
       {"triaxial specimen", quoted(triaxial) + " --set genesis.max_steps_per_stage=300",
-       {"specimen genesis did not meet its criteria", "300 steps"}},
+       {"protocol criterion not reached", "specimen genesis: stage ", "300 steps"}},
       {"oedometer cylinder genesis", quoted(oedometer) + fast_oedometer +
                                           " --set oedometer.genesis_max_steps_per_stage=300",
        {"protocol criterion not reached", "genesis", "300 steps"}},
       {"oedometer loading stage", quoted(oedometer) + fast_oedometer + " --set oedometer.max_steps_per_stage=50",
        {"protocol criterion not reached", "step limit of 50 steps", "stress error"}},
       {"simple shear preparation", quoted(shear) + " --set shear.max_steps_per_stage=300",
-       {"specimen preparation did not meet its criteria", "300 steps"}},
+       {"protocol criterion not reached", "specimen preparation", "300 steps"}},
   };
   for (const auto& c : cases) {
     SECTION(c.name) {
