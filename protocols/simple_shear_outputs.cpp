@@ -10,6 +10,7 @@
 #include "runtime/analysis/force_chains.hpp"
 #include "runtime/analysis/zones.hpp"
 #include "runtime/output/csv.hpp"
+#include "runtime/output/flat_arrays.hpp"
 #include "runtime/output/hdf5.hpp"
 #include "runtime/output/plot.hpp"
 #include "runtime/output/xdmf.hpp"
@@ -40,13 +41,6 @@ std::string percent_tag(double gamma) {
   char b[16];
   std::snprintf(b, sizeof b, "%03d", static_cast<int>(std::lround(100.0 * gamma)));
   return b;
-}
-
-std::vector<double> flatten(const std::vector<Vec3>& v) {
-  std::vector<double> out;
-  out.reserve(3 * v.size());
-  for (const Vec3& p : v) out.insert(out.end(), {p.x, p.y, p.z});
-  return out;
 }
 
 /// Force chains of one snapshot: the strong network (F_n > ⟨F_n⟩) in a slab four mean branch lengths thick

@@ -9,6 +9,7 @@
 #include "runtime/analysis/measurement_sphere.hpp"
 #include "runtime/analysis/snapshot.hpp"
 #include "runtime/output/csv.hpp"
+#include "runtime/output/flat_arrays.hpp"
 #include "runtime/output/hdf5.hpp"
 #include "runtime/output/plot.hpp"
 #include "runtime/output/vtk.hpp"
@@ -49,13 +50,8 @@ std::vector<double> scaled(const std::vector<double>& v, double scale) {
 void write_particles(hdf5::Group& group, const Simulation& sim) {
   const ParticleStore& p = sim.particles();
   const std::size_t n = p.size();
-  std::vector<double> position(3 * n), velocity(3 * n);
-  std::vector<std::int64_t> id(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    position[3 * i] = p.x[i], position[3 * i + 1] = p.y[i], position[3 * i + 2] = p.z[i];
-    velocity[3 * i] = p.vx[i], velocity[3 * i + 1] = p.vy[i], velocity[3 * i + 2] = p.vz[i];
-    id[i] = p.id[i];
-  }
+  const std::vector<double> position = interleave(p.x, p.y, p.z), velocity = interleave(p.vx, p.vy, p.vz);
+  const std::vector<std::int64_t> id(p.id.begin(), p.id.end());
   group.write("id", id).set_attribute("unit", "-");
   group.write("position", position, n, 3).set_attribute("unit", "m");
   group.write("velocity", velocity, n, 3).set_attribute("unit", "m/s");

@@ -10,6 +10,7 @@
 
 #include "runtime/analysis/snapshot.hpp"
 #include "runtime/geometry/wall_mesh.hpp"
+#include "runtime/output/flat_arrays.hpp"
 #include "runtime/mesh_walls.hpp"
 #include "runtime/particle_store.hpp"
 #include "runtime/run_directory.hpp"
@@ -108,20 +109,6 @@ class PolyDataFile {
   std::string blob_;
 };
 
-std::vector<double> flat(const std::vector<Vec3>& v) {
-  std::vector<double> out;
-  out.reserve(3 * v.size());
-  for (const Vec3& x : v) out.insert(out.end(), {x.x, x.y, x.z});
-  return out;
-}
-
-std::vector<double> interleave(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& z) {
-  std::vector<double> out;
-  out.reserve(3 * x.size());
-  for (std::size_t i = 0; i < x.size(); ++i) out.insert(out.end(), {x[i], y[i], z[i]});
-  return out;
-}
-
 std::string xml_attribute(const std::string& v) {
   std::string o;
   for (char c : v) {
@@ -175,7 +162,7 @@ void write_contacts_vtp(const std::string& path, const ContactSegments& c) {
   PolyDataFile f(2 * m, 0, m, 0);
   f.open("CellData Scalars=\"normal_force\" Vectors=\"force\"");
   f.array("Float64", "normal_force", 1, c.normal_force);
-  f.array("Float64", "force", 3, flat(c.force));
+  f.array("Float64", "force", 3, flatten(c.force));
   if (!c.ids.empty()) {
     std::vector<std::uint32_t> ids;
     ids.reserve(2 * m);
@@ -212,11 +199,11 @@ void write_mesh_vtp(const std::string& path, const TriangleMesh& mesh) {
   if (mesh.pieces.size() == nf) pieces = mesh.pieces;
   PolyDataFile f(mesh.vertices.size(), 0, 0, nf);
   f.open("CellData Normals=\"normal\"");
-  f.array("Float64", "normal", 3, flat(normals));
+  f.array("Float64", "normal", 3, flatten(normals));
   f.array("UInt32", "piece", 1, pieces);
   f.close("CellData");
   f.open("Points");
-  f.array("Float64", "position", 3, flat(mesh.vertices));
+  f.array("Float64", "position", 3, flatten(mesh.vertices));
   f.close("Points");
   f.cells("Polys", connectivity, offsets);
   f.write(path);
