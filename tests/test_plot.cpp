@@ -137,6 +137,12 @@ TEST_CASE("plot: the PNG encoder writes a valid file that decodes to the canvas"
   CHECK(testing::contains(svg, "<svg"));
   CHECK(testing::contains(svg, "width=\"37"));
   CHECK(svg_path_for("/a/b/q_axial_strain.png") == "/a/b/q_axial_strain.svg");
+  // Move assignment takes the drawing over (and releases the one it replaces).
+  Canvas other(3, 4, black);
+  other = Canvas(37, 11, Rgb{10, 20, 30});
+  CHECK(other.width() == 37);
+  CHECK(other.height() == 11);
+  CHECK(other.pixel(36, 10) == (Rgb{10, 20, 30}));
   CHECK(testing::contains(invalid([] { svg_path_for("figure.pdf"); }), "must end in .png"));
 }
 

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <limits>
 #include <stdexcept>
+#include <utility>
 
 #include "runtime/run_directory.hpp"
 
@@ -157,11 +158,14 @@ Canvas::Canvas(Canvas&& o) noexcept
   o.cr_ = nullptr;
 }
 
-Canvas& Canvas::operator=(Canvas&& o) noexcept {
-  if (this != &o) {
-    this->~Canvas();
-    new (this) Canvas(std::move(o));
-  }
+Canvas& Canvas::operator=(Canvas&& o) noexcept {  // swap: `o` destroys what this canvas held
+  std::swap(w_, o.w_);
+  std::swap(h_, o.h_);
+  std::swap(surface_, o.surface_);
+  std::swap(cr_, o.cr_);
+  std::swap(clipped_, o.clipped_);
+  std::swap(raster_, o.raster_);
+  std::swap(raster_current_, o.raster_current_);
   return *this;
 }
 
