@@ -22,6 +22,8 @@ import math
 import os
 import sys
 
+from grainlab_tables import read_table
+
 
 def manifest(run):
     p = os.path.join(run, "manifest.json")
@@ -31,12 +33,6 @@ def manifest(run):
         m = json.load(f)
     return m if m.get("status") == "finished" else None
 
-
-def series(run):
-    with open(os.path.join(run, "series.tsv")) as f:  # docs/config.md "Output tables"
-        names = f.readline().lstrip("#").split()  # the names line ('# names' in files before the tab format)
-        rows = [[float(x) for x in l.split()] for l in f if l.strip() and not l.startswith("#")]
-    return {n: [r[k] for r in rows] for k, n in enumerate(names)}
 
 
 def fit(points):
@@ -87,7 +83,7 @@ def main(argv):
                        m["contraction_to_dilation_axial_strain"], m["peak_axial_strain"]))
     for item in shear:
         label, run = item.split("=", 1)
-        s = series(run)
+        s = read_table(run)
         n = len(s["gamma"])
         tail = [i for i in range(n) if s["gamma"][i] >= s["gamma"][-1] - 0.1 * s["gamma"][-1]]
         mean = lambda c: sum(s[c][i] for i in tail) / len(tail)

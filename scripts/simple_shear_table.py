@@ -9,6 +9,8 @@ the last record prints "-"). Angles in degrees (from +z towards +x), stresses in
 import math
 import sys
 
+from grainlab_tables import read_table
+
 QUANTITIES = [  # (column, heading, scale, format)
     ("void_ratio", "e_tot", 1.0, "{:.3f}"),
     ("void_ratio_interior", "e zones 2-5", 1.0, "{:.3f}"),
@@ -25,12 +27,6 @@ QUANTITIES = [  # (column, heading, scale, format)
     ("tau", "τ kPa", 1e-3, "{:.0f}"),
 ]
 
-
-def read_series(path):
-    with open(path) as f:
-        names = f.readline().lstrip("#").split()  # the names line ('# names' in older files); '#' lines below
-        rows = [[float(x) for x in line.split()] for line in f if line.strip() and not line.startswith("#")]
-    return {n: [r[k] for r in rows] for k, n in enumerate(names)}
 
 
 def at(series, column, gamma):
@@ -60,7 +56,7 @@ def main(argv):
             strains = [float(x) for x in args.pop(0).split(",")]
         elif "=" in a:
             label, path = a.split("=", 1)
-            runs.append((label, read_series(path.rstrip("/") + "/series.tsv")))
+            runs.append((label, read_table(path)))
         else:
             sys.exit(__doc__)
     if not runs:

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """scripts/critical_state.py on made-up sweeps whose end points lie on known lines: the fitted Gamma and lambda, a
 point's distance from its line, and the state parameter psi0 = e0 - e_cs(p0) of the onset table, against the line
-of the sweep itself and of a --reference sweep.
+of the sweep itself and of a --reference sweep; a made-up simple shear run (--shear): its p' and e from the last
+tenth of gamma; and scripts/simple_shear_table.py's interpolation between records on the same run.
 
 usage: /usr/bin/python3 tests/scripts/critical_state_test.py --work DIR
 """
@@ -14,6 +15,7 @@ import sys
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SCRIPT = os.path.join(ROOT, "scripts", "critical_state.py")
+TABLE = os.path.join(ROOT, "scripts", "simple_shear_table.py")
 
 
 def make_sweep(path, runs):
@@ -33,8 +35,22 @@ def make_sweep(path, runs):
         json.dump({"status": "running", "p_cs": 1.0, "e_cs": 9.0}, f)
 
 
-def run(*args):
-    r = subprocess.run(["/usr/bin/python3", SCRIPT, *args], capture_output=True, text=True)
+def make_shear_run(path):
+    """A series.tsv in grainlab's format (tab names line, '#' units line): gamma 0..0.4 every 0.01, e rising
+    linearly to 0.70 at 0.36 then flat, sigma_v 200 kPa, sphere sigma_xx 100 kPa, sigma_zz 250 kPa, e sphere 0.05
+    below e_tot."""
+    os.makedirs(path, exist_ok=True)
+    cols = ["step", "gamma", "sigma_v", "void_ratio", "void_ratio_sphere", "sphere_sigma_xx", "sphere_sigma_zz", "tau"]
+    with open(os.path.join(path, "series.tsv"), "w") as f:
+        f.write("\t".join(cols) + "\n# units: - - Pa - - Pa Pa Pa\n")
+        for k in range(41):
+            g = 0.01 * k
+            e = 0.60 + 0.10 * min(g, 0.36) / 0.36
+            f.write("\t".join(str(v) for v in (k, g, 200e3, e, e - 0.05, 100e3, 250e3, 1e3 * k)) + "\n")
+
+
+def run(*args, script=SCRIPT):
+    r = subprocess.run(["/usr/bin/python3", script, *args], capture_output=True, text=True)
     if r.returncode != 0:
         sys.exit("critical_state.py failed:\n" + r.stdout + r.stderr)
     return r.stdout
@@ -83,7 +99,23 @@ def main():
     rows = psi_rows(run(other, "--reference", csl))
     assert abs(rows["a"][0] - 0.03) <= 1.5e-3 and abs(rows["b"][0] + 0.03) <= 1.5e-3, rows
     assert abs(rows["a"][1]) <= 4e-3 and abs(rows["b"][1] + 0.01) <= 4e-3, rows
-    print("critical_state.py: lines, distances and psi0 as constructed")
+    # A simple shear run beside the sweep: p' sphere (2*100 + 250)/3 = 150 kPa, p' walls (200 + 2*100)/3 = 133 kPa,
+    # e the flat end (0.700, sphere 0.650): a mean over the whole run or over sigma_v alone would differ.
+    shear = os.path.join(work, "shear")
+    make_shear_run(shear)
+    out = run(csl, "--shear", "ss=" + shear)
+    m = re.search(r"^\| ss \| simple shear \| (\d+) \| ([0-9.]+) \| (\d+) \| ([0-9.]+) \|$", out, re.M)
+    assert m and (int(m.group(1)), float(m.group(2)), int(m.group(3)), float(m.group(4))) == (133, 0.700, 150, 0.650), out
+    assert line(out, "walls", "all")[3] == 4 and line(out, "walls", "triaxial")[3] == 3, out
+    # simple_shear_table.py: gamma 0.125 lies between the records 0.12 and 0.13: tau 12.5 kPa, e 0.6347
+    out = run("--strains", "0,0.125,0.5", "ss=" + shear, script=TABLE)
+    rows = [[c.strip() for c in l.strip().strip("|").split("|")] for l in out.splitlines() if l.startswith("| ss")]
+    assert [r[1] for r in rows] == ["0 %", "12 %"], out  # 0.5 is past the last record: no row
+    head = [c.strip() for c in out.splitlines()[0].strip().strip("|").split("|")]
+    r = dict(zip(head, rows[1]))
+    assert r["e_tot"] == "0.635" and r["τ kPa"] == "12" and r["e sphere"] == "0.585" and r["Z"] == "-", out
+    print("critical_state.py: lines, distances, psi0 and the shear point as constructed; simple_shear_table.py "
+          "interpolates")
 
 
 if __name__ == "__main__":
