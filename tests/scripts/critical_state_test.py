@@ -40,13 +40,13 @@ def make_shear_run(path):
     linearly to 0.70 at 0.36 then flat, sigma_v 200 kPa, sphere sigma_xx 100 kPa, sigma_zz 250 kPa, e sphere 0.05
     below e_tot."""
     os.makedirs(path, exist_ok=True)
-    cols = ["step", "gamma", "sigma_v", "void_ratio", "void_ratio_sphere", "sphere_sigma_xx", "sphere_sigma_zz", "tau"]
+    cols = ["step", "gamma", "sigma_v", "void_ratio", "void_ratio_sphere", "sphere_sigma_xx", "sphere_sigma_zz", "tau", "stress_ratio"]
     with open(os.path.join(path, "series.tsv"), "w") as f:
-        f.write("\t".join(cols) + "\n# units: - - Pa - - Pa Pa Pa\n")
+        f.write("\t".join(cols) + "\n# units: - - Pa - - Pa Pa Pa -\n")
         for k in range(41):
             g = 0.01 * k
             e = 0.60 + 0.10 * min(g, 0.36) / 0.36
-            f.write("\t".join(str(v) for v in (k, g, 200e3, e, e - 0.05, 100e3, 250e3, 1e3 * k)) + "\n")
+            f.write("\t".join(str(v) for v in (k, g, 200e3, e, e - 0.05, 100e3, 250e3, 1e3 * k, k / 200.0)) + "\n")
 
 
 def run(*args, script=SCRIPT):
@@ -107,6 +107,17 @@ def main():
     m = re.search(r"^\| ss \| simple shear \| (\d+) \| ([0-9.]+) \| (\d+) \| ([0-9.]+) \|$", out, re.M)
     assert m and (int(m.group(1)), float(m.group(2)), int(m.group(3)), float(m.group(4))) == (133, 0.700, 150, 0.650), out
     assert line(out, "walls", "all")[3] == 4 and line(out, "walls", "triaxial")[3] == 3, out
+    # its end: flat over the last tenth (gamma 0.36-0.40), tau/sigma_v = (1 kPa k)/(200 kPa) averaged over k = 36..40
+    m = re.search(r"^\| ss \| 40\.0 % \| ([-+0-9.]+) \| ([0-9.]+) \|$", out, re.M)
+    assert m and float(m.group(1)) == 0.0 and m.group(2) == "0.190", out
+    # another triaxial sweep at one stress: its mean e, not a line; the lines of the first sweep unchanged
+    d20 = os.path.join(work, "d20")
+    make_sweep(d20, [("a", 300e3, 0.82, 300e3, 0.80, 300e3, 0.7, 0.7), ("b", 320e3, 0.83, 310e3, 0.78, 300e3, 0.8, 0.8)])
+    out = run(csl, "--sweep", "cut=" + d20)
+    m = re.search(r"^walls \(triaxial cut\): e = ([0-9.]+) at p' = (\d+) kPa \(one stress, spread ([0-9.]+), 2 points\)",
+                  out, re.M)
+    assert m and (m.group(1), m.group(2), m.group(3)) == ("0.825", "310", "0.010"), out
+    assert line(out, "walls", "triaxial")[:2] == (0.8, -0.01) and line(out, "walls", "all")[3] == 5, out
     # simple_shear_table.py: gamma 0.125 lies between the records 0.12 and 0.13: tau 12.5 kPa, e 0.6347
     out = run("--strains", "0,0.125,0.5", "ss=" + shear, script=TABLE)
     rows = [[c.strip() for c in l.strip().strip("|").split("|")] for l in out.splitlines() if l.startswith("| ss")]
