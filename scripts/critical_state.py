@@ -152,7 +152,7 @@ def main(argv):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     plt.rcParams.update({"font.family": "DejaVu Sans", "font.size": 10})
-    fig, ax = plt.subplots(figsize=(6.4, 4.6))
+    fig, ax = plt.subplots(figsize=(8.6, 4.6))
     # one colour per group; filled markers: walls (whole cell), open: measurement sphere (interior)
     kinds = groups + ["simple shear"]
     markers = {k: ("^" if k == "simple shear" else "os D"[min(i, 3)].replace(" ", "s")) for i, k in enumerate(kinds)}
@@ -181,7 +181,7 @@ def main(argv):
     ax.set_ylabel("void ratio at the end of shearing $e$ (−)")
     ax.set_title("Critical state line")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     fig.tight_layout()
     for ext in ("png", "svg"):
         fig.savefig(out + "." + ext, dpi=150)
