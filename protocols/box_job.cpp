@@ -37,10 +37,7 @@ std::string box_inputs_fingerprint(const Packing& packing, double density, doubl
   w.put(density).put(wall_speed);
   for (const auto* table : {&mat.ball_ball, &mat.ball_wall})
     for (const MaterialPair& m : *table) write_value(w, m);
-  w.put(st.timestep).put(static_cast<int>(st.auto_timestep)).put(st.safety_factor).put(st.timestep_interval)
-      .put(static_cast<int>(st.density_scaling)).put(st.local_damping).put(st.gravity.x).put(st.gravity.y)
-      .put(st.gravity.z).put(st.skin).put(st.reorder_interval).put(st.max_step_displacement)
-      .put(static_cast<int>(st.damping_predictor));
+  write_value<BoolAs::int32>(w, st);
   return w.bytes();
 }
 

@@ -120,10 +120,85 @@ SpecimenBuild build_specimen(const CubeGenesisInputs& in, const GenesisProgress&
   return b;
 }
 
+// What fixes a cube specimen beyond its diameters (runtime/fields.hpp): the specimen fingerprint walks these lists.
+// servo_relaxation is not a key of cube genesis (always its default), so it is not listed: fingerprints stay those
+// of earlier builds.
+template <>
+struct Fields<CubeGenesisSpec> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("density", x.density...);
+    v("cloud_porosity", x.cloud_porosity...);
+    v("overlap_ratio_limit", x.overlap_ratio_limit...);
+    v("packing_friction", x.packing_friction...);
+    v("packing_rolling_friction", x.packing_rolling_friction...);
+    v("confining_stress", x.confining_stress...);
+    v("stress_tolerance", x.stress_tolerance...);
+    v("ratio_limit", x.ratio_limit...);
+    v("max_wall_speed", x.max_wall_speed...);
+    v("local_damping", x.local_damping...);
+    v("skin_ratio", x.skin_ratio...);
+    v("seed", x.seed...);
+    v("max_steps_per_stage", x.max_steps_per_stage...);
+    v("ball_ball", x.ball_ball...);
+    v("ball_wall", x.ball_wall...);
+  }
+};
+
+/// `interior` is not listed: the fingerprint appends a byte only when it is set (older fingerprints stay valid).
+template <>
+struct Fields<VoidRatioTarget> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("target", x.target...);
+    v("tolerance", x.tolerance...);
+    v("friction_low", x.friction_low...);
+    v("friction_high", x.friction_high...);
+    v("max_builds", x.max_builds...);
+    v("initial_slope", x.initial_slope...);
+  }
+};
+
+// The build's record in the specimen file (flags as int, its layout from the start).
+template <>
+struct Fields<GenesisStage> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("name", x.name...);
+    v("steps", x.steps...);
+    v("converged", stored_as<int>(x.converged)...);
+    v("message", x.message...);
+  }
+};
+
+/// The simulation is the checkpoint image beside the record; the wall stresses and edges alternate by axis.
+template <>
+struct Fields<SpecimenBuild> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("ok", stored_as<int>(x.specimen.ok)...);
+    v("void_ratio", x.specimen.void_ratio...);
+    v("mean_stress", x.specimen.mean_stress...);
+    v("max_overlap_ratio", x.specimen.max_overlap_ratio...);
+    v("wall_stress_xx", x.specimen.wall_stress[0]...);
+    v("edge_x", x.specimen.edge[0]...);
+    v("wall_stress_yy", x.specimen.wall_stress[1]...);
+    v("edge_y", x.specimen.edge[1]...);
+    v("wall_stress_zz", x.specimen.wall_stress[2]...);
+    v("edge_z", x.specimen.edge[2]...);
+    v("packing_friction", x.packing_friction...);
+    v("target_mode", stored_as<int>(x.target_mode)...);
+    v("target_hit", stored_as<int>(x.target_hit)...);
+    v("tried", x.tried...);
+    v("stages", x.specimen.stages...);
+  }
+};
+
 namespace {
 
 constexpr const char* kSpecimenRecord = "specimen.record";
 constexpr const char* kSpecimenFingerprint = "specimen.fingerprint";
+constexpr std::uint32_t kSpecimenRecordVersion = 1;
 
 }  // namespace
 
@@ -133,70 +208,32 @@ std::string specimen_fingerprint(const CubeGenesisInputs& in) {
   w.put(std::uint32_t{1});  // bump when the genesis procedure changes what a given input builds
   w.put(static_cast<std::uint64_t>(s.diameters.size()));
   w.put(fnv1a64(s.diameters.data(), s.diameters.size() * sizeof(double)));
-  w.put(s.density).put(s.cloud_porosity).put(s.overlap_ratio_limit).put(s.packing_friction)
-      .put(s.packing_rolling_friction).put(s.confining_stress).put(s.stress_tolerance).put(s.ratio_limit)
-      .put(s.max_wall_speed).put(s.local_damping).put(s.skin_ratio).put(s.seed).put(s.max_steps_per_stage);
-  write_value(w, s.ball_ball);
-  write_value(w, s.ball_wall);
-  w.put(static_cast<int>(in.target_mode));
-  if (in.target_mode)
-    w.put(in.target.target).put(in.target.tolerance).put(in.target.friction_low).put(in.target.friction_high)
-        .put(in.target.max_builds).put(in.target.initial_slope);
+  write_value<BoolAs::int32>(w, s);
+  write_value<BoolAs::int32>(w, in.target_mode);
+  if (in.target_mode) write_value<BoolAs::int32>(w, in.target);
   if (in.target_mode && in.target.interior) w.put(std::uint8_t{1});  // only then: older fingerprints stay valid
   return hex64(fnv1a64(w.bytes().data(), w.bytes().size()));
 }
 
 namespace {
 
-/// The build's record as a blob (inside the exact checkpoint image).
+/// The build's record as a blob (inside the exact checkpoint image): version, sand name (for tools), the fields.
 std::string encode_record(const SpecimenBuild& b, const std::string& sand_name) {
-  const GenesisResult& g = b.specimen;
   BlobWriter w;
-  w.put(std::uint32_t{1});
+  w.put(kSpecimenRecordVersion);
   w.put_string(sand_name);
-  w.put(static_cast<int>(g.ok)).put(g.void_ratio).put(g.mean_stress).put(g.max_overlap_ratio);
-  for (int a = 0; a < 3; ++a) w.put(g.wall_stress[a]).put(g.edge[a]);
-  w.put(b.packing_friction).put(static_cast<int>(b.target_mode)).put(static_cast<int>(b.target_hit));
-  w.put(static_cast<std::uint64_t>(b.tried.size()));
-  for (const auto& [mu, e] : b.tried) w.put(mu).put(e);
-  w.put(static_cast<std::uint64_t>(g.stages.size()));
-  for (const GenesisStage& s : g.stages)
-    w.put_string(s.name).put(s.steps).put(static_cast<int>(s.converged)).put_string(s.message);
+  write_value(w, b);
   return w.bytes();
 }
 
 SpecimenBuild decode_record(const std::string& bytes, const std::string& path) {
   BlobReader r(bytes, path + " specimen record");
-  if (const auto v = r.get<std::uint32_t>(); v != 1)
-    throw InputError(path + ": specimen record version " + std::to_string(v) + ", this build reads version 1");
-  SpecimenBuild b;
-  GenesisResult& g = b.specimen;
+  if (const auto v = r.get<std::uint32_t>(); v != kSpecimenRecordVersion)
+    throw InputError(path + ": specimen record version " + std::to_string(v) + ", this build reads version " +
+                     std::to_string(kSpecimenRecordVersion));
   r.get_string();  // sand name (for tools)
-  g.ok = r.get<int>() != 0;
-  g.void_ratio = r.get<double>();
-  g.mean_stress = r.get<double>();
-  g.max_overlap_ratio = r.get<double>();
-  for (int a = 0; a < 3; ++a) {
-    g.wall_stress[a] = r.get<double>();
-    g.edge[a] = r.get<double>();
-  }
-  b.packing_friction = r.get<double>();
-  b.target_mode = r.get<int>() != 0;
-  b.target_hit = r.get<int>() != 0;
-  const auto tried = r.get_count(2 * sizeof(double));
-  for (std::uint64_t k = 0; k < tried; ++k) {
-    const double mu = r.get<double>();
-    b.tried.emplace_back(mu, r.get<double>());
-  }
-  const auto stages = r.get_count(3 * sizeof(std::uint64_t) + sizeof(int));  // two string sizes, steps, flag
-  for (std::uint64_t k = 0; k < stages; ++k) {
-    GenesisStage s;
-    s.name = r.get_string();
-    s.steps = r.get<std::uint64_t>();
-    s.converged = r.get<int>() != 0;
-    s.message = r.get_string();
-    g.stages.push_back(std::move(s));
-  }
+  SpecimenBuild b;
+  read_value(r, b);
   if (!r.done()) r.fail("bytes after the record");
   return b;
 }

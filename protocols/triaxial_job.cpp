@@ -43,6 +43,21 @@ struct Fields<TriaxialState> {
   }
 };
 
+// What fixes the shearing (with the specimen and the contact sets): the shear fingerprint walks it.
+template <>
+struct Fields<TriaxialSpec> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("confining_stress", x.confining_stress...);
+    v("intermediate_stress", x.intermediate_stress...);
+    v("b_value", x.b_value...);
+    v("axial_strain_rate", x.axial_strain_rate...);
+    v("max_axial_strain", x.max_axial_strain...);
+    v("record_strain_increment", x.record_strain_increment...);
+    v("lateral_servo", x.lateral_servo...);
+  }
+};
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -119,9 +134,7 @@ std::string shear_fingerprint(const std::string& specimen_fp, const TriaxialSpec
   w.put_string(specimen_fp);
   write_value(w, bb);
   write_value(w, bw);
-  w.put(s.confining_stress).put(s.intermediate_stress).put(s.b_value).put(s.axial_strain_rate).put(s.max_axial_strain)
-      .put(s.record_strain_increment).put(s.lateral_servo.relaxation).put(s.lateral_servo.max_speed)
-      .put(s.lateral_servo.gain_interval);
+  write_value<BoolAs::int32>(w, s);
   return hex64(fnv1a64(w.bytes().data(), w.bytes().size()));
 }
 

@@ -27,188 +27,227 @@ constexpr char kMagic[8] = {'G', 'R', 'L', 'B', 'C', 'K', 'P', 'T'};
 constexpr std::uint32_t kByteOrderMark = 0x01020304u;
 constexpr std::uint32_t kHeaderBytes = kCheckpointHeaderBytes;
 
-template <std::size_t N>
-void put_columns(BlobWriter& o, const std::array<std::vector<double>, N>& c) {
-  for (const auto& col : c) o.put_vector(col);
-}
-template <std::size_t N>
-void get_columns(BlobReader& in, std::array<std::vector<double>, N>& c) {
-  for (auto& col : c) in.get_vector(col);
-}
-void put_history(BlobWriter& o, const HistoryColumns& h) {
-  o.put(static_cast<std::uint64_t>(h.contacts));
-  o.put_vector(h.values);
-}
-void get_history(BlobReader& in, HistoryColumns& h) {
-  h.contacts = in.get<std::uint64_t>();
-  in.get_vector(h.values);
-  if (h.values.size() != 6 * h.contacts)
-    in.fail("history holds " + std::to_string(h.values.size()) + " values for " + std::to_string(h.contacts) +
-            " contacts");
-}
-
 }  // namespace
 
 // ---------------------------------------------------------------------------------------------------
 // Simulation state
 
+// The engine's records, in the layout of their sections (runtime/fields.hpp): what a checkpoint keeps of each.
+template <>
+struct Fields<ParticleStore> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("x", x.x...);
+    v("y", x.y...);
+    v("z", x.z...);
+    v("vx", x.vx...);
+    v("vy", x.vy...);
+    v("vz", x.vz...);
+    v("wx", x.wx...);
+    v("wy", x.wy...);
+    v("wz", x.wz...);
+    v("radius", x.radius...);
+    v("mass", x.mass...);
+    v("inv_mass", x.inv_mass...);
+    v("inv_inertia", x.inv_inertia...);
+    v("ref_x", x.ref_x...);
+    v("ref_y", x.ref_y...);
+    v("ref_z", x.ref_z...);
+    v("id", x.id...);
+    v("material", x.material...);
+    v("index_of_id", x.index_of_id...);
+  }
+};
+
+template <>
+struct Fields<PlaneWall> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("point", x.point...);
+    v("normal", x.normal...);
+    v("velocity", x.velocity...);
+    v("material", x.material...);
+  }
+};
+
+template <>
+struct Fields<FacetRef> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("vertex", x.vertex...);
+    v("owner_mask", x.owner_mask...);
+  }
+};
+
+template <>
+struct Fields<MeshWall> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("material", x.material...);
+    v("velocity", x.velocity...);
+    v("reference_point", x.reference_point...);
+    v("axis_point", x.axis_point...);
+    v("axis", x.axis...);
+    v("radial_rate", x.radial_rate...);
+    v("radius_change", x.radius_change...);
+    v("fixed", x.fixed...);
+    v("first_facet", x.first_facet...);
+    v("facet_count", x.facet_count...);
+    v("first_vertex", x.first_vertex...);
+    v("vertex_count", x.vertex_count...);
+  }
+};
+
+/// The facet grid is not kept: it is rebuilt from these.
+template <>
+struct Fields<MeshWalls> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("vertices", x.vertices...);
+    v("facets", x.facets...);
+    v("facet_wall", x.facet_wall...);
+    v("walls", x.walls...);
+    v("wall_material", x.wall_material...);
+  }
+};
+
+template <>
+struct Fields<HistoryColumns> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("contacts", stored_as<std::uint64_t>(x.contacts)...);
+    v("values", x.values...);
+  }
+};
+
+template <>
+struct Fields<WallResultColumns> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("column", x.column...);
+  }
+};
+
+/// `staged` is scratch of one force pass.
+template <>
+struct Fields<BallBallContacts> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("row_begin", x.row_begin...);
+    v("partner", x.partner...);
+    v("owner", x.owner...);
+    v("partner_row_begin", x.partner_row_begin...);
+    v("partner_contact", x.partner_contact...);
+    v("history", x.history...);
+    v("slab_balls", x.slab_balls...);
+    v("ball_load", x.ball_load...);
+    v("partner_load", x.partner_load...);
+    v("overlap", x.overlap...);
+  }
+};
+
+template <>
+struct Fields<BallWallContacts> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("row_begin", x.row_begin...);
+    v("ball", x.ball...);
+    v("wall", x.wall...);
+    v("history", x.history...);
+    v("result", x.result...);
+  }
+};
+
+/// `scratch_*` are the kernel's scratch, sized on load.
+template <>
+struct Fields<BallMeshContacts> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("row_begin", x.row_begin...);
+    v("ball", x.ball...);
+    v("wall", x.wall...);
+    v("facet_begin", x.facet_begin...);
+    v("facet", x.facet...);
+    v("history", x.history...);
+    v("previous_normal", x.previous_normal...);
+    v("result", x.result...);
+  }
+};
+
 /// The one place that knows the private members of Simulation (friend of the class).
 struct SimulationCheckpointAccess {
   static void save(const Simulation& s, BlobWriter& o);
   static Simulation load(BlobReader& in);
+
+ private:
+  /// The sections after PART, in file order, each with its members (`section(tag, members...)`): one list for
+  /// save and load. Before them: SETT settings, MATL materials, PART particles (a Simulation is built from those).
+  template <class F, class S>
+  static void later_sections(F&& section, S& s) {
+    section("PLAN", s.planes_, s.plane_material_, s.wall_ref_points_, s.wall_loads_);
+    section("MESH", s.meshes_, s.mesh_loads_);
+    section("CBB ", s.pairs_);
+    section("CBW ", s.wall_pairs_);
+    section("CBM ", s.mesh_pairs_);
+    section("SCAL", s.dt_, s.time_, s.steps_, s.rebuilds_, s.need_rebuild_, s.forces_current_, s.records_requested_,
+            s.records_step_, s.mesh_displacement_);
+  }
+  static void check_particles(const BlobReader& in, const ParticleStore& p, const MaterialTable& mt);
+  static void check_walls(const BlobReader& in, const Simulation& sim);
+  static void check_contacts(const BlobReader& in, const Simulation& sim);
 };
 
 void SimulationCheckpointAccess::save(const Simulation& sim, BlobWriter& o) {
-  const SimulationSettings& st = sim.settings_;
-  o.begin_section("SETT");
-  o.put(st.timestep);
-  o.put(st.auto_timestep);
-  o.put(st.safety_factor);
-  o.put(st.timestep_interval);
-  o.put(st.density_scaling);
-  o.put(st.local_damping);
-  o.put(st.gravity);
-  o.put(st.skin);
-  o.put(st.reorder_interval);
-  o.put(st.max_step_displacement);
-  o.put(st.damping_predictor);
-  o.end_section();
-
-  const MaterialTable& mt = sim.materials_;
-  o.begin_section("MATL");
-  write_value(o, mt);
-  o.end_section();
-
-  const ParticleStore& p = sim.particles_;
-  o.begin_section("PART");
-  for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.radius, &p.mass, &p.inv_mass,
-                        &p.inv_inertia, &p.ref_x, &p.ref_y, &p.ref_z})
-    o.put_vector(*a);
-  o.put_vector(p.id);
-  o.put_vector(p.material);
-  o.put_vector(p.index_of_id);
-  o.end_section();
-
-  o.begin_section("PLAN");
-  o.put(static_cast<std::uint64_t>(sim.planes_.size()));
-  for (const PlaneWall& w : sim.planes_) {
-    o.put(w.point);
-    o.put(w.normal);
-    o.put(w.velocity);
-    o.put(w.material);
-  }
-  o.put_vector(sim.plane_material_);
-  o.put_vector(sim.wall_ref_points_);
-  write_value(o, sim.wall_loads_);
-  o.end_section();
-
-  const MeshWalls& mw = sim.meshes_;
-  o.begin_section("MESH");
-  o.put_vector(mw.vertices);
-  o.put(static_cast<std::uint64_t>(mw.facets.size()));
-  for (const FacetRef& f : mw.facets) {
-    for (std::uint32_t v : f.vertex) o.put(v);
-    o.put(f.owner_mask);
-  }
-  o.put_vector(mw.facet_wall);
-  o.put(static_cast<std::uint64_t>(mw.walls.size()));
-  for (const MeshWall& w : mw.walls) {
-    o.put(w.material);
-    o.put(w.velocity);
-    o.put(w.reference_point);
-    o.put(w.axis_point);
-    o.put(w.axis);
-    o.put(w.radial_rate);
-    o.put(w.radius_change);
-    for (bool f : w.fixed) o.put(f);
-    o.put(w.first_facet);
-    o.put(w.facet_count);
-    o.put(w.first_vertex);
-    o.put(w.vertex_count);
-  }
-  o.put_vector(mw.wall_material);
-  write_value(o, sim.mesh_loads_);
-  o.end_section();
-
-  const BallBallContacts& bb = sim.pairs_;
-  o.begin_section("CBB ");
-  o.put_vector(bb.row_begin);
-  o.put_vector(bb.partner);
-  o.put_vector(bb.owner);
-  o.put_vector(bb.partner_row_begin);
-  o.put_vector(bb.partner_contact);
-  put_history(o, bb.history);
-  o.put(bb.slab_balls);
-  o.put_vector(bb.ball_load);
-  o.put_vector(bb.partner_load);
-  o.put_vector(bb.overlap);
-  o.end_section();
-
-  const BallWallContacts& bw = sim.wall_pairs_;
-  o.begin_section("CBW ");
-  o.put_vector(bw.row_begin);
-  o.put_vector(bw.ball);
-  o.put_vector(bw.wall);
-  put_history(o, bw.history);
-  put_columns(o, bw.result.column);
-  o.end_section();
-
-  const BallMeshContacts& bm = sim.mesh_pairs_;
-  o.begin_section("CBM ");
-  o.put_vector(bm.row_begin);
-  o.put_vector(bm.ball);
-  o.put_vector(bm.wall);
-  o.put_vector(bm.facet_begin);
-  o.put_vector(bm.facet);
-  put_history(o, bm.history);
-  put_history(o, bm.previous_normal);
-  put_columns(o, bm.result.column);
-  o.end_section();
-
-  o.begin_section("SCAL");
-  o.put(sim.dt_);
-  o.put(sim.time_);
-  o.put(sim.steps_);
-  o.put(sim.rebuilds_);
-  o.put(sim.need_rebuild_);
-  o.put(sim.forces_current_);
-  o.put(sim.records_requested_);
-  o.put(sim.records_step_);
-  o.put(sim.mesh_displacement_);
-  o.end_section();
+  const auto section = [&o](const char(&tag)[5], const auto&... members) {
+    o.begin_section(tag);
+    (write_value(o, members), ...);
+    o.end_section();
+  };
+  section("SETT", sim.settings_);
+  section("MATL", sim.materials_);
+  section("PART", sim.particles_);
+  later_sections(section, sim);
 }
 
 Simulation SimulationCheckpointAccess::load(BlobReader& in) {
+  const auto section = [&in](const char(&tag)[5], auto&... members) {
+    in.begin_section(tag);
+    (read_value(in, members), ...);
+    in.end_section();
+  };
   SimulationSettings st;
-  in.begin_section("SETT");
-  st.timestep = in.get<double>();
-  st.auto_timestep = in.get_bool();
-  st.safety_factor = in.get<double>();
-  st.timestep_interval = in.get<std::uint32_t>();
-  st.density_scaling = in.get_bool();
-  st.local_damping = in.get<double>();
-  st.gravity = in.get_vec3();
-  st.skin = in.get<double>();
-  st.reorder_interval = in.get<std::uint32_t>();
-  st.max_step_displacement = in.get<double>();
-  st.damping_predictor = in.get_bool();
-  in.end_section();
-  if (st.timestep_interval == 0) in.fail("timestep_interval is 0");
-
   MaterialTable mt;
-  in.begin_section("MATL");
-  read_value(in, mt);
-  in.end_section();
-
   ParticleStore p;
-  in.begin_section("PART");
-  for (auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.radius, &p.mass, &p.inv_mass,
-                  &p.inv_inertia, &p.ref_x, &p.ref_y, &p.ref_z})
-    in.get_vector(*a);
-  in.get_vector(p.id);
-  in.get_vector(p.material);
-  in.get_vector(p.index_of_id);
-  in.end_section();
+  section("SETT", st);
+  if (st.timestep_interval == 0) in.fail("timestep_interval is 0");
+  section("MATL", mt);
+  section("PART", p);
+  check_particles(in, p, mt);
+
+  // The constructor validates settings, materials and the particle count; every member is then replaced.
+  Simulation sim = [&]() {
+    try {
+      return Simulation(std::move(p), mt, st);
+    } catch (const std::invalid_argument& e) {
+      in.fail(e.what());
+    }
+  }();
+  later_sections(section, sim);
+  BallMeshContacts& bm = sim.mesh_pairs_;
+  bm.scratch_hit.resize(bm.facet.size());
+  bm.scratch_dist.resize(bm.facet.size());
+  check_walls(in, sim);
+  check_contacts(in, sim);
+  if (!(sim.dt_ > 0.0) || !std::isfinite(sim.dt_) || !std::isfinite(sim.time_))
+    in.fail("timestep or time is not finite");
+  // A list read from the file with no contacts yet built must be rebuilt before the first force pass.
+  if (sim.pairs_.row_begin.empty()) sim.need_rebuild_ = true;
+  return sim;
+}
+
+// Values the engine indexes or divides by: a file that passes the checksum may still come from another tool.
+void SimulationCheckpointAccess::check_particles(const BlobReader& in, const ParticleStore& p,
+                                                 const MaterialTable& mt) {
   const std::size_t n = p.x.size();
   for (const auto* a : {&p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.radius, &p.mass, &p.inv_mass,
                         &p.inv_inertia, &p.ref_x, &p.ref_y, &p.ref_z})
@@ -217,7 +256,6 @@ Simulation SimulationCheckpointAccess::load(BlobReader& in) {
     in.fail("particle id arrays differ in length");
   for (std::size_t i = 0; i < n; ++i)
     if (p.id[i] >= n || p.index_of_id[p.id[i]] != i) in.fail("index_of_id does not invert id at index " + std::to_string(i));
-  // Values the engine indexes or divides by: a file that passes the checksum may still come from another tool.
   const auto finite = [](double v) { return std::isfinite(v); };
   for (std::size_t i = 0; i < n; ++i) {
     const std::string at = " of particle " + std::to_string(p.id[i]);
@@ -231,63 +269,19 @@ Simulation SimulationCheckpointAccess::load(BlobReader& in) {
     for (const auto* a : {&p.x, &p.y, &p.z, &p.vx, &p.vy, &p.vz, &p.wx, &p.wy, &p.wz, &p.ref_x, &p.ref_y, &p.ref_z})
       if (!finite((*a)[i])) in.fail("position, velocity or spin" + at + " is not finite");
   }
+}
 
-  // The constructor validates settings, materials and the particle count; every member is then replaced.
-  Simulation sim = [&]() {
-    try {
-      return Simulation(std::move(p), mt, st);
-    } catch (const std::invalid_argument& e) {
-      in.fail(e.what());
-    }
-  }();
-
-  in.begin_section("PLAN");
-  sim.planes_.resize(in.get_count(1));
-  for (PlaneWall& w : sim.planes_) {
-    w.point = in.get_vec3();
-    w.normal = in.get_vec3();
-    w.velocity = in.get_vec3();
-    w.material = in.get<std::uint32_t>();
-  }
-  in.get_vector(sim.plane_material_);
-  in.get_vector(sim.wall_ref_points_);
-  read_value(in, sim.wall_loads_);
-  in.end_section();
+void SimulationCheckpointAccess::check_walls(const BlobReader& in, const Simulation& sim) {
+  const std::uint32_t wall_materials = sim.materials_.wall_materials;
   const std::size_t planes = sim.planes_.size();
   if (sim.plane_material_.size() != planes || sim.wall_ref_points_.size() != planes || sim.wall_loads_.size() != planes)
     in.fail("plane arrays differ in length");
-  const auto wall_material_ok = [&](std::uint32_t m) { return m < mt.wall_materials; };
+  const auto wall_material_ok = [&](std::uint32_t m) { return m < wall_materials; };
   for (std::size_t w = 0; w < planes; ++w)
     if (!wall_material_ok(sim.planes_[w].material) || !wall_material_ok(sim.plane_material_[w]))
       in.fail("plane " + std::to_string(w) + " names a wall material out of range");
 
-  MeshWalls& mw = sim.meshes_;
-  in.begin_section("MESH");
-  in.get_vector(mw.vertices);
-  mw.facets.resize(in.get_count(4 * sizeof(std::uint32_t)));
-  for (FacetRef& f : mw.facets) {
-    for (std::uint32_t& v : f.vertex) v = in.get<std::uint32_t>();
-    f.owner_mask = in.get<std::uint32_t>();
-  }
-  in.get_vector(mw.facet_wall);
-  mw.walls.resize(in.get_count(1));
-  for (MeshWall& w : mw.walls) {
-    w.material = in.get<std::uint32_t>();
-    w.velocity = in.get_vec3();
-    w.reference_point = in.get_vec3();
-    w.axis_point = in.get_vec3();
-    w.axis = in.get_vec3();
-    w.radial_rate = in.get<double>();
-    w.radius_change = in.get<double>();
-    for (bool& f : w.fixed) f = in.get_bool();
-    w.first_facet = in.get<std::uint32_t>();
-    w.facet_count = in.get<std::uint32_t>();
-    w.first_vertex = in.get<std::uint32_t>();
-    w.vertex_count = in.get<std::uint32_t>();
-  }
-  in.get_vector(mw.wall_material);
-  read_value(in, sim.mesh_loads_);
-  in.end_section();
+  const MeshWalls& mw = sim.meshes_;
   if (mw.facet_wall.size() != mw.facets.size() || mw.wall_material.size() != mw.walls.size() ||
       sim.mesh_loads_.size() != mw.walls.size())
     in.fail("mesh arrays differ in length");
@@ -304,45 +298,21 @@ Simulation SimulationCheckpointAccess::load(BlobReader& in) {
         std::uint64_t{w.first_vertex} + w.vertex_count > mw.vertices.size())
       in.fail("mesh wall " + std::to_string(k) + " names a material, facets or vertices out of range");
   }
+}
 
-  BallBallContacts& bb = sim.pairs_;
-  in.begin_section("CBB ");
-  in.get_vector(bb.row_begin);
-  in.get_vector(bb.partner);
-  in.get_vector(bb.owner);
-  in.get_vector(bb.partner_row_begin);
-  in.get_vector(bb.partner_contact);
-  get_history(in, bb.history);
-  bb.slab_balls = in.get<std::uint32_t>();
-  in.get_vector(bb.ball_load);
-  in.get_vector(bb.partner_load);
-  in.get_vector(bb.overlap);
-  in.end_section();
-
-  BallWallContacts& bw = sim.wall_pairs_;
-  in.begin_section("CBW ");
-  in.get_vector(bw.row_begin);
-  in.get_vector(bw.ball);
-  in.get_vector(bw.wall);
-  get_history(in, bw.history);
-  get_columns(in, bw.result.column);
-  in.end_section();
-
-  BallMeshContacts& bm = sim.mesh_pairs_;
-  in.begin_section("CBM ");
-  in.get_vector(bm.row_begin);
-  in.get_vector(bm.ball);
-  in.get_vector(bm.wall);
-  in.get_vector(bm.facet_begin);
-  in.get_vector(bm.facet);
-  get_history(in, bm.history);
-  get_history(in, bm.previous_normal);
-  get_columns(in, bm.result.column);
-  in.end_section();
-  bm.scratch_hit.resize(bm.facet.size());
-  bm.scratch_dist.resize(bm.facet.size());
-
-  // Consistency of the lists with the particle count (a list is either unbuilt or has N + 1 row starts).
+// Consistency of the lists with the particle count (a list is either unbuilt or has N + 1 row starts).
+void SimulationCheckpointAccess::check_contacts(const BlobReader& in, const Simulation& sim) {
+  const std::size_t n = sim.particles_.size();
+  const BallBallContacts& bb = sim.pairs_;
+  const BallWallContacts& bw = sim.wall_pairs_;
+  const BallMeshContacts& bm = sim.mesh_pairs_;
+  const std::pair<const HistoryColumns*, const char*> histories[] = {
+      {&bb.history, "ball-ball"}, {&bw.history, "ball-plane"}, {&bm.history, "ball-mesh"},
+      {&bm.previous_normal, "ball-mesh normal"}};
+  for (const auto& [h, what] : histories)
+    if (h->values.size() != 6 * h->contacts)
+      in.fail(std::string(what) + " history holds " + std::to_string(h->values.size()) + " values for " +
+              std::to_string(h->contacts) + " contacts");
   auto ascending = [](const std::vector<std::uint32_t>& rows) {
     return rows.empty() || (rows.front() == 0 && std::is_sorted(rows.begin(), rows.end()));
   };
@@ -374,33 +344,16 @@ Simulation SimulationCheckpointAccess::load(BlobReader& in) {
   if (!rows_ok(bw.row_begin, bw.ball.size()) || bw.wall.size() != bw.ball.size())
     in.fail("ball-plane contact rows do not match the particles");
   for (std::size_t c = 0; c < bw.ball.size(); ++c)
-    if (bw.ball[c] >= n || bw.wall[c] >= planes) in.fail("ball-plane contact out of range");
+    if (bw.ball[c] >= n || bw.wall[c] >= sim.planes_.size()) in.fail("ball-plane contact out of range");
   if (!rows_ok(bm.row_begin, bm.ball.size()) || bm.wall.size() != bm.ball.size() ||
       !(bm.facet_begin.empty() ? bm.ball.empty() && bm.facet.empty()
                                : bm.facet_begin.size() == bm.ball.size() + 1 &&
                                      bm.facet_begin.back() == bm.facet.size() && ascending(bm.facet_begin)))
     in.fail("ball-mesh contact rows do not match the particles");
   for (std::size_t c = 0; c < bm.ball.size(); ++c)
-    if (bm.ball[c] >= n || bm.wall[c] >= mw.walls.size()) in.fail("ball-mesh contact out of range");
+    if (bm.ball[c] >= n || bm.wall[c] >= sim.meshes_.walls.size()) in.fail("ball-mesh contact out of range");
   for (std::uint32_t f : bm.facet)
-    if (f >= mw.facets.size()) in.fail("ball-mesh candidate facet out of range");
-
-  in.begin_section("SCAL");
-  sim.dt_ = in.get<double>();
-  sim.time_ = in.get<double>();
-  sim.steps_ = in.get<std::uint64_t>();
-  sim.rebuilds_ = in.get<std::uint64_t>();
-  sim.need_rebuild_ = in.get_bool();
-  sim.forces_current_ = in.get_bool();
-  sim.records_requested_ = in.get_bool();
-  sim.records_step_ = in.get<std::uint64_t>();
-  sim.mesh_displacement_ = in.get<double>();
-  in.end_section();
-  if (!(sim.dt_ > 0.0) || !std::isfinite(sim.dt_) || !std::isfinite(sim.time_))
-    in.fail("timestep or time is not finite");
-  // A list read from the file with no contacts yet built must be rebuilt before the first force pass.
-  if (bb.row_begin.empty()) sim.need_rebuild_ = true;
-  return sim;
+    if (f >= sim.meshes_.facets.size()) in.fail("ball-mesh candidate facet out of range");
 }
 
 // ---------------------------------------------------------------------------------------------------

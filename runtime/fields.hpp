@@ -16,7 +16,9 @@
 /// byte 0/1, std::string as a u64 size then the bytes, Vec3 as three doubles, std::vector as a u64 count then its
 /// elements, C arrays and std::pair element by element, described types by their fields; `stored_as<S>(x)` keeps x
 /// as the arithmetic type S (a layout that stored a flag as int), `nested(x)` as its own blob (u64 size, then
-/// `encode(x)`).
+/// `encode(x)`). `write_value<BoolAs::int32>` keeps every bool as a 4-byte int instead: the layout input
+/// fingerprints have had from the start, so that a fingerprint stays the same when its fields become a list.
+#include <array>
 #include <cstdint>
 #include <string>
 #include <type_traits>
@@ -68,13 +70,20 @@ struct is_vector : std::false_type {};
 template <class T, class A>
 struct is_vector<std::vector<T, A>> : std::true_type {};
 template <class T>
+struct is_std_array : std::false_type {};
+template <class T, std::size_t N>
+struct is_std_array<std::array<T, N>> : std::true_type {};
+template <class T>
 struct is_pair : std::false_type {};
 template <class A, class B>
 struct is_pair<std::pair<A, B>> : std::true_type {};
 
 }  // namespace fields_detail
 
-template <class T>
+/// How write_value keeps a bool: one byte 0/1 (checkpoints), or a 4-byte int 0/1 (input fingerprints).
+enum class BoolAs { byte, int32 };
+
+template <BoolAs B = BoolAs::byte, class T>
 void write_fields(BlobWriter& w, const T& x);
 template <class T>
 void read_fields(BlobReader& r, T& x);
@@ -83,33 +92,40 @@ std::string encode(const T& x);
 template <class T>
 T decode(std::string_view bytes, const std::string& what);
 
-template <class T>
+template <BoolAs B = BoolAs::byte, class T>
 void write_value(BlobWriter& w, const T& x) {
   using namespace fields_detail;
-  if constexpr (std::is_arithmetic<T>::value) {
+  if constexpr (std::is_same<T, bool>::value && B == BoolAs::int32) {
+    w.put(static_cast<std::int32_t>(x));
+  } else if constexpr (std::is_arithmetic<T>::value) {
     w.put(x);
   } else if constexpr (std::is_same<T, std::string>::value) {
     w.put_string(x);
   } else if constexpr (std::is_same<T, Vec3>::value) {
     w.put(x);
-  } else if constexpr (std::is_array<T>::value) {
-    for (const auto& e : x) write_value(w, e);
+  } else if constexpr (std::is_array<T>::value || is_std_array<T>::value) {
+    for (const auto& e : x) write_value<B>(w, e);
   } else if constexpr (is_vector<T>::value) {
-    w.put(static_cast<std::uint64_t>(x.size()));
-    for (const auto& e : x) write_value(w, e);
+    using E = typename T::value_type;
+    if constexpr (std::is_arithmetic<E>::value && !std::is_same<E, bool>::value) {
+      w.put_vector(x);  // the same bytes as element by element, in one copy
+    } else {
+      w.put(static_cast<std::uint64_t>(x.size()));
+      for (const auto& e : x) write_value<B>(w, e);
+    }
   } else if constexpr (is_pair<T>::value) {
-    write_value(w, x.first);
-    write_value(w, x.second);
+    write_value<B>(w, x.first);
+    write_value<B>(w, x.second);
   } else {
     static_assert(described<T>::value, "write_value: a type without Fields<T>");
-    write_fields(w, x);
+    write_fields<B>(w, x);
   }
 }
-template <class S, class T>
+template <BoolAs B = BoolAs::byte, class S, class T>
 void write_value(BlobWriter& w, const StoredAs<S, T>& s) {
   w.put(static_cast<S>(s.value));
 }
-template <class T>
+template <BoolAs B = BoolAs::byte, class T>
 void write_value(BlobWriter& w, const Nested<T>& n) {
   w.put_string(encode(n.value));
 }
@@ -125,11 +141,16 @@ void read_value(BlobReader& r, T& x) {
     x = r.get_string();
   } else if constexpr (std::is_same<T, Vec3>::value) {
     x = r.get_vec3();
-  } else if constexpr (std::is_array<T>::value) {
+  } else if constexpr (std::is_array<T>::value || is_std_array<T>::value) {
     for (auto& e : x) read_value(r, e);
   } else if constexpr (is_vector<T>::value) {
-    x.resize(r.get_count(1));
-    for (auto& e : x) read_value(r, e);
+    using E = typename T::value_type;
+    if constexpr (std::is_arithmetic<E>::value && !std::is_same<E, bool>::value) {
+      r.get_vector(x);
+    } else {
+      x.resize(r.get_count(1));
+      for (auto& e : x) read_value(r, e);
+    }
   } else if constexpr (is_pair<T>::value) {
     read_value(r, x.first);
     read_value(r, x.second);
@@ -161,7 +182,7 @@ std::string value_difference(const T& a, const T& b) {
     return a == b ? "" : "=";
   } else if constexpr (std::is_same<T, Vec3>::value) {
     return a.x == b.x && a.y == b.y && a.z == b.z ? "" : "=";
-  } else if constexpr (std::is_array<T>::value || is_vector<T>::value) {
+  } else if constexpr (std::is_array<T>::value || is_std_array<T>::value || is_vector<T>::value) {
     if (std::size(a) != std::size(b)) return "=";
     for (std::size_t k = 0; k < std::size(a); ++k) {
       const std::string d = value_difference(a[k], b[k]);
@@ -184,9 +205,9 @@ std::string value_difference(const Nested<T>& a, const Nested<T>& b) {
   return value_difference(a.value, b.value);
 }
 
-template <class T>
+template <BoolAs B, class T>
 void write_fields(BlobWriter& w, const T& x) {
-  Fields<T>::visit([&w](const char*, const auto& f) { write_value(w, f); }, x);
+  Fields<T>::visit([&w](const char*, const auto& f) { write_value<B>(w, f); }, x);
 }
 
 template <class T>
@@ -259,6 +280,25 @@ std::vector<T> decode_list(std::string_view bytes, std::uint32_t version, const 
 
 // ---- the runtime's described types
 
+/// In the order of the checkpoint's SETT section and of the box job's inputs fingerprint (flags as int there).
+template <>
+struct Fields<SimulationSettings> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("timestep", x.timestep...);
+    v("auto_timestep", x.auto_timestep...);
+    v("safety_factor", x.safety_factor...);
+    v("timestep_interval", x.timestep_interval...);
+    v("density_scaling", x.density_scaling...);
+    v("local_damping", x.local_damping...);
+    v("gravity", x.gravity...);
+    v("skin", x.skin...);
+    v("reorder_interval", x.reorder_interval...);
+    v("max_step_displacement", x.max_step_displacement...);
+    v("damping_predictor", x.damping_predictor...);
+  }
+};
+
 template <>
 struct Fields<MaterialPair> {
   template <class V, class... X>
@@ -295,6 +335,16 @@ struct Fields<WallLoad> {
     v("contacts", x.contacts...);
     v("normal_stiffness", x.normal_stiffness...);
     v("radial_force", x.radial_force...);
+  }
+};
+
+template <>
+struct Fields<ServoSettings> {
+  template <class V, class... X>
+  static void visit(V&& v, X&... x) {
+    v("relaxation", x.relaxation...);
+    v("max_speed", x.max_speed...);
+    v("gain_interval", x.gain_interval...);
   }
 };
 

@@ -78,3 +78,49 @@ TEST_CASE("fields: the equality names the first field that differs", "[fields]")
   b.wall_materials = 2;
   CHECK(first_difference(a, b) == "wall_materials");
 }
+
+TEST_CASE("fields: simulation settings keep the checkpoint's SETT layout and, flags as int, the box fingerprint's",
+          "[fields][checkpoint]") {
+  SimulationSettings st;
+  st.timestep = 2.5e-7;
+  st.auto_timestep = true;
+  st.safety_factor = 0.7;
+  st.timestep_interval = 50;
+  st.density_scaling = false;
+  st.local_damping = 0.3;
+  st.gravity = {0.0, -1.5, -9.81};
+  st.skin = 1e-4;
+  st.reorder_interval = 4;
+  st.max_step_displacement = 2e-6;
+  st.damping_predictor = true;
+  // Both layouts as they were written field by field, flags as one byte and as a 4-byte int.
+  BlobWriter byte_flags, int_flags;
+  for (BlobWriter* w : {&byte_flags, &int_flags}) {
+    const auto flag = [&](bool b) {
+      if (w == &byte_flags)
+        w->put_bool(b);
+      else
+        w->put(static_cast<int>(b));
+    };
+    w->put(st.timestep);
+    flag(st.auto_timestep);
+    w->put(st.safety_factor).put(st.timestep_interval);
+    flag(st.density_scaling);
+    w->put(st.local_damping).put(st.gravity.x).put(st.gravity.y).put(st.gravity.z).put(st.skin);
+    w->put(st.reorder_interval).put(st.max_step_displacement);
+    flag(st.damping_predictor);
+  }
+  BlobWriter a, b;
+  write_value(a, st);
+  write_value<BoolAs::int32>(b, st);
+  CHECK(a.bytes() == byte_flags.bytes());
+  CHECK(b.bytes() == int_flags.bytes());
+  CHECK(a.bytes().size() + 3 * (sizeof(int) - 1) == b.bytes().size());
+  BlobReader r(a.bytes(), "settings");
+  SimulationSettings back;
+  read_value(r, back);
+  CHECK(r.done());
+  CHECK(first_difference(back, st).empty());
+  back.damping_predictor = false;
+  CHECK(first_difference(back, st) == "damping_predictor");
+}
