@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "grainlab/build_info.hpp"
+#include "runtime/atomic_file.hpp"
 #include "runtime/batch/pool.hpp"
 #include "runtime/checkpoint.hpp"
 #include "runtime/errors.hpp"
@@ -199,9 +200,7 @@ std::string trajectory_fingerprint(const ConfigReader& cfg, const std::vector<st
   std::ostringstream s;
   s << t;  // toml++ prints doubles with max_digits10: equal text, equal values
   for (const std::string& f : files) {
-    std::ifstream in(f, std::ios::binary);
-    if (!in) throw InputError(f + ": cannot read (an input of " + cfg.source() + ")");
-    s << "\n# input file\n" << in.rdbuf();  // its bytes, not its path: the same run from another folder matches
+    s << "\n# input file\n" << read_whole_file(f, "an input of " + cfg.source());  // its bytes, not its path: the same run from another folder matches
   }
   const std::string text = s.str();
   return hex64(fnv1a64(text.data(), text.size()));

@@ -1,10 +1,9 @@
 #include "protocols/results_file.hpp"
 
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "grainlab/build_info.hpp"
+#include "runtime/atomic_file.hpp"
 #include "runtime/output/flat_arrays.hpp"
 #include "runtime/output/xdmf.hpp"
 #include "runtime/run_directory.hpp"
@@ -20,11 +19,7 @@ hdf5::File create_results_file(const std::string& dir, const std::string& job, c
   f.set_attribute("created", utc_timestamp());
   if (settings.seed) f.set_attribute("seed", *settings.seed);
   const std::string config = dir + "/config.resolved.toml";  // written by the driver before any work
-  std::ifstream in(config, std::ios::binary);
-  if (!in) throw std::runtime_error(config + ": cannot read the resolved configuration for results.h5");
-  std::ostringstream text;
-  text << in.rdbuf();
-  f.set_attribute("config", text.str());
+  f.set_attribute("config", read_whole_file(config, "the resolved configuration for results.h5", FileOrigin::own));
   return f;
 }
 

@@ -116,12 +116,23 @@ void write_file_atomically(const std::string& path, const std::string& content) 
 }
 
 void copy_file_atomically(const std::string& from, const std::string& to) {
-  std::ifstream in(from, std::ios::binary);
-  if (!in) throw std::runtime_error(from + ": cannot read");
+  write_file_atomically(to, read_whole_file(from, "the file to copy to " + to, FileOrigin::own));
+}
+
+std::string read_whole_file(const std::string& path, const std::string& what, FileOrigin origin) {
+  const auto fail = [&](int e) {
+    const std::string message = path + ": cannot read " + what + (e != 0 ? " (" + std::string(std::strerror(e)) + ")" : "");
+    if (origin == FileOrigin::input) throw InputError(message);
+    throw std::runtime_error(message);
+  };
+  errno = 0;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(errno);
   std::ostringstream s;
   s << in.rdbuf();
-  if (in.bad()) throw std::runtime_error(from + ": read error");
-  write_file_atomically(to, s.str());
+  // rdbuf() of an empty file sets failbit on the stream written to; only a failed read of `in` is an error.
+  if (in.bad()) fail(errno);
+  return s.str();
 }
 
 }  // namespace grainlab

@@ -5,6 +5,7 @@
 /// checked, the file fsynced, renamed over the target, the folder fsynced. Readers see the old or the new
 /// content, never part of one, whatever kills the process or the power, and two writers at once each publish a
 /// whole file. A write refused for lack of space becomes a DiskFullError naming the file and the bytes needed.
+/// Also the one way a whole file is read back (read_whole_file).
 #include <cstdint>
 #include <string>
 
@@ -32,5 +33,14 @@ void commit_file_durably(const std::string& written, const std::string& path);
 
 /// Copy `from` to `to` atomically and durably (a specimen published to a shared cache).
 void copy_file_atomically(const std::string& from, const std::string& to);
+
+/// Who answers for a file that cannot be read: the user who named it (InputError, exit 2), or the program that
+/// wrote it itself (std::runtime_error).
+enum class FileOrigin { input, own };
+
+/// The whole content of `path`, byte for byte. A file that cannot be opened or read throws
+/// "<path>: cannot read <what> (<system reason>)", an InputError or (FileOrigin::own) a std::runtime_error.
+std::string read_whole_file(const std::string& path, const std::string& what = "the file",
+                            FileOrigin origin = FileOrigin::input);
 
 }  // namespace grainlab

@@ -8,10 +8,9 @@
 #include <cmath>
 #include <csignal>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <stdexcept>
 
+#include "runtime/atomic_file.hpp"
 #include "runtime/errors.hpp"
 #include "runtime/fields.hpp"
 #include "runtime/run_directory.hpp"
@@ -456,12 +455,7 @@ void write_checkpoint(const std::string& path, const Simulation& sim, const Chec
 }
 
 Checkpoint read_checkpoint(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open checkpoint");
-  std::ostringstream s;
-  s << in.rdbuf();
-  if (in.bad()) throw InputError(path + ": read error");
-  return deserialize_checkpoint(s.str(), path);
+  return deserialize_checkpoint(read_whole_file(path, "the checkpoint"), path);
 }
 
 // ---------------------------------------------------------------------------------------------------

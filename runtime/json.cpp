@@ -1,8 +1,6 @@
 #include "runtime/json.hpp"
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 #include "runtime/atomic_file.hpp"
 #include "runtime/errors.hpp"
@@ -30,11 +28,7 @@ Json parse_json(const std::string& text, const std::string& name) {
 }
 
 Json read_json_object(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot be read");
-  std::stringstream s;
-  s << in.rdbuf();
-  Json j = parse_json(s.str(), path);
+  Json j = parse_json(read_whole_file(path, "the JSON file"), path);
   if (!j.is_object())
     throw InputError(path + ": the top level is a JSON " + std::string(j.type_name()) + ", not an object");
   return j;

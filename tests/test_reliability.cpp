@@ -147,6 +147,29 @@ void check_disk_full_run(int rc, const std::string& message, const std::string& 
 
 }  // namespace
 
+TEST_CASE("read_whole_file: every byte back, and a file that cannot be read named as input or as the program's own",
+          "[reliability]") {
+  TempDir dir("read_whole");
+  const std::string bytes = std::string("a\0b\r\n\xff", 6) + std::string(70000, 'z');  // no final newline
+  write_file_atomically(dir.file("data.bin"), bytes);
+  CHECK(read_whole_file(dir.file("data.bin")) == bytes);
+  write_file_atomically(dir.file("empty"), "");
+  CHECK(read_whole_file(dir.file("empty")).empty());
+  const std::string missing = dir.file("missing.json");
+  CHECK_THROWS_AS(read_whole_file(missing, "the JSON file"), InputError);
+  CHECK_THROWS_WITH(read_whole_file(missing, "the JSON file"),
+                    Catch::Contains(missing + ": cannot read the JSON file") && Catch::Contains("No such file"));
+  bool input_error = false;
+  try {
+    read_whole_file(missing, "the copy", FileOrigin::own);
+  } catch (const InputError&) {
+    input_error = true;
+  } catch (const std::runtime_error& e) {
+    CHECK(testing::contains(e.what(), missing + ": cannot read the copy"));
+  }
+  CHECK_FALSE(input_error);
+}
+
 TEST_CASE("atomic writes: concurrent writers never leave a torn or mixed file, nor a temporary", "[reliability]") {
   TempDir dir("atomic");
   const std::string path = dir.file("manifest.json");

@@ -11,6 +11,7 @@
 
 #include <toml++/toml.h>
 
+#include "runtime/atomic_file.hpp"
 #include "runtime/config.hpp"
 #include "runtime/errors.hpp"
 #include "runtime/grain_size.hpp"
@@ -492,10 +493,7 @@ void write_or_check_run_table(const SweepPlan& plan, const RunTable& table) {
   const std::string text = format_run_table(table);
   const std::string file = (fs::path(plan.out_dir) / "runs.tsv").string();
   if (fs::is_regular_file(file)) {
-    std::ifstream in(file, std::ios::binary);
-    std::stringstream old;
-    old << in.rdbuf();
-    if (old.str() != text)
+    if (read_whole_file(file, "the run table") != text)
       throw InputError(file + ": the sweep directory holds a different run table (another plan or changed ranges); "
                        "choose another sweep.out or remove " + plan.out_dir);
     return;
