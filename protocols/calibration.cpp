@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <iterator>
 #include <limits>
+#include <optional>
 #include <sstream>
 
 #include <Eigen/Dense>
@@ -613,6 +614,180 @@ Json result_json(const Plan& plan, const Point& best, const std::vector<double>&
   return js;
 }
 
+/// The trust-region search of one calibration: the parameter sets run so far, the runs used, the radius.
+class Search {
+ public:
+  Search(const Plan& plan, bool quiet)
+      : plan_(plan), quiet_(quiet), binary_(batch::self_executable()), d_(plan.parameters.size()),
+        nc_(plan.curves.size()), radius_(plan.initial_radius) {
+    // Parameter sets per iteration: keep the pool full (a multiple of jobs runs), at least 2 (step + refresh).
+    batch_sets_ = plan.batch;
+    if (batch_sets_ == 0) batch_sets_ = std::max(2, (plan.jobs + static_cast<int>(nc_) - 1) / static_cast<int>(nc_));
+  }
+
+  bool stopped() const { return stopped_; }
+
+  /// Iteration 0: the sets around the start.
+  void start() {
+    std::vector<double> start(d_);
+    for (std::size_t j = 0; j < d_; ++j) start[j] = to_unit(plan_.parameters[j], plan_.parameters[j].start);
+    std::vector<Point> sets = initial_sets(plan_, start, radius_);
+    log("iteration 0: " + std::to_string(sets.size()) + " parameter set(s) x " + std::to_string(nc_) + " curve(s)");
+    run_sets(sets);
+  }
+
+  /// One iteration: fit the curve model around the best set, run its step and the refresh sets, adapt the
+  /// radius. Empty to go on, else why the search ends.
+  std::optional<std::string> iterate() {
+    const std::size_t b = best_index();
+    if (b == pts_.size()) return "no run finished";
+    log("best so far " + set_name(pts_[b].id) + " misfit " + num(pts_[b].misfit.total) + ", radius " + num(radius_) +
+        ", runs " + std::to_string(runs_used_));
+    if (pts_[b].misfit.total <= plan_.target_misfit) return "target_misfit";
+    if (radius_ < plan_.min_radius) return "min_radius";
+    if (runs_used_ + static_cast<int>(nc_) > plan_.max_runs) return "max_runs";
+    if (++iteration_ > plan_.max_iterations) return "max_iterations";
+    std::vector<Sample> samples;
+    for (const auto& p : pts_)
+      if (p.status == "finished") samples.push_back(p.sample);
+    CurveModel model;
+    try {
+      model = fit_model(samples, pts_[b].u, radius_);
+    } catch (const std::runtime_error& e) {
+      return std::string(e.what());
+    }
+    const double best_f = pts_[b].misfit.total;
+    const std::vector<double> step = minimise_model(model, plan_.curves, plan_.weights, radius_);
+    const double predicted = model_misfit(model, step, plan_.curves, plan_.weights);
+    double step_len = 0.0;
+    for (std::size_t j = 0; j < d_; ++j) step_len = std::max(step_len, std::fabs(step[j] - pts_[b].u[j]));
+    const std::size_t first = pts_.size();
+    if (run_sets(next_sets(pts_[b].u, step, step_len)) == 0) return "max_runs";
+    const double actual = pts_[first].role == "step" ? pts_[first].misfit.total : kNaN;
+    const double expected_gain = best_f - predicted;
+    const double ratio = std::isfinite(actual) && expected_gain > 0 ? (best_f - actual) / expected_gain : -1.0;
+    log("iteration " + std::to_string(iteration_) + ": step predicted " + num(predicted) + ", got " + num(actual) +
+        " (ratio " + num(ratio) + ")");
+    if (ratio > 0.75 && step_len > 0.9 * radius_) radius_ = std::min(2.0 * radius_, 0.5);
+    else if (ratio < 0.25) radius_ *= 0.5;
+    return std::nullopt;
+  }
+
+  /// calibration.tsv, result.json and the fit plots of the best set; the exit code.
+  int finish(const std::string& stop_reason) {
+    const std::size_t b = best_index();
+    write_file_atomically(table_file(), format_table(plan_, pts_));
+    if (b == pts_.size()) {
+      std::fprintf(stderr, "[calibrate] no parameter set finished every run (see %s/runs/*/log.txt)\n",
+                   plan_.out_dir.c_str());
+      return stopped_ ? kExitInterrupted : 3;
+    }
+    const Point& best = pts_[b];
+    const std::vector<double> sd = standard_deviations(plan_, pts_, best, radius_);
+    const std::string result = (fs::path(plan_.out_dir) / "result.json").string();
+    write_json_file(result, result_json(plan_, best, sd, pts_.size(), runs_used_, iteration_, radius_, stop_reason));
+    std::vector<std::string> files = {table_file(), result};
+    if (best.status != "failed") write_fit_plots(plan_, best, files);
+    for (const auto& f : files) std::printf("%s\n", f.c_str());
+    log("best " + set_name(best.id) + " misfit " + num(best.misfit.total) + " after " + std::to_string(runs_used_) +
+        " runs (" + stop_reason + ")");
+    return stopped_ ? kExitInterrupted : 0;
+  }
+
+ private:
+  void log(const std::string& s) const {
+    if (!quiet_) std::fprintf(stderr, "[calibrate] %s\n", s.c_str());
+  }
+  std::string table_file() const { return (fs::path(plan_.out_dir) / "calibration.tsv").string(); }
+
+  std::size_t best_index() const {
+    std::size_t b = pts_.size();
+    for (std::size_t i = 0; i < pts_.size(); ++i)
+      if (pts_[i].status != "failed" && std::isfinite(pts_[i].misfit.total) &&
+          (b == pts_.size() || pts_[i].misfit.total < pts_[b].misfit.total))
+        b = i;
+    return b;
+  }
+
+  /// The model's step (unless it stays at the best set `best_u`) and refresh sets along the axes around it.
+  std::vector<Point> next_sets(const std::vector<double>& best_u, const std::vector<double>& step, double step_len) {
+    std::vector<Point> sets;
+    if (step_len > 1e-9) {
+      Point p;
+      p.role = "step";
+      p.iteration = iteration_;
+      p.u = step;
+      sets.push_back(p);
+    }
+    const std::vector<double> around = sets.empty() ? best_u : step;
+    const double refresh_r = std::max(0.5 * radius_, plan_.min_radius);
+    while (static_cast<int>(sets.size()) < batch_sets_) {
+      Point p;
+      p.role = "refresh";
+      p.iteration = iteration_;
+      const std::size_t j = axis_cursor_ % d_;
+      p.u = axis_point(around, j, refresh_r, (axis_cursor_ / d_) % 2 == 0 ? -1 : +1);
+      ++axis_cursor_;
+      sets.push_back(p);
+    }
+    return sets;
+  }
+
+  /// Run every curve of `sets` (as many sets as the run budget leaves) in the pool, evaluate them and rewrite
+  /// calibration.tsv; the number of sets run.
+  std::size_t run_sets(std::vector<Point> sets) {
+    const int room = (plan_.max_runs - runs_used_) / static_cast<int>(nc_);
+    if (static_cast<int>(sets.size()) > room) sets.resize(static_cast<std::size_t>(std::max(room, 0)));
+    std::vector<batch::PoolJob> jobs_list;
+    for (auto& p : sets) {
+      p.id = static_cast<int>(pts_.size() + (&p - sets.data()));
+      p.values.clear();
+      for (std::size_t j = 0; j < d_; ++j) p.values.push_back(from_unit(plan_.parameters[j], p.u[j]));
+      for (std::size_t c = 0; c < nc_; ++c) {
+        const batch::RunSpec r = run_spec(p, c);
+        p.run_dirs.push_back(r.out_dir);
+        jobs_list.push_back({r.description, batch::run_argv(r, binary_), r.out_dir, r.out_dir + "/log.txt", r.threads});
+      }
+    }
+    if (sets.empty()) return 0;
+    const batch::PoolReport rep = batch::run_pool(jobs_list, plan_.jobs, true);
+    stopped_ = rep.stopped;
+    runs_used_ += static_cast<int>(jobs_list.size());
+    for (auto& p : sets) {
+      evaluate(p, plan_);
+      pts_.push_back(std::move(p));
+    }
+    write_file_atomically(table_file(), format_table(plan_, pts_));
+    return sets.size();
+  }
+
+  /// The run of set `p` on curve `c`: the plan's overrides, the curve's, then the set's values.
+  batch::RunSpec run_spec(const Point& p, std::size_t c) const {
+    batch::RunSpec r;
+    r.description = set_name(p.id) + "_" + plan_.curves[c].name;
+    r.threads = plan_.threads;
+    r.config = plan_.base_config;
+    r.out_dir = (fs::path(plan_.out_dir) / "runs" / r.description).string();
+    r.overrides = plan_.overrides;
+    r.overrides.insert(r.overrides.end(), plan_.curves[c].overrides.begin(), plan_.curves[c].overrides.end());
+    for (std::size_t j = 0; j < d_; ++j)
+      r.overrides.push_back(plan_.parameters[j].key + "=" + batch::toml_number(p.values[j]));
+    return r;
+  }
+
+  const Plan& plan_;
+  bool quiet_;
+  std::string binary_;
+  std::size_t d_, nc_;
+  int batch_sets_ = 2;
+  std::vector<Point> pts_;
+  int runs_used_ = 0;
+  bool stopped_ = false;
+  double radius_;
+  int iteration_ = 0;
+  std::size_t axis_cursor_ = 0;
+};
+
 }  // namespace
 
 int calibrate_command(const CalibrateOptions& o) {
@@ -621,144 +796,16 @@ int calibrate_command(const CalibrateOptions& o) {
   if (o.jobs > 0) plan.jobs = o.jobs;
   if (o.threads > 0) plan.threads = o.threads;
   fs::create_directories(plan.out_dir);
-  const std::string binary = batch::self_executable();
-  const std::size_t d = plan.parameters.size(), nc = plan.curves.size();
-  const auto log = [&](const std::string& s) {
-    if (!o.quiet) std::fprintf(stderr, "[calibrate] %s\n", s.c_str());
-  };
-  // Parameter sets per iteration: keep the pool full (a multiple of jobs runs), at least 2 (step + refresh).
-  int batch_sets = plan.batch;
-  if (batch_sets == 0) {
-    batch_sets = std::max(2, (plan.jobs + static_cast<int>(nc) - 1) / static_cast<int>(nc));
-  }
-  std::vector<Point> pts;
-  int runs_used = 0;
-  bool stopped = false;
-  const auto run_sets = [&](std::vector<Point> sets) {
-    const int room = (plan.max_runs - runs_used) / static_cast<int>(nc);
-    if (static_cast<int>(sets.size()) > room) sets.resize(static_cast<std::size_t>(std::max(room, 0)));
-    std::vector<batch::PoolJob> jobs_list;
-    for (auto& p : sets) {
-      p.id = static_cast<int>(pts.size() + (&p - sets.data()));
-      p.values.clear();
-      for (std::size_t j = 0; j < d; ++j) p.values.push_back(from_unit(plan.parameters[j], p.u[j]));
-      for (std::size_t c = 0; c < nc; ++c) {
-        batch::RunSpec r;
-        r.description = set_name(p.id) + "_" + plan.curves[c].name;
-        r.threads = plan.threads;
-        r.config = plan.base_config;
-        r.out_dir = (fs::path(plan.out_dir) / "runs" / r.description).string();
-        r.overrides = plan.overrides;
-        r.overrides.insert(r.overrides.end(), plan.curves[c].overrides.begin(), plan.curves[c].overrides.end());
-        for (std::size_t j = 0; j < d; ++j) r.overrides.push_back(plan.parameters[j].key + "=" + batch::toml_number(p.values[j]));
-        p.run_dirs.push_back(r.out_dir);
-        jobs_list.push_back({r.description, batch::run_argv(r, binary), r.out_dir, r.out_dir + "/log.txt", r.threads});
-      }
-    }
-    if (sets.empty()) return std::size_t{0};
-    const batch::PoolReport rep = batch::run_pool(jobs_list, plan.jobs, true);
-    stopped = rep.stopped;
-    runs_used += static_cast<int>(jobs_list.size());
-    for (auto& p : sets) {
-      evaluate(p, plan);
-      pts.push_back(std::move(p));
-    }
-    write_file_atomically((fs::path(plan.out_dir) / "calibration.tsv").string(), format_table(plan, pts));
-    return sets.size();
-  };
-  const auto best_index = [&]() {
-    std::size_t b = pts.size();
-    for (std::size_t i = 0; i < pts.size(); ++i)
-      if (pts[i].status != "failed" && std::isfinite(pts[i].misfit.total) &&
-          (b == pts.size() || pts[i].misfit.total < pts[b].misfit.total))
-        b = i;
-    return b;
-  };
-  double radius = plan.initial_radius;
-  std::vector<double> start(d);
-  for (std::size_t j = 0; j < d; ++j) start[j] = to_unit(plan.parameters[j], plan.parameters[j].start);
-  {
-    std::vector<Point> sets = initial_sets(plan, start, radius);
-    log("iteration 0: " + std::to_string(sets.size()) + " parameter set(s) x " + std::to_string(nc) + " curve(s)");
-    run_sets(sets);
-  }
+  Search search(plan, o.quiet);
+  search.start();
   std::string stop_reason = "max_iterations";
-  int iteration = 0;
-  std::size_t axis_cursor = 0;
-  while (!stopped) {
-    const std::size_t b = best_index();
-    if (b == pts.size()) {
-      stop_reason = "no run finished";
+  while (!search.stopped()) {
+    if (std::optional<std::string> why = search.iterate()) {
+      stop_reason = *why;
       break;
     }
-    log("best so far " + set_name(pts[b].id) + " misfit " + num(pts[b].misfit.total) + ", radius " + num(radius) + ", runs " +
-        std::to_string(runs_used));
-    if (pts[b].misfit.total <= plan.target_misfit) { stop_reason = "target_misfit"; break; }
-    if (radius < plan.min_radius) { stop_reason = "min_radius"; break; }
-    if (runs_used + static_cast<int>(nc) > plan.max_runs) { stop_reason = "max_runs"; break; }
-    if (++iteration > plan.max_iterations) { stop_reason = "max_iterations"; break; }
-    std::vector<Sample> samples;
-    for (const auto& p : pts)
-      if (p.status == "finished") samples.push_back(p.sample);
-    CurveModel model;
-    try {
-      model = fit_model(samples, pts[b].u, radius);
-    } catch (const std::runtime_error& e) {
-      stop_reason = e.what();
-      break;
-    }
-    const double best_f = pts[b].misfit.total;
-    const std::vector<double> step = minimise_model(model, plan.curves, plan.weights, radius);
-    const double predicted = model_misfit(model, step, plan.curves, plan.weights);
-    double step_len = 0.0;
-    for (std::size_t j = 0; j < d; ++j) step_len = std::max(step_len, std::fabs(step[j] - pts[b].u[j]));
-    std::vector<Point> sets;
-    if (step_len > 1e-9) {
-      Point p;
-      p.role = "step";
-      p.iteration = iteration;
-      p.u = step;
-      sets.push_back(p);
-    }
-    const std::vector<double> around = sets.empty() ? pts[b].u : step;
-    const double refresh_r = std::max(0.5 * radius, plan.min_radius);
-    while (static_cast<int>(sets.size()) < batch_sets) {
-      Point p;
-      p.role = "refresh";
-      p.iteration = iteration;
-      const std::size_t j = axis_cursor % d;
-      p.u = axis_point(around, j, refresh_r, (axis_cursor / d) % 2 == 0 ? -1 : +1);
-      ++axis_cursor;
-      sets.push_back(p);
-    }
-    const std::size_t first = pts.size();
-    if (run_sets(sets) == 0) { stop_reason = "max_runs"; break; }
-    const double actual = pts[first].role == "step" ? pts[first].misfit.total : kNaN;
-    const double expected_gain = best_f - predicted;
-    const double ratio = std::isfinite(actual) && expected_gain > 0 ? (best_f - actual) / expected_gain : -1.0;
-    log("iteration " + std::to_string(iteration) + ": step predicted " + num(predicted) + ", got " + num(actual) + " (ratio " +
-        num(ratio) + ")");
-    if (ratio > 0.75 && step_len > 0.9 * radius) radius = std::min(2.0 * radius, 0.5);
-    else if (ratio < 0.25) radius *= 0.5;
   }
-  const std::size_t b = best_index();
-  write_file_atomically((fs::path(plan.out_dir) / "calibration.tsv").string(), format_table(plan, pts));
-  if (b == pts.size()) {
-    std::fprintf(stderr, "[calibrate] no parameter set finished every run (see %s/runs/*/log.txt)\n", plan.out_dir.c_str());
-    return stopped ? kExitInterrupted : 3;
-  }
-  const Point& best = pts[b];
-  const std::vector<double> sd = standard_deviations(plan, pts, best, radius);
-  write_json_file((fs::path(plan.out_dir) / "result.json").string(),
-                  result_json(plan, best, sd, pts.size(), runs_used, iteration, radius, stop_reason));
-  std::vector<std::string> files = {(fs::path(plan.out_dir) / "calibration.tsv").string(),
-                                    (fs::path(plan.out_dir) / "result.json").string()};
-  if (best.status != "failed") write_fit_plots(plan, best, files);
-  for (const auto& f : files) std::printf("%s\n", f.c_str());
-  log("best " + set_name(best.id) + " misfit " + num(best.misfit.total) + " after " + std::to_string(runs_used) + " runs (" +
-      stop_reason + ")");
-  if (stopped) return kExitInterrupted;
-  return 0;
+  return search.finish(stop_reason);
 }
 
 }  // namespace grainlab::calibration
