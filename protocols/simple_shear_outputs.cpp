@@ -162,210 +162,258 @@ void write_shear_frame(const std::string& dir, const Simulation& sim, const Shea
   vtk::write_pvd(dir + "/shear.pvd", entries);
 }
 
+namespace {
+
+/// The record whose γ is nearest `gamma` (the first of equals).
+const ShearRecord& nearest_record(const std::vector<ShearRecord>& records, double gamma) {
+  const ShearRecord* rec = &records.front();
+  for (const ShearRecord& r : records)
+    if (std::abs(r.gamma - gamma) < std::abs(rec->gamma - gamma)) rec = &r;
+  return *rec;
+}
+
+void write_summary_attributes(hdf5::Group& s, const ShearSummary& summary, VerticalControl control) {
+  s.set_attribute("e0", summary.e0);
+  s.set_attribute("final_void_ratio", summary.final_void_ratio);
+  s.set_attribute("e0_interior", summary.e0_interior);
+  s.set_attribute("final_void_ratio_interior", summary.final_void_ratio_interior);
+  s.set_attribute("e0_sphere", summary.e0_sphere);
+  s.set_attribute("final_void_ratio_sphere", summary.final_void_ratio_sphere);
+  s.set_attribute("vertical_control", vertical_control_name(control));
+  s.set_attribute("sigma_v0_Pa", summary.sigma_v0);
+  s.set_attribute("final_sigma_v_Pa", summary.final_sigma_v);
+  s.set_attribute("max_sigma_v_drop_Pa", summary.max_sigma_v_drop);
+  s.set_attribute("peak_stress_ratio", summary.peak_stress_ratio);
+  s.set_attribute("peak_gamma", summary.peak_gamma);
+  s.set_attribute("gamma_at", std::vector<double>(std::begin(kShearSummaryStrains), std::end(kShearSummaryStrains)));
+  s.set_attribute("tau_at_Pa", std::vector<double>(std::begin(summary.tau_at), std::end(summary.tau_at)));
+  s.set_attribute("non_coaxiality_at_deg",
+                  std::vector<double>(std::begin(summary.non_coaxiality_at), std::end(summary.non_coaxiality_at)));
+  s.set_attribute("Z0", summary.Z0);
+  s.set_attribute("Z_final", summary.Z_final);
+  s.set_attribute("mean_inertial_number", summary.mean_inertial_number);
+}
+
+/// One full record's group: grains, contacts, zone void ratios, fabric, rose and the particle columns.
+void write_snapshot_group(hdf5::Group& g, const ShearSnapshot& snap, const std::vector<ShearRecord>& records,
+                          const SimpleShearTest& test, const ParticleColumns& columns, double d50) {
+  g.set_attribute("gamma", snap.gamma);
+  g.set_attribute("time", snap.time);
+  g.write("position", flatten(snap.grains.position), snap.grains.size(), 3).set_attribute("unit", "m (grain id order)");
+  g.write("radius", snap.grains.radius).set_attribute("unit", "m");
+  {
+    hdf5::Group contacts = g.group("contacts");
+    write_contact_set(contacts, snap.contacts);
+  }
+  // zones at the snapshot (bottom to top): the cell height is the top of the grains' slab in the record
+  const ShearRecord& rec = nearest_record(records, snap.gamma);
+  const ZoneProfile zp = zone_void_ratios(snap.grains, 0.0, rec.height, 6, test.radius());
+  std::vector<double> ze, zn;
+  for (const ZoneVoidRatio& z : zp.zones) ze.push_back(z.void_ratio), zn.push_back(z.normalised_void_ratio);
+  g.write("zone_void_ratio", ze).set_attribute("unit", "- (bottom zone first)");
+  g.write("zone_void_ratio_normalised", zn).set_attribute("unit", "- (e_zone / e_tot)");
+  g.set_attribute("e_tot", zp.void_ratio);
+  const Fabric fab = fabric_tensor(snap.contacts);
+  g.write("fabric", std::vector<double>(fab.tensor.m.begin(), fab.tensor.m.end()), 3, 3).set_attribute("unit", "-");
+  const RoseHistogram rose = rose_histogram(snap.contacts, RosePlane::xz, 36);
+  std::vector<std::int64_t> counts(rose.counts.begin(), rose.counts.end());
+  g.write("rose_xz", counts).set_attribute("unit", "contacts per 5 deg bin from +x towards +z, [0, 180)");
+  const std::vector<ColumnShape> shapes = column_shapes(test, columns, snap, d50);
+  for (std::uint32_t k = 0; k < columns.lines.size(); ++k) {
+    hdf5::Group cg = g.group("columns/" + std::to_string(k));
+    cg.set_attribute("line_x", columns.lines[k].x);
+    cg.write("position", flatten(column_positions(snap.grains, columns, k)), columns.grains[k].size(), 3)
+        .set_attribute("unit", "m");
+    const ColumnShape& sh = shapes[k];
+    cg.set_attribute("shear_angle_deg", sh.shear_angle * 180.0 / kPi);
+    cg.set_attribute("max_deviation_m", sh.max_deviation);
+    cg.set_attribute("rms_deviation_m", sh.rms_deviation);
+    cg.set_attribute("max_local_shear", sh.max_local_shear);
+  }
+}
+
+/// The test's groups of results.h5 (`/summary`, `/records/gamma_*`) and results.xmf over them.
+void write_results_groups(hdf5::File& f, const std::string& dir, const SimpleShearTest& test,
+                          const std::vector<ShearRecord>& records, const std::vector<ShearSnapshot>& snapshots,
+                          const ShearSummary& summary, const ParticleColumns& columns, double d50,
+                          std::vector<std::string>& files) {
+  {
+    hdf5::Group s = f.group("summary");
+    write_summary_attributes(s, summary, test.spec().vertical_control);
+    for (const ShearSnapshot& snap : snapshots) {
+      hdf5::Group g = f.group("records/gamma_" + percent_tag(snap.gamma));
+      write_snapshot_group(g, snap, records, test, columns, d50);
+    }
+  }
+  files.push_back("results.h5");
+  std::vector<xdmf::Frame> frames;  // the full records' grains, for ParaView's XDMF reader
+  for (const ShearSnapshot& snap : snapshots)
+    frames.push_back({snap.time, "/records/gamma_" + percent_tag(snap.gamma), snap.grains.size(), {{"radius", "radius", 1}}});
+  xdmf::write_particles_xdmf(dir + "/results.xmf", "results.h5", frames);
+  files.push_back("results.xmf");
+}
+
+/// The curves against γ: stresses, stress path, void ratios, coordination numbers, principal angles.
+void plot_curves(const std::string& dir, const SimpleShearTest& test, const std::vector<ShearRecord>& records,
+                 std::vector<std::string>& files) {
+  const std::vector<double> g = field(records, &ShearRecord::gamma, 100.0);
+  auto one = [&](const std::string& file, const std::string& title, const std::string& ylabel,
+                 const std::string& unit, const std::vector<std::pair<std::string, std::vector<double>>>& lines) {
+    plot::LinePlot p;
+    p.title(title).x_label("shear strain γ", "%").y_label(ylabel, unit).grid();
+    for (const auto& [name, y] : lines) p.add_line(name, g, y);
+    p.save(dir + "/" + file);
+    files.push_back(file);
+  };
+  one("tau_gamma.png", "Shear stress", "τ", "kPa",
+      {{"bottom plate", field(records, &ShearRecord::tau, 1e-3)}, {"top cap", field(records, &ShearRecord::tau_cap, 1e-3)}});
+  one("sigma_v_gamma.png", "Vertical stress", "σ_{v}", "kPa",
+      {{"top cap", field(records, &ShearRecord::sigma_v, 1e-3)},
+       {"bottom plate", field(records, &ShearRecord::sigma_v_bottom, 1e-3)}});
+  if (test.spec().vertical_control == VerticalControl::height)
+    one("sigma_v_change_gamma.png", "Vertical stress change (constant height)", "σ_{v0} − σ_{v}", "kPa",
+        {{"equivalent pore pressure Δu", field(records, &ShearRecord::sigma_v_change, 1e-3)}});
+  {  // stress path τ against σ_v (cap)
+    plot::LinePlot p;
+    p.title("Stress path").x_label("σ_{v}", "kPa").y_label("τ", "kPa").grid();
+    p.add_line("bottom plate τ", field(records, &ShearRecord::sigma_v, 1e-3), field(records, &ShearRecord::tau, 1e-3));
+    p.save(dir + "/stress_path.png");
+    files.push_back("stress_path.png");
+  }
+  one("void_ratio_gamma.png", "Void ratio", "e", "-",
+      {{"e_tot (whole cell)", field(records, &ShearRecord::void_ratio)},
+       {"zones 2-5 (interior)", field(records, &ShearRecord::void_ratio_interior)},
+       {"measurement sphere", field(records, &ShearRecord::void_ratio_sphere)}});
+  one("coordination_gamma.png", "Coordination numbers", "coordination", "-",
+      {{"Z = 2C/N", field(records, &ShearRecord::Z)}, {"Z_w (walls)", field(records, &ShearRecord::Z_walls)},
+       {"Z_m (mechanical)", field(records, &ShearRecord::Z_mechanical)},
+       {"C/N", field(records, &ShearRecord::contacts_per_grain)}});
+  one("non_coaxiality_gamma.png", "Principal angles, x-z (from z to x)", "angle", "°",
+      {{"σ, sphere", field(records, &ShearRecord::theta_sigma_sphere)},
+       {"σ, specimen", field(records, &ShearRecord::theta_sigma_specimen)},
+       {"Δε, increment", field(records, &ShearRecord::theta_strain_increment)},
+       {"σ - Δε (non-coaxiality)", field(records, &ShearRecord::non_coaxiality)},
+       {"σ - ε rate (velocity fit)", field(records, &ShearRecord::non_coaxiality_velocity)}});
+}
+
+/// Zone void ratios e_zone/e_tot: against zone mid-height, one line per full record (as in the study), and
+/// along the test.
+void plot_zone_void_ratios(const std::string& dir, const std::vector<ShearRecord>& records,
+                           const std::vector<ShearSnapshot>& snapshots, std::vector<std::string>& files) {
+  plot::LinePlot p;
+  p.title("Zone void ratio / e_{tot}").x_label("e_{zone} / e_{tot}", "-").y_label("zone", "1 = bottom").grid();
+  for (const ShearSnapshot& snap : snapshots) {
+    const ShearRecord& rec = nearest_record(records, snap.gamma);
+    std::vector<double> x(rec.zone_e, rec.zone_e + 6), y{1, 2, 3, 4, 5, 6};
+    char name[32];
+    std::snprintf(name, sizeof name, "γ = %.0f %%", 100.0 * snap.gamma);
+    plot::Series s;
+    s.name = name, s.x = x, s.y = y, s.markers = true;
+    p.add(s);
+  }
+  p.save(dir + "/zone_void_ratios.png");
+  files.push_back("zone_void_ratios.png");
+  const std::vector<double> g = field(records, &ShearRecord::gamma, 100.0);
+  plot::LinePlot q;
+  q.title("Zone e / e_{tot} along the test").x_label("shear strain γ", "%").y_label("e_{zone} / e_{tot}", "-").grid();
+  for (int k = 0; k < 6; ++k) {
+    std::vector<double> y;
+    for (const ShearRecord& r : records) y.push_back(r.zone_e[k]);
+    q.add_line("zone " + std::to_string(k + 1), g, y);
+  }
+  q.save(dir + "/zone_void_ratios_gamma.png");
+  files.push_back("zone_void_ratios_gamma.png");
+}
+
+/// The particle columns: x against z of each column at each full record.
+void plot_columns(const std::string& dir, const ParticleColumns& columns, const std::vector<ShearSnapshot>& snapshots,
+                  std::vector<std::string>& files) {
+  plot::FigureGrid grid(1, static_cast<int>(columns.lines.size()), 420, 560);
+  for (std::uint32_t k = 0; k < columns.lines.size(); ++k) {
+    plot::LinePlot& p = grid.panel(0, static_cast<int>(k));
+    char t[48];
+    std::snprintf(t, sizeof t, "column x0 = %.1f mm", 1e3 * columns.lines[k].x);
+    p.title(t).x_label("x", "mm").y_label("z", "mm");
+    for (const ShearSnapshot& snap : snapshots) {
+      std::vector<double> x, z;
+      for (const Vec3& v : column_positions(snap.grains, columns, k)) x.push_back(1e3 * v.x), z.push_back(1e3 * v.z);
+      char name[32];
+      std::snprintf(name, sizeof name, "γ %.0f %%", 100.0 * snap.gamma);
+      plot::Series s;
+      s.name = name, s.x = x, s.y = z, s.line = false, s.markers = true, s.marker_size = 4.0;
+      p.add(s);
+    }
+  }
+  grid.save(dir + "/columns.png");
+  files.push_back("columns.png");
+}
+
+/// Contact-normal rose (x–z) of the first and last full record.
+void plot_rose(const std::string& dir, const std::vector<ShearSnapshot>& snapshots, std::vector<std::string>& files) {
+  plot::LinePlot p;
+  p.title("Contact normals in the x-z plane").x_label("angle from +x towards +z", "°").y_label("fraction per bin", "-").grid();
+  for (const ShearSnapshot* snap : {&snapshots.front(), &snapshots.back()}) {
+    const RoseHistogram rose = rose_histogram(snap->contacts, RosePlane::xz, 36);
+    double total = 0.0;
+    for (auto c : rose.counts) total += static_cast<double>(c);
+    std::vector<double> a, v;
+    for (std::size_t k = 0; k < rose.counts.size(); ++k)
+      a.push_back((k + 0.5) * rose.bin_width * 180.0 / kPi), v.push_back(total > 0 ? rose.counts[k] / total : 0.0);
+    char name[32];
+    std::snprintf(name, sizeof name, "γ = %.0f %%", 100.0 * snap->gamma);
+    p.add_line(name, a, v);
+  }
+  p.save(dir + "/rose_xz.png");
+  files.push_back("rose_xz.png");
+}
+
+/// Force chains (front and top views) at the full records nearest the γ values asked for (within 1 %).
+void plot_force_chains(const std::string& dir, const SimpleShearTest& test, const std::vector<ShearRecord>& records,
+                       const std::vector<ShearSnapshot>& snapshots, const std::vector<double>& wanted,
+                       std::vector<std::string>& files) {
+  for (double want : wanted) {
+    const ShearSnapshot* best = nullptr;
+    for (const ShearSnapshot& s : snapshots)
+      if (!best || std::abs(s.gamma - want) < std::abs(best->gamma - want)) best = &s;
+    if (!best || std::abs(best->gamma - want) > 0.01) continue;  // not reached
+    const ShearRecord& rec = nearest_record(records, best->gamma);
+    const std::string tag = percent_tag(want);
+    force_chain_png(dir + "/force_chains_front_" + tag + ".png", *best, true, test.radius(), rec.height);
+    force_chain_png(dir + "/force_chains_top_" + tag + ".png", *best, false, test.radius(), rec.height);
+    files.push_back("force_chains_front_" + tag + ".png");
+    files.push_back("force_chains_top_" + tag + ".png");
+  }
+}
+
+void write_curves_csv(const std::string& dir, const std::vector<ShearRecord>& records, std::vector<std::string>& files) {
+  std::vector<std::vector<double>> rows;
+  for (const ShearRecord& r : records)
+    rows.push_back({r.gamma, r.tau, r.sigma_v, r.void_ratio, r.Z, r.theta_sigma_sphere, r.theta_strain_increment,
+                    r.non_coaxiality});
+  write_csv(dir + "/curves.csv",
+            {{"gamma", "-"}, {"tau", "Pa"}, {"sigma_v", "Pa"}, {"void_ratio", "-"}, {"Z", "-"},
+             {"theta_sigma", "deg"}, {"theta_strain_increment", "deg"}, {"non_coaxiality", "deg"}},
+            rows);
+  files.push_back("curves.csv");
+}
+
+}  // namespace
+
 std::vector<std::string> write_simple_shear_outputs(const std::string& dir, const SimpleShearTest& test,
                                                     const std::vector<ShearRecord>& records,
                                                     const std::vector<ShearSnapshot>& snapshots,
                                                     const ShearSummary& summary, double d50,
                                                     const ShearOutputOptions& options, hdf5::File* results) {
   std::vector<std::string> files;
-  const double R = test.radius();
   const ParticleColumns columns = shear_columns(test, d50);
-
-  if (results) {
-    hdf5::File& f = *results;
-    {
-      hdf5::Group s = f.group("summary");
-      s.set_attribute("e0", summary.e0);
-      s.set_attribute("final_void_ratio", summary.final_void_ratio);
-      s.set_attribute("e0_interior", summary.e0_interior);
-      s.set_attribute("final_void_ratio_interior", summary.final_void_ratio_interior);
-      s.set_attribute("e0_sphere", summary.e0_sphere);
-      s.set_attribute("final_void_ratio_sphere", summary.final_void_ratio_sphere);
-      s.set_attribute("vertical_control", vertical_control_name(test.spec().vertical_control));
-      s.set_attribute("sigma_v0_Pa", summary.sigma_v0);
-      s.set_attribute("final_sigma_v_Pa", summary.final_sigma_v);
-      s.set_attribute("max_sigma_v_drop_Pa", summary.max_sigma_v_drop);
-      s.set_attribute("peak_stress_ratio", summary.peak_stress_ratio);
-      s.set_attribute("peak_gamma", summary.peak_gamma);
-      s.set_attribute("gamma_at", std::vector<double>(std::begin(kShearSummaryStrains), std::end(kShearSummaryStrains)));
-      s.set_attribute("tau_at_Pa", std::vector<double>(std::begin(summary.tau_at), std::end(summary.tau_at)));
-      s.set_attribute("non_coaxiality_at_deg",
-                      std::vector<double>(std::begin(summary.non_coaxiality_at), std::end(summary.non_coaxiality_at)));
-      s.set_attribute("Z0", summary.Z0);
-      s.set_attribute("Z_final", summary.Z_final);
-      s.set_attribute("mean_inertial_number", summary.mean_inertial_number);
-      for (const ShearSnapshot& snap : snapshots) {
-        hdf5::Group g = f.group("records/gamma_" + percent_tag(snap.gamma));
-        g.set_attribute("gamma", snap.gamma);
-        g.set_attribute("time", snap.time);
-        g.write("position", flatten(snap.grains.position), snap.grains.size(), 3).set_attribute("unit", "m (grain id order)");
-        g.write("radius", snap.grains.radius).set_attribute("unit", "m");
-        {
-          hdf5::Group contacts = g.group("contacts");
-          write_contact_set(contacts, snap.contacts);
-        }
-        // zones at the snapshot (bottom to top): the cell height is the top of the grains' slab in the record
-        const ShearRecord* rec = &records.front();
-        for (const ShearRecord& r : records)
-          if (std::abs(r.gamma - snap.gamma) < std::abs(rec->gamma - snap.gamma)) rec = &r;
-        const ZoneProfile zp = zone_void_ratios(snap.grains, 0.0, rec->height, 6, R);
-        std::vector<double> ze, zn;
-        for (const ZoneVoidRatio& z : zp.zones) ze.push_back(z.void_ratio), zn.push_back(z.normalised_void_ratio);
-        g.write("zone_void_ratio", ze).set_attribute("unit", "- (bottom zone first)");
-        g.write("zone_void_ratio_normalised", zn).set_attribute("unit", "- (e_zone / e_tot)");
-        g.set_attribute("e_tot", zp.void_ratio);
-        const Fabric fab = fabric_tensor(snap.contacts);
-        g.write("fabric", std::vector<double>(fab.tensor.m.begin(), fab.tensor.m.end()), 3, 3).set_attribute("unit", "-");
-        const RoseHistogram rose = rose_histogram(snap.contacts, RosePlane::xz, 36);
-        std::vector<std::int64_t> counts(rose.counts.begin(), rose.counts.end());
-        g.write("rose_xz", counts).set_attribute("unit", "contacts per 5 deg bin from +x towards +z, [0, 180)");
-        const std::vector<ColumnShape> shapes = column_shapes(test, columns, snap, d50);
-        for (std::uint32_t k = 0; k < columns.lines.size(); ++k) {
-          hdf5::Group cg = g.group("columns/" + std::to_string(k));
-          cg.set_attribute("line_x", columns.lines[k].x);
-          cg.write("position", flatten(column_positions(snap.grains, columns, k)), columns.grains[k].size(), 3)
-              .set_attribute("unit", "m");
-          const ColumnShape& sh = shapes[k];
-          cg.set_attribute("shear_angle_deg", sh.shear_angle * 180.0 / kPi);
-          cg.set_attribute("max_deviation_m", sh.max_deviation);
-          cg.set_attribute("rms_deviation_m", sh.rms_deviation);
-          cg.set_attribute("max_local_shear", sh.max_local_shear);
-        }
-      }
-    }
-    files.push_back("results.h5");
-    std::vector<xdmf::Frame> frames;  // the full records' grains, for ParaView's XDMF reader
-    for (const ShearSnapshot& snap : snapshots)
-      frames.push_back({snap.time, "/records/gamma_" + percent_tag(snap.gamma), snap.grains.size(), {{"radius", "radius", 1}}});
-    xdmf::write_particles_xdmf(dir + "/results.xmf", "results.h5", frames);
-    files.push_back("results.xmf");
-  }
-
+  if (results) write_results_groups(*results, dir, test, records, snapshots, summary, columns, d50, files);
   if (options.plots) {
-    const std::vector<double> g = field(records, &ShearRecord::gamma, 100.0);
-    auto one = [&](const std::string& file, const std::string& title, const std::string& ylabel,
-                   const std::string& unit, const std::vector<std::pair<std::string, std::vector<double>>>& lines) {
-      plot::LinePlot p;
-      p.title(title).x_label("shear strain γ", "%").y_label(ylabel, unit).grid();
-      for (const auto& [name, y] : lines) p.add_line(name, g, y);
-      p.save(dir + "/" + file);
-      files.push_back(file);
-    };
-    one("tau_gamma.png", "Shear stress", "τ", "kPa",
-        {{"bottom plate", field(records, &ShearRecord::tau, 1e-3)}, {"top cap", field(records, &ShearRecord::tau_cap, 1e-3)}});
-    one("sigma_v_gamma.png", "Vertical stress", "σ_{v}", "kPa",
-        {{"top cap", field(records, &ShearRecord::sigma_v, 1e-3)},
-         {"bottom plate", field(records, &ShearRecord::sigma_v_bottom, 1e-3)}});
-    if (test.spec().vertical_control == VerticalControl::height)
-      one("sigma_v_change_gamma.png", "Vertical stress change (constant height)", "σ_{v0} − σ_{v}", "kPa",
-          {{"equivalent pore pressure Δu", field(records, &ShearRecord::sigma_v_change, 1e-3)}});
-    {  // stress path τ against σ_v (cap)
-      plot::LinePlot p;
-      p.title("Stress path").x_label("σ_{v}", "kPa").y_label("τ", "kPa").grid();
-      p.add_line("bottom plate τ", field(records, &ShearRecord::sigma_v, 1e-3), field(records, &ShearRecord::tau, 1e-3));
-      p.save(dir + "/stress_path.png");
-      files.push_back("stress_path.png");
-    }
-    one("void_ratio_gamma.png", "Void ratio", "e", "-",
-        {{"e_tot (whole cell)", field(records, &ShearRecord::void_ratio)},
-         {"zones 2-5 (interior)", field(records, &ShearRecord::void_ratio_interior)},
-         {"measurement sphere", field(records, &ShearRecord::void_ratio_sphere)}});
-    one("coordination_gamma.png", "Coordination numbers", "coordination", "-",
-        {{"Z = 2C/N", field(records, &ShearRecord::Z)}, {"Z_w (walls)", field(records, &ShearRecord::Z_walls)},
-         {"Z_m (mechanical)", field(records, &ShearRecord::Z_mechanical)},
-         {"C/N", field(records, &ShearRecord::contacts_per_grain)}});
-    one("non_coaxiality_gamma.png", "Principal angles, x-z (from z to x)", "angle", "°",
-        {{"σ, sphere", field(records, &ShearRecord::theta_sigma_sphere)},
-         {"σ, specimen", field(records, &ShearRecord::theta_sigma_specimen)},
-         {"Δε, increment", field(records, &ShearRecord::theta_strain_increment)},
-         {"σ - Δε (non-coaxiality)", field(records, &ShearRecord::non_coaxiality)},
-         {"σ - ε rate (velocity fit)", field(records, &ShearRecord::non_coaxiality_velocity)}});
-    {  // zone void ratios: e_zone/e_tot against zone mid-height, one line per full record (as in the study)
-      plot::LinePlot p;
-      p.title("Zone void ratio / e_{tot}").x_label("e_{zone} / e_{tot}", "-").y_label("zone", "1 = bottom").grid();
-      for (const ShearSnapshot& snap : snapshots) {
-        const ShearRecord* rec = &records.front();
-        for (const ShearRecord& r : records)
-          if (std::abs(r.gamma - snap.gamma) < std::abs(rec->gamma - snap.gamma)) rec = &r;
-        std::vector<double> x(rec->zone_e, rec->zone_e + 6), y{1, 2, 3, 4, 5, 6};
-        char name[32];
-        std::snprintf(name, sizeof name, "γ = %.0f %%", 100.0 * snap.gamma);
-        plot::Series s;
-        s.name = name, s.x = x, s.y = y, s.markers = true;
-        p.add(s);
-      }
-      p.save(dir + "/zone_void_ratios.png");
-      files.push_back("zone_void_ratios.png");
-      plot::LinePlot q;
-      q.title("Zone e / e_{tot} along the test").x_label("shear strain γ", "%").y_label("e_{zone} / e_{tot}", "-").grid();
-      for (int k = 0; k < 6; ++k) {
-        std::vector<double> y;
-        for (const ShearRecord& r : records) y.push_back(r.zone_e[k]);
-        q.add_line("zone " + std::to_string(k + 1), g, y);
-      }
-      q.save(dir + "/zone_void_ratios_gamma.png");
-      files.push_back("zone_void_ratios_gamma.png");
-    }
-    {  // particle columns: x against z of each column at each full record
-      plot::FigureGrid grid(1, static_cast<int>(columns.lines.size()), 420, 560);
-      for (std::uint32_t k = 0; k < columns.lines.size(); ++k) {
-        plot::LinePlot& p = grid.panel(0, static_cast<int>(k));
-        char t[48];
-        std::snprintf(t, sizeof t, "column x0 = %.1f mm", 1e3 * columns.lines[k].x);
-        p.title(t).x_label("x", "mm").y_label("z", "mm");
-        for (const ShearSnapshot& snap : snapshots) {
-          std::vector<double> x, z;
-          for (const Vec3& v : column_positions(snap.grains, columns, k)) x.push_back(1e3 * v.x), z.push_back(1e3 * v.z);
-          char name[32];
-          std::snprintf(name, sizeof name, "γ %.0f %%", 100.0 * snap.gamma);
-          plot::Series s;
-          s.name = name, s.x = x, s.y = z, s.line = false, s.markers = true, s.marker_size = 4.0;
-          p.add(s);
-        }
-      }
-      grid.save(dir + "/columns.png");
-      files.push_back("columns.png");
-    }
-    if (!snapshots.empty()) {  // contact-normal rose (x–z) of the first and last full record
-      plot::LinePlot p;
-      p.title("Contact normals in the x-z plane").x_label("angle from +x towards +z", "°").y_label("fraction per bin", "-").grid();
-      for (const ShearSnapshot* snap : {&snapshots.front(), &snapshots.back()}) {
-        const RoseHistogram rose = rose_histogram(snap->contacts, RosePlane::xz, 36);
-        double total = 0.0;
-        for (auto c : rose.counts) total += static_cast<double>(c);
-        std::vector<double> a, v;
-        for (std::size_t k = 0; k < rose.counts.size(); ++k)
-          a.push_back((k + 0.5) * rose.bin_width * 180.0 / kPi), v.push_back(total > 0 ? rose.counts[k] / total : 0.0);
-        char name[32];
-        std::snprintf(name, sizeof name, "γ = %.0f %%", 100.0 * snap->gamma);
-        p.add_line(name, a, v);
-      }
-      p.save(dir + "/rose_xz.png");
-      files.push_back("rose_xz.png");
-    }
-    for (double want : options.force_chain_records) {
-      const ShearSnapshot* best = nullptr;
-      for (const ShearSnapshot& s : snapshots)
-        if (!best || std::abs(s.gamma - want) < std::abs(best->gamma - want)) best = &s;
-      if (!best || std::abs(best->gamma - want) > 0.01) continue;  // not reached
-      const ShearRecord* rec = &records.front();
-      for (const ShearRecord& r : records)
-        if (std::abs(r.gamma - best->gamma) < std::abs(rec->gamma - best->gamma)) rec = &r;
-      const std::string tag = percent_tag(want);
-      force_chain_png(dir + "/force_chains_front_" + tag + ".png", *best, true, R, rec->height);
-      force_chain_png(dir + "/force_chains_top_" + tag + ".png", *best, false, R, rec->height);
-      files.push_back("force_chains_front_" + tag + ".png");
-      files.push_back("force_chains_top_" + tag + ".png");
-    }
-    std::vector<std::vector<double>> rows;
-    for (const ShearRecord& r : records)
-      rows.push_back({r.gamma, r.tau, r.sigma_v, r.void_ratio, r.Z, r.theta_sigma_sphere, r.theta_strain_increment,
-                      r.non_coaxiality});
-    write_csv(dir + "/curves.csv",
-              {{"gamma", "-"}, {"tau", "Pa"}, {"sigma_v", "Pa"}, {"void_ratio", "-"}, {"Z", "-"},
-               {"theta_sigma", "deg"}, {"theta_strain_increment", "deg"}, {"non_coaxiality", "deg"}},
-              rows);
-    files.push_back("curves.csv");
+    plot_curves(dir, test, records, files);
+    plot_zone_void_ratios(dir, records, snapshots, files);
+    plot_columns(dir, columns, snapshots, files);
+    if (!snapshots.empty()) plot_rose(dir, snapshots, files);
+    plot_force_chains(dir, test, records, snapshots, options.force_chain_records, files);
+    write_curves_csv(dir, records, files);
   }
   return files;
 }
