@@ -27,8 +27,8 @@
 ///                per-step results), SCAL scalars (Δt, time, steps, rebuilds, need_rebuild, mesh
 ///                displacement), BLOB the caller's named blobs (count, then name and bytes of each).
 ///
-/// Every vector is a u64 element count followed by its elements; structs are written field by field
-/// (no padding bytes enter the file, so equal states give equal files).
+/// Every vector is a u64 element count followed by its elements; structs are written field by field, as their
+/// field lists say (runtime/fields.hpp; no padding bytes enter the file, so equal states give equal files).
 #include <cstdint>
 #include <cstring>
 #include <map>
