@@ -299,6 +299,19 @@ void write_specimen(const std::string& path, const SpecimenBuild& b, const CubeG
   f.commit();
 }
 
+SpecimenOrigin read_specimen_origin(const std::string& path) {
+  try {
+    const hdf5::File f = hdf5::File::open_read_only(path);
+    const std::int64_t seed = f.int_attribute("seed");
+    SpecimenOrigin o{static_cast<std::uint64_t>(seed), f.read<double>("particles/radius").values};
+    if (seed < 0 || o.diameters.empty()) throw std::runtime_error("negative seed or no grains in /particles/radius");
+    for (double& d : o.diameters) d *= 2.0;
+    return o;
+  } catch (const std::exception& e) {
+    throw InputError(path + ": not a readable specimen file (" + e.what() + ")");
+  }
+}
+
 SpecimenBuild read_specimen(const std::string& path, const std::string& expected_fingerprint) {
   std::string image;
   try {

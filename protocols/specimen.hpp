@@ -63,6 +63,15 @@ std::string specimen_fingerprint(const CubeGenesisInputs& in);
 void write_specimen(const std::string& path, const SpecimenBuild& build, const CubeGenesisInputs& inputs);
 SpecimenBuild read_specimen(const std::string& path, const std::string& expected_fingerprint = "");
 
+/// What a run that uses a given specimen file needs of its grains before it reads the state: the seed the file was
+/// built with (root attribute `seed`) and the grain diameters (/particles/radius), from which d50 and so the
+/// loading rate of a given inertial number follow. InputError naming the file when it is not a specimen.
+struct SpecimenOrigin {
+  std::uint64_t seed = 0;
+  std::vector<double> diameters;  ///< m
+};
+SpecimenOrigin read_specimen_origin(const std::string& path);
+
 /// Progress of a genesis build on a job's reporter (stage, criterion, R_avg, elapsed time since t0).
 GenesisProgress genesis_progress_reporter(ProgressReporter& reporter, JobClock::time_point t0);
 

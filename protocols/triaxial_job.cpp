@@ -66,6 +66,7 @@ struct TriaxialJobInputs {
   CubeGenesisInputs genesis;
   MaterialPair test_ball_ball, test_ball_wall;  ///< the contact set this run shears with
   std::string specimen_file;   ///< use this specimen instead of building one
+  SpecimenOrigin origin;       ///< seed and grain count of the specimen this run shears (the file's, if given)
   std::string cache_dir;       ///< share built specimens between runs (sweeps)
   TriaxialSpec spec;           ///< axial_strain_rate and servo v_max filled in once d50 is known
   double inertial_number = 1e-4;
@@ -124,6 +125,8 @@ TriaxialJobInputs read_inputs(ConfigReader& cfg) {
   in.checkpoint = read_checkpoint_settings(cfg);
   if (!in.specimen_file.empty() && !fs::is_regular_file(in.specimen_file))
     throw InputError(cfg.source() + ": key 'specimen.file': no such file '" + in.specimen_file + "'");
+  in.origin = in.specimen_file.empty() ? SpecimenOrigin{in.genesis.spec.seed, in.genesis.spec.diameters}
+                                       : read_specimen_origin(in.specimen_file);
   return in;
 }
 
@@ -169,7 +172,7 @@ class TriaxialJob final : public LabTest {
   explicit TriaxialJob(ConfigReader& cfg) : in_(read_inputs(cfg)) {
     specimen_fp_ = specimen_fingerprint(in_.genesis);
     // d50 and ρ of the grains fix the loading rate and the inertial number (docs/physics.md §6.4).
-    d50_ = sample_gradation(in_.genesis.spec.diameters).d50;
+    d50_ = sample_gradation(in_.origin.diameters).d50;  // of the grains sheared, built or given
     density_ = in_.genesis.spec.density;
     TriaxialSpec& s = in_.spec;
     if (!(s.axial_strain_rate > 0.0))
@@ -180,14 +183,15 @@ class TriaxialJob final : public LabTest {
                  {}};
     settings_.results = {in_.outputs.hdf5,
                          "triaxial (cubical cell, strain-controlled axial walls, servo-controlled lateral walls)",
-                         static_cast<std::int64_t>(in_.genesis.spec.seed), ""};
+                         static_cast<std::int64_t>(in_.origin.seed), ""};
   }
   std::string name() const override { return "triaxial"; }
-  std::size_t grains() const override { return in_.genesis.spec.diameters.size(); }
+  std::size_t grains() const override { return in_.origin.diameters.size(); }
   void describe(JsonObject& m) const override {
     const TriaxialSpec& s = in_.spec;
-    set_sand_fields(m, in_.genesis.sand, in_.genesis.spec.seed);
-    m["grains"] = static_cast<std::int64_t>(in_.genesis.spec.diameters.size());
+    set_sand_fields(m, in_.genesis.sand, in_.origin.seed);
+    m["grains"] = static_cast<std::int64_t>(in_.origin.diameters.size());
+    if (!in_.specimen_file.empty()) m["specimen_file"] = in_.specimen_file;
     m["d50"] = d50_;
     m["confining_stress"] = s.confining_stress;
     m["b_value"] = s.b_value;

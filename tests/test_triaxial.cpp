@@ -277,7 +277,8 @@ TEST_CASE("triaxial job: run directory outputs, no recompute, and a stopped run 
   CHECK(contains(read_text(err), "not recomputed"));
   // The same shear from the stored specimen, stopped part-way and resumed, ends in the same state.
   const std::string b = dir.file("b");
-  const std::string from_specimen = " --set specimen.file=" + quoted(a + "/specimen.h5");
+  // (its config names another seed: the specimen's own seed and grain count are the ones reported)
+  const std::string from_specimen = " --set specimen.file=" + quoted(a + "/specimen.h5") + " --set job.seed=7";
   const auto steps = std::stoll(json_value(manifest, "steps"));
   const auto stop = steps - std::stoll(json_value(manifest, "shear_steps")) / 2;
   REQUIRE(run_grainlab("run " + quoted(cfg) + " --threads 1 --out " + quoted(b) + from_specimen +
@@ -288,6 +289,9 @@ TEST_CASE("triaxial job: run directory outputs, no recompute, and a stopped run 
   CHECK(json_value(mb, "state_hash") == json_value(manifest, "state_hash"));
   CHECK(json_value(mb, "peak_q") == json_value(manifest, "peak_q"));
   CHECK(read_text(b + "/series.tsv") == read_text(a + "/series.tsv"));
+  CHECK(json_value(mb, "seed") == json_value(manifest, "seed"));
+  CHECK(json_value(mb, "grains") == json_value(manifest, "grains"));
+  CHECK(contains(json_value(mb, "specimen_file"), "specimen.h5"));
   // Runs that differ only in contact parameters share one specimen (built with the sand's set, then this run's set is
   // installed and re-equilibrated at sigma3 before shearing).
   const std::string shared = " --set specimen.genesis_contact=sand --set specimen.cache_dir=" + quoted(dir.file("cache"));
@@ -318,6 +322,9 @@ TEST_CASE("triaxial job: bad input is refused before any work", "[triaxial][inpu
   CHECK(run_grainlab("run " + quoted(cfg) + " --out " + quoted(dir.file("x")) +
                          " --set specimen.file=" + quoted(dir.file("missing.bin")), err) == 2);
   CHECK(contains(read_text(err), "specimen.file"));
+  CHECK(run_grainlab("run " + quoted(cfg) + " --out " + quoted(dir.file("x")) + " --set specimen.file=" + quoted(cfg),
+                     err) == 2);  // a file that is not a specimen
+  CHECK(contains(read_text(err), "not a readable specimen file"));
   const std::string m = dir.file("m.tsv");
   write_text(m, "0 0 0\n5 1e5 1\n");
   CHECK(run_grainlab("run " + quoted(cfg) + " --out " + quoted(dir.file("x")) + " --set measured.files=[" +
