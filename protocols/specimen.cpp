@@ -303,8 +303,9 @@ SpecimenOrigin read_specimen_origin(const std::string& path) {
   try {
     const hdf5::File f = hdf5::File::open_read_only(path);
     const std::int64_t seed = f.int_attribute("seed");
+    if (seed < 0) throw std::runtime_error("negative seed " + std::to_string(seed));
     SpecimenOrigin o{static_cast<std::uint64_t>(seed), f.read<double>("particles/radius").values};
-    if (seed < 0 || o.diameters.empty()) throw std::runtime_error("negative seed or no grains in /particles/radius");
+    if (o.diameters.empty()) throw std::runtime_error("no grains in /particles/radius");
     for (double& d : o.diameters) d *= 2.0;
     return o;
   } catch (const std::exception& e) {
