@@ -52,6 +52,11 @@ def fit(points):
     return gamma, -slope, worst
 
 
+def at_one_stress(points):
+    """Whether (p, e) points span less than a factor 1.5 in p: too narrow for a line, reported as a mean."""
+    return max(p for p, _ in points) < 1.5 * min(p for p, _ in points)
+
+
 def triaxial_runs(sweep):
     """(label, manifest) of every finished run of a sweep directory."""
     runs_dir = os.path.join(sweep, "runs")
@@ -116,7 +121,7 @@ def main(argv):
             pts = [pick(r) for r in rows if kind == "all" or r[1] == kind]
             if not pts:
                 continue
-            if kind != "all" and max(p for p, _ in pts) < 1.5 * min(p for p, _ in pts):
+            if kind != "all" and at_one_stress(pts):
                 es = [e for _, e in pts]
                 print("{} ({}): e = {:.3f} at p' = {:.0f} kPa (one stress, spread {:.3f}, {} points)".format(
                     title, kind, sum(es) / len(es), sum(p for p, _ in pts) / len(pts) / 1e3, max(es) - min(es),
@@ -155,7 +160,7 @@ def main(argv):
     fig, ax = plt.subplots(figsize=(8.6, 4.6))
     # one colour per group; filled markers: walls (whole cell), open: measurement sphere (interior)
     kinds = groups + ["simple shear"]
-    markers = {k: ("^" if k == "simple shear" else "os D"[min(i, 3)].replace(" ", "s")) for i, k in enumerate(kinds)}
+    markers = {k: ("^" if k == "simple shear" else ("o", "s", "D", "p")[i % 4]) for i, k in enumerate(kinds)}
     colours = {k: "C{}".format(i) for i, k in enumerate(kinds)}
     for kind in kinds:
         for title, idx in (("walls", (2, 3)), ("sphere", (4, 5))):
@@ -172,7 +177,7 @@ def main(argv):
     for kind in groups:
         for pick, style in ((lambda r: (r[2], r[3]), "-"), (lambda r: (r[4], r[5]), ":")):
             pts = [pick(r) for r in rows if r[1] == kind]
-            if len(pts) < 2 or max(p for p, _ in pts) < 1.5 * min(p for p, _ in pts):
+            if len(pts) < 2 or at_one_stress(pts):
                 continue
             g, lam, _ = fit(pts)
             ps = [min(p for p, _ in pts) / 1e3, max(p for p, _ in pts) / 1e3]
