@@ -49,8 +49,8 @@ def log(msg):
 
 
 # ---------------------------------------------------------------------------------------------- physics
-def read_physics(preset, sets):
-    """The physics of the box preset (plus the --physics-set overrides, which apply to BOTH codes)."""
+def load_config(preset, sets):
+    """The preset as a dict with grainlab's `--set key=value` overrides applied (value in TOML syntax)."""
     if tomllib is None:
         raise DriverError("python3 >= 3.11 (tomllib) is needed to read " + preset)
     with open(preset, "rb") as f:
@@ -61,7 +61,16 @@ def read_physics(preset, sets):
         parts = key.split(".")
         for p in parts[:-1]:
             node = node.setdefault(p, {})
-        node[parts[-1]] = tomllib.loads("v = " + value)["v"]
+        try:
+            node[parts[-1]] = tomllib.loads("v = " + value)["v"]
+        except tomllib.TOMLDecodeError:
+            node[parts[-1]] = value  # a bare string, as grainlab's --set takes it (a file name)
+    return cfg
+
+
+def read_physics(preset, sets):
+    """The physics of the box preset (plus the --physics-set overrides, which apply to BOTH codes)."""
+    cfg = load_config(preset, sets)
     bb, bw = cfg["contact"]["ball_ball"], cfg["contact"]["ball_wall"]
     ph = {
         "density": float(cfg["packing"]["density"]),
