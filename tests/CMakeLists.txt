@@ -17,6 +17,13 @@ add_test(NAME lammps_differential
           --grainlab $<TARGET_FILE:grainlab> --work ${CMAKE_CURRENT_BINARY_DIR}/lammps_differential
           --json ${CMAKE_CURRENT_BINARY_DIR}/lammps_differential/result.json)
 set_tests_properties(lammps_differential PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 LABELS "lammps;differential")
+# scripts/liggghts_dense_box.py (the dense-box case for `bench_dense_box.sh --peer liggghts`): its deck run by
+# LIGGGHTS for 60 steps on dense_10000.txt ends at grainlab's Z; bad input exits 2. About 5 s; skipped (77) without
+# the Debian package liggghts (scripts/install-deps.sh).
+add_test(NAME liggghts_dense_box
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/liggghts_dense_box_test.py
+          --grainlab $<TARGET_FILE:grainlab> --work ${CMAKE_CURRENT_BINARY_DIR}/liggghts_dense_box)
+set_tests_properties(liggghts_dense_box PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120 LABELS "liggghts;python")
 
 # scripts/critical_state.py: the fitted critical state lines and the state parameter on made-up sweeps.
 add_test(NAME critical_state_script
