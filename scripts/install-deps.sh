@@ -3,7 +3,7 @@
 # nothing (and needs no network) when everything is already there. Run as root (or with sudo).
 set -euo pipefail
 packages=(g++ make cmake libtbb-dev libeigen3-dev libcgal-dev libhdf5-dev libbenchmark-dev catch2
-          libtomlplusplus-dev nlohmann-json3-dev zlib1g-dev parallel lammps libcli11-dev libcairo2-dev fonts-dejavu-core
+          libtomlplusplus-dev nlohmann-json3-dev zlib1g-dev parallel lammps liggghts libcli11-dev libcairo2-dev fonts-dejavu-core
           pkg-config python3-matplotlib python3-h5py python3-numpy python3-pandas slurmctld slurmd slurm-client)
 missing=()
 for p in "${packages[@]}"; do
