@@ -45,7 +45,41 @@ PlanarServo::PlanarServo(const Simulation& sim, std::uint32_t wall_a, std::uint3
   state_.max_speed = settings.max_speed;
   state_.gain_interval = settings.gain_interval;
   check_settings(target_stress, settings.relaxation, settings.max_speed, settings.gain_interval);
+  if (!(settings.gain_boost_max >= 1.0) || !std::isfinite(settings.gain_boost_max))
+    throw std::invalid_argument("PlanarServo: gain boost limit must be >= 1 (1: fixed gain)");
+  if (settings.boost_window == 0) throw std::invalid_argument("PlanarServo: boost window must be >= 1 cycle");
+  boost_.max = settings.gain_boost_max;
+  boost_.window = settings.boost_window;
   check_walls(sim);
+}
+
+void PlanarServo::restore(const ServoState& state) {
+  ServoBase::restore(state);
+  boost_.factor = 1.0;
+  boost_.started = false;
+}
+
+double PlanarServo::boosted_speed(double error) {
+  Boost& b = boost_;
+  if (!b.started) {  // first cycle with contacts: the filter starts at the error
+    b.started = true;
+    b.filtered = b.window_error = error;
+    b.cycles = 0;
+  } else {
+    const double before = b.filtered;
+    b.filtered += (error - b.filtered) / static_cast<double>(b.window);  // low pass over about one window
+    if (b.filtered * before <= 0.0) {  // the (filtered) stress crossed its target: back to the fixed gain
+      b.factor = 1.0;
+      b.window_error = b.filtered;
+      b.cycles = 0;
+    } else if (++b.cycles >= b.window) {  // a whole window on one side: double B if the approach is slow
+      if (std::abs(b.filtered) > 0.5 * std::abs(b.window_error)) b.factor = std::min(2.0 * b.factor, b.max);
+      b.window_error = b.filtered;
+      b.cycles = 0;
+    }
+  }
+  // The raw error keeps the fixed gain (the elastic response); only its low-passed part is boosted.
+  return state_.gain * error + (b.factor - 1.0) * state_.gain * b.filtered;
 }
 
 void PlanarServo::check_walls(const Simulation& sim) const {
@@ -121,6 +155,8 @@ void PlanarServo::update(Simulation& sim) {
     v_out = -s.max_speed;  // nothing to push against: close in at full speed
     s.gain = 0.0;          // the next contact forces a fresh gain
     s.cycles_since_gain = 0;
+    boost_.factor = 1.0;
+    boost_.started = false;
   } else {
     if (s.gain <= 0.0 || s.cycles_since_gain + 1 >= s.gain_interval) {
       s.gain = s.relaxation * servo_area / (kn * sim.timestep());  // G = α A/(Σkn Δt), §4.1
@@ -129,7 +165,10 @@ void PlanarServo::update(Simulation& sim) {
       ++s.cycles_since_gain;
     }
     const double error = s.stress - s.target_stress;  // > 0: over-stressed, move out
-    v_out = std::clamp(s.gain * error, -s.max_speed, s.max_speed);
+    if (boost_.max > 1.0)
+      v_out = std::clamp(boosted_speed(error), -s.max_speed, s.max_speed);
+    else
+      v_out = std::clamp(s.gain * error, -s.max_speed, s.max_speed);
   }
   s.outward_speed = v_out;
   for (std::uint32_t k = 0; k < wall_count(); ++k) {

@@ -31,6 +31,12 @@ struct ServoSettings {
   double relaxation = 0.5;          ///< α of the gain G = α A/(Σkn Δt), 0 < α ≤ 1 (Itasca default 0.5)
   double max_speed = 0.0;           ///< v_max, m/s (> 0; Q29 suggests 0.1 × sample size per second)
   std::uint32_t gain_interval = 1;  ///< cycles between gain updates (1 = every cycle, §4.1 allows ≤ 10)
+  /// Adaptive gain of a planar servo (physics-choices.md "Adaptive servo gain"): B_max ≥ 1, the most the gain on
+  /// the low-passed error may grow above G while the stress approaches its target slowly from one side;
+  /// 1 = the fixed gain G (default).
+  /// Not in Fields<ServoSettings> (fingerprints): only genesis sets it, and its spec is fingerprinted instead.
+  double gain_boost_max = 1.0;
+  std::uint32_t boost_window = 100;  ///< cycles over which the approach is judged (≥ 1)
 };
 
 /// Everything of a servo that changes its future behaviour, as a plain struct: a checkpoint stores it and
@@ -72,7 +78,12 @@ class ServoBase {
 /// servo wall of area 2A: σ_meas is the mean of the two wall stresses, Σkn the sum over both walls'
 /// contacts, and G = α (2A)/(Σkn Δt) (= α A/(Σkn Δt) of a single wall when both walls carry the same Σkn).
 /// Each update: error = σ_meas − σ_target, v_out = clip(G · error, ±v_max); with no active contact on any
-/// of its walls the servo moves inward at v_max.
+/// of its walls the servo moves inward at v_max. With `gain_boost_max` > 1 (adaptive gain):
+/// v_out = clip(G · error + (B − 1) · G · e_f, ±v_max), e_f the error low-passed over about `boost_window`
+/// cycles (e_f += (error − e_f)/window). B starts at 1, doubles (up to B_max) after every window in which e_f
+/// kept its sign and lost less than half of its size (a slow approach), and drops back to 1 when e_f changes
+/// sign or the walls lose every contact. The boost is not part of `ServoState` (no checkpoint holds a
+/// boosted servo: only genesis boosts); `restore` resets it.
 class PlanarServo : public ServoBase {
  public:
   /// Area of one servo wall (m²) from the current simulation, evaluated at every update.
@@ -105,6 +116,12 @@ class PlanarServo : public ServoBase {
   double gain_now(const Simulation& sim) const;
   /// Area of one of its walls now, m².
   double area(const Simulation& sim) const { return area_(sim); }
+  /// The gain factor B of the last update (1 with the fixed gain).
+  double boost() const { return boost_.factor; }
+  /// The low-passed stress error σ_f − σ_target of the last update, Pa (0 with the fixed gain).
+  double filtered_error() const { return boost_.filtered; }
+  /// As ServoBase::restore; also resets B to 1.
+  void restore(const ServoState& state);
 
   /// Set the velocity of its walls to zero (the servo's last velocity stays in force otherwise).
   void stop(Simulation& sim) const;
@@ -117,10 +134,23 @@ class PlanarServo : public ServoBase {
   PlanarServo(const Simulation& sim, std::uint32_t wall_a, std::uint32_t wall_b, bool pair, double target_stress,
               AreaFunction area, const ServoSettings& settings);
   void check_walls(const Simulation& sim) const;
+  /// v_out before clipping with the adaptive gain (B_max > 1 only); advances the filter and the window.
+  double boosted_speed(double error);
 
   std::uint32_t walls_[2] = {0, 0};
   bool pair_ = false;
   AreaFunction area_;
+  /// Adaptive gain (B_max > 1 only): factor B, low-passed error, its value at the start of the window, cycles
+  /// into the window; `started` is false until the first update with contacts (and after losing them).
+  struct Boost {
+    double max = 1.0;
+    std::uint32_t window = 100;
+    double factor = 1.0;
+    double filtered = 0.0;
+    double window_error = 0.0;
+    std::uint32_t cycles = 0;
+    bool started = false;
+  } boost_;
 };
 
 /// Servo of the radius of one or more mesh walls (docs/physics.md §4.3) with the grains on the axis side (inner

@@ -8,6 +8,7 @@
 // the servo.
 #include "tests/test_support.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <random>
@@ -32,7 +33,7 @@ constexpr double kP0 = 1.0e5;           // Pa
 const Vec3 kAxes[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
 
 /// The loose sample; `wall_gap` moves every plane outward by that much (m) beyond the lattice box.
-Simulation make_loose_box(double wall_gap = 0.0, unsigned seed = 7) {
+Simulation make_loose_box(double wall_gap = 0.0, unsigned seed = 7, double wall_kn = kKn) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   ParticleStore store;
@@ -49,8 +50,8 @@ Simulation make_loose_box(double wall_gap = 0.0, unsigned seed = 7) {
   bb.friction = 0.3;
   bb.rolling_friction = 0.1;
   MaterialPair bw;
-  bw.kn = kKn;
-  bw.ks = 2.5e4;
+  bw.kn = wall_kn;
+  bw.ks = 0.25 * wall_kn;
   mat.ball_ball = {bb};
   mat.ball_wall = {bw};
   SimulationSettings set;
@@ -311,6 +312,78 @@ TEST_CASE("wall speeds never exceed v_max; both the clipped and the gain regime 
   REQUIRE(servos[0].state().contacts > 0);
   CHECK(servos[0].state().outward_speed == -kVmax);
   CHECK(dot(sim.plane(0).velocity, sim.plane(0).normal) == Approx(kVmax).epsilon(1e-15));
+}
+
+namespace {
+
+struct AdaptiveRun {
+  std::uint64_t steps = 0;
+  bool converged = false;
+  double v_peak = 0.0;       // largest wall speed seen, m/s
+  double boost_peak = 1.0;   // largest B seen
+  std::uint64_t formula_misses = 0;  // cycles whose v_out is not clip(G e + (B − 1) G e_f, ±v_max) bit for bit
+};
+
+/// The loose box behind wall contacts 10× stiffer than its ball–ball contacts (the wall gain G = α 2A/(Σkn Δt)
+/// then sees a specimen far softer than Σkn: the slow approach of a loose packing in genesis), contracted to an
+/// isotropic kP0 by three pair servos with gain boost limit `boost_max`; the stage ends on the stresses alone.
+AdaptiveRun contract_stiff_walled_box(double boost_max) {
+  Simulation sim = make_loose_box(0.0, 7, 10.0 * kKn);
+  ServoSettings set = servo_settings();
+  set.gain_boost_max = boost_max;
+  const double targets[3] = {kP0, kP0, kP0};
+  std::vector<PlanarServo> servos = make_box_servos(sim, BoxWalls{}, targets, set);
+  std::vector<RadialServo> none;
+  ServoStageCriteria crit = packing_criteria();
+  crit.ratio_limit = 1e-2;
+  ServoStageRun stage(crit);
+  AdaptiveRun r;
+  bool done = false;
+  while (!done) {
+    done = stage.step(sim, servos, none);
+    for (const PlanarServo& servo : servos) {  // the state holds what this cycle's update used and commanded
+      const ServoState& st = servo.state();
+      const double e = st.stress - st.target_stress;
+      const double v =
+          std::clamp(st.gain * e + (servo.boost() - 1.0) * st.gain * servo.filtered_error(), -kVmax, kVmax);
+      if (st.contacts > 0 && st.outward_speed != v) ++r.formula_misses;
+      r.boost_peak = std::max(r.boost_peak, servo.boost());
+    }
+    for (std::uint32_t w = 0; w < 6; ++w) r.v_peak = std::max(r.v_peak, norm(sim.plane(w).velocity));
+  }
+  r.steps = stage.steps();
+  r.converged = stage.report().converged();
+  return r;
+}
+
+}  // namespace
+
+TEST_CASE("an adaptive gain reaches a slowly approached target in fewer steps, never above v_max", "[servo]") {
+  const AdaptiveRun fixed = contract_stiff_walled_box(1.0);
+  const AdaptiveRun boosted = contract_stiff_walled_box(64.0);
+  INFO("fixed gain: " << fixed.steps << " steps; boost <= 64: " << boosted.steps << " steps, B peak "
+                      << boosted.boost_peak << ", v peak " << boosted.v_peak << " m/s");
+  REQUIRE(fixed.converged);
+  REQUIRE(boosted.converged);
+  // off: B stays 1 and every cycle's speed is the fixed-gain formula, bit for bit
+  CHECK(fixed.boost_peak == 1.0);
+  CHECK(fixed.formula_misses == 0);
+  // on: B grows, the speed is the boosted formula, never above v_max, and the target is reached much sooner
+  CHECK(boosted.boost_peak > 4.0);
+  CHECK(boosted.boost_peak <= 64.0);
+  CHECK(boosted.formula_misses == 0);
+  CHECK(boosted.v_peak <= kVmax * (1.0 + 1e-15));
+  CHECK(boosted.steps * 2 < fixed.steps);
+}
+
+TEST_CASE("an adaptive gain limit below 1 or a zero window is refused", "[servo]") {
+  Simulation sim = make_loose_box();
+  ServoSettings s = servo_settings();
+  s.gain_boost_max = 0.5;
+  CHECK_THROWS_AS(PlanarServo(sim, 5, kP0, constant_area(1e-4), s), std::invalid_argument);
+  s.gain_boost_max = 2.0;
+  s.boost_window = 0;
+  CHECK_THROWS_AS(PlanarServo(sim, 5, kP0, constant_area(1e-4), s), std::invalid_argument);
 }
 
 TEST_CASE("an unreachable stop criterion ends with a failure status at the step limit", "[servo]") {
