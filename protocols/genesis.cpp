@@ -46,8 +46,10 @@ GenesisStage servo_stage(Simulation& sim, const std::string& name, const Genesis
   ServoSettings servo;
   servo.max_speed = v_max;
   servo.relaxation = spec.servo_relaxation;
-  std::vector<PlanarServo> servos = make_servos(sim, servo);
   ServoStageCriteria criteria;
+  servo.gain_boost_max = spec.servo_gain_boost_max;
+  servo.boost_window = static_cast<std::uint32_t>(criteria.check_interval);  // e_f and the approach judged over one check
+  std::vector<PlanarServo> servos = make_servos(sim, servo);
   criteria.stress_tolerance = spec.stress_tolerance;
   criteria.ratio_limit = spec.ratio_limit;
   criteria.max_steps = spec.max_steps_per_stage;

@@ -36,6 +36,7 @@ struct GenesisSpec {
   double ratio_limit = 1e-4;            ///< R_avg at the end of stages C and D (Q30)
   double max_wall_speed = 0.0;          ///< v_max of the servos, m/s (0: from the inertial number, see .cpp)
   double servo_relaxation = 0.5;        ///< α of the servo gain (stages C and D), (0, 1]
+  double servo_gain_boost_max = 1.0;    ///< B_max of the adaptive servo gain (stages C and D); 1 = fixed gain
   double local_damping = 0.7;           ///< α in every stage (Q3)
   double skin_ratio = 0.1;              ///< skin as a fraction of the mean radius
   std::uint64_t seed = 1;               ///< placement stream (the diameters carry their own)

@@ -189,6 +189,9 @@ OedometerJobInputs read_inputs(ConfigReader& cfg) {
   gen.ratio_limit = cfg.number("oedometer.genesis_ratio_limit", 1e-4, Range::positive(), "-");
   gen.max_wall_speed = cfg.number("oedometer.genesis_max_wall_speed", 0.0, Range::non_negative(), "m/s (0: from I = 1e-3)");
   gen.servo_relaxation = cfg.number("oedometer.genesis_servo_relaxation", 0.5, Range{0.0, 1.0, false, true}, "-");
+  // Read only when given: the resolved config (and with it the checkpoint fingerprint) of earlier runs stays the same.
+  if (cfg.has("oedometer.genesis_servo_gain_boost_max"))
+    gen.servo_gain_boost_max = cfg.number("oedometer.genesis_servo_gain_boost_max", 1.0, Range::closed(1.0, 1e4), "-");
   gen.max_steps_per_stage =
       static_cast<std::uint64_t>(cfg.integer("oedometer.genesis_max_steps_per_stage", 2000000, 1, INT64_MAX));
   gen.facets_around = static_cast<std::uint32_t>(cfg.integer("oedometer.facets_around", 0, 0, 4096));

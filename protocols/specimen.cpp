@@ -39,6 +39,8 @@ CubeGenesisInputs read_cube_genesis_inputs(ConfigReader& cfg, double default_con
   spec.stress_tolerance = cfg.number("genesis.stress_tolerance", 0.01, Range{0.0, 1.0, false, true}, "-");
   spec.ratio_limit = cfg.number("genesis.ratio_limit", 1e-4, Range::positive(), "-");
   spec.max_wall_speed = cfg.number("genesis.max_wall_speed", 0.0, Range::non_negative(), "m/s (0: from I = 1e-3)");
+  if (cfg.has("genesis.servo_gain_boost_max"))  // only when given: resolved configs of earlier runs stay the same
+    spec.servo_gain_boost_max = cfg.number("genesis.servo_gain_boost_max", 1.0, Range::closed(1.0, 1e4), "-");
   spec.local_damping = cfg.number("damping.local", 0.7, Range::half_open(0.0, 1.0), "-");
   spec.max_steps_per_stage =
       static_cast<std::uint64_t>(cfg.integer("genesis.max_steps_per_stage", 2000000, 1, INT64_MAX));
@@ -122,7 +124,7 @@ SpecimenBuild build_specimen(const CubeGenesisInputs& in, const GenesisProgress&
 
 // What fixes a cube specimen beyond its diameters (runtime/fields.hpp): the specimen fingerprint walks these lists.
 // servo_relaxation is not a key of cube genesis (always its default), so it is not listed: fingerprints stay those
-// of earlier builds.
+// of earlier builds. servo_gain_boost_max is appended by specimen_fingerprint only when it is not 1, for the same reason.
 template <>
 struct Fields<CubeGenesisSpec> {
   template <class V, class... X>
@@ -212,6 +214,7 @@ std::string specimen_fingerprint(const CubeGenesisInputs& in) {
   write_value<BoolAs::int32>(w, in.target_mode);
   if (in.target_mode) write_value<BoolAs::int32>(w, in.target);
   if (in.target_mode && in.target.interior) w.put(std::uint8_t{1});  // only then: older fingerprints stay valid
+  if (s.servo_gain_boost_max != 1.0) w.put(s.servo_gain_boost_max);   // likewise
   return hex64(fnv1a64(w.bytes().data(), w.bytes().size()));
 }
 

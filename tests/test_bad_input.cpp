@@ -116,6 +116,8 @@ TEST_CASE("bad inputs: each exits with code 2, names file, key or line and what 
       {"a cube of 1 m (unit slip)", "genesis", "--set genesis.final_edge=1.0", {"genesis.final_edge", "grains expected (more than"}},
       {"truncation limits crossed", "genesis", "--set genesis.truncate_low=0.99", {"genesis.truncate_low", "smaller than genesis.truncate_high"}},
       {"cloud porosity 1", "genesis", "--set genesis.cloud_porosity=1", {"genesis.cloud_porosity", "(0, 1)"}},
+      {"servo gain boost below 1", "genesis", "--set genesis.servo_gain_boost_max=0.5",
+       {"genesis.toml", "genesis.servo_gain_boost_max", "0.5", "[1, 10000]"}},
       {"target friction bracket reversed", "genesis", "--set genesis.target_void_ratio=0.6 --set genesis.target_friction_low=0.6",
        {"genesis.target_friction_low", "smaller than genesis.target_friction_high"}},
       {"negative seed", "genesis", "--set job.seed=-1", {"job.seed", "[0, "}},

@@ -270,7 +270,9 @@ TEST_CASE("bad oedometer configurations exit with code 2 naming the key", "[oedo
   } cases[] = {{"oedometer.stages=[25e3,-10e3]", "oedometer.stages"},
                {"oedometer.stages=[]", "oedometer.stages"},
                {"oedometer.height=0", "oedometer.height"},
-               {"oedometer.diameter=-0.1", "oedometer.diameter"}};
+               {"oedometer.diameter=-0.1", "oedometer.diameter"},
+               {"oedometer.genesis_servo_gain_boost_max=0.9", "oedometer.genesis_servo_gain_boost_max"},
+               {"oedometer.genesis_servo_gain_boost_max=2e4", "[1, 10000]"}};
   for (const auto& c : cases) {
     const std::string out = dir.file("run");
     const int rc = run_grainlab("run " + quoted(config) + " --quiet --out " + quoted(out) + " --set " + quoted(c.set),
