@@ -10,6 +10,9 @@ Stages by job kind (docs/config.md):
 Each row: run, job, grains, then every stage as NAME N (share of the run's total %), and the total.
 --series: also the first and last step of each run's series.tsv (grainlab_tables.read_table), a cross-check of
 the manifest's counts where the run wrote one.
+--specimen: a second table of the prepared specimen of each run: contraction steps, e0 (oedometer
+initial_void_ratio, cube void_ratio and void_ratio_sphere), Z, Z_mechanical, the fabric anisotropy a_z of
+vtk/contacts_seated.vtp where the run wrote it (contact_fabric.py), and the first loading stages' e and M.
 """
 import argparse
 import json
@@ -50,15 +53,36 @@ def stages_of(m):
     return out
 
 
+def specimen_row(path, m):
+    d = os.path.dirname(path) or "."
+    e0 = m.get("initial_void_ratio", m.get("void_ratio"))
+    if e0 is None:
+        return f"| {d} | {m.get('seed', '')} | no specimen in the manifest (status {m.get('status')}) | | | | | |"
+    frame = os.path.join(d, "vtk", "contacts_seated.vtp")
+    a_z = ""
+    if os.path.isfile(frame):
+        from contact_fabric import fabric
+        _, F = fabric(frame)
+        a_z = f"{F[2][2] - 0.5 * (F[0][0] + F[1][1]):+.4f}"
+    steps = m.get("genesis_steps_contraction", m.get("steps_contraction", ""))
+    stages = "; ".join(f"{m[f'stage{k}_e']:.4f}, {m[f'stage{k}_M'] / 1e6:.0f} MPa"
+                       for k in (1, 2, 3) if f"stage{k}_e" in m and f"stage{k}_M" in m)
+    sphere = f" (sphere {m['void_ratio_sphere']:.4f})" if "void_ratio_sphere" in m else ""
+    return (f"| {d} | {m.get('seed', '')} | {steps:,} | {e0:.4f}{sphere} | {m.get('Z', float('nan')):.3f} | "
+            f"{m.get('Z_mechanical', float('nan')):.3f} | {a_z} | {stages} |")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+")
+    ap.add_argument("--specimen", action="store_true", help="also the table of the prepared specimens (see above)")
     ap.add_argument("--series", action="store_true",
                     help="also the step span of each run's series.tsv (read with grainlab_tables.read_table)")
     a = ap.parse_args()
     print("| run | job | grains | steps per stage (share of the run) | total |")
     print("|---|---|---|---|---|")
     bad = 0
+    specimens = []
     for r in a.runs:
         path = r if r.endswith(".json") else os.path.join(r, "manifest.json")
         try:
@@ -68,6 +92,8 @@ def main():
             print(f"{path}: {e}", file=sys.stderr)
             bad += 1
             continue
+        if a.specimen:
+            specimens.append(specimen_row(path, m))
         st = stages_of(m)
         total = sum(n for _, n in st)
         if not st:
@@ -82,6 +108,11 @@ def main():
                 extra = f"; series.tsv steps {int(t['step'][0]):,}–{int(t['step'][-1]):,}"
         print(f"| {os.path.dirname(path) or '.'} | {m.get('job')} | {m.get('grains', '')} | {cells}{extra} | "
               f"{total:,} |")
+    if specimens:
+        print()
+        print("| run | seed | contraction steps | e0 | Z | Z_m | fabric a_z | stages 1-3: e, M |")
+        print("|---|---|---|---|---|---|---|---|")
+        print("\n".join(specimens))
     return 1 if bad else 0
 
 
