@@ -55,6 +55,10 @@ PlanarServo::PlanarServo(const Simulation& sim, std::uint32_t wall_a, std::uint3
 
 void PlanarServo::restore(const ServoState& state) {
   ServoBase::restore(state);
+  reset_boost();
+}
+
+void PlanarServo::reset_boost() {
   boost_.factor = 1.0;
   boost_.started = false;
 }
@@ -155,8 +159,7 @@ void PlanarServo::update(Simulation& sim) {
     v_out = -s.max_speed;  // nothing to push against: close in at full speed
     s.gain = 0.0;          // the next contact forces a fresh gain
     s.cycles_since_gain = 0;
-    boost_.factor = 1.0;
-    boost_.started = false;
+    reset_boost();
   } else {
     if (s.gain <= 0.0 || s.cycles_since_gain + 1 >= s.gain_interval) {
       s.gain = s.relaxation * servo_area / (kn * sim.timestep());  // G = α A/(Σkn Δt), §4.1
@@ -165,10 +168,7 @@ void PlanarServo::update(Simulation& sim) {
       ++s.cycles_since_gain;
     }
     const double error = s.stress - s.target_stress;  // > 0: over-stressed, move out
-    if (boost_.max > 1.0)
-      v_out = std::clamp(boosted_speed(error), -s.max_speed, s.max_speed);
-    else
-      v_out = std::clamp(s.gain * error, -s.max_speed, s.max_speed);
+    v_out = std::clamp(boost_.max > 1.0 ? boosted_speed(error) : s.gain * error, -s.max_speed, s.max_speed);
   }
   s.outward_speed = v_out;
   for (std::uint32_t k = 0; k < wall_count(); ++k) {

@@ -136,6 +136,8 @@ class PlanarServo : public ServoBase {
   void check_walls(const Simulation& sim) const;
   /// v_out before clipping with the adaptive gain (B_max > 1 only); advances the filter and the window.
   double boosted_speed(double error);
+  /// Back to the fixed gain, the filter restarting at the next update with contacts.
+  void reset_boost();
 
   std::uint32_t walls_[2] = {0, 0};
   bool pair_ = false;
