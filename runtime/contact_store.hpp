@@ -131,7 +131,8 @@ struct KeyedRows {
 void carry_history(std::uint32_t rows, const std::uint32_t* new_row_begin, const std::uint32_t* new_key,
                    const std::uint32_t* old_row_of, const KeyedRows& old_rows, const HistoryView& new_history);
 
-/// Build the partner-side transpose (counting sort by partner, contacts in ascending order per row).
+/// Build the partner-side transpose (contacts in ascending order per partner row), one task per range of
+/// partners (runtime/contact_store.cpp).
 void build_partner_rows(std::uint32_t n_particles, BallBallContacts& c);
 
 }  // namespace grainlab

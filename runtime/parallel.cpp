@@ -2,7 +2,6 @@
 
 #include <tbb/global_control.h>
 #include <tbb/info.h>
-#include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <thread>
@@ -23,12 +22,52 @@ std::size_t planned_threads() {
   return log != nullptr && log->planned_threads > 0 ? log->planned_threads : available_threads();
 }
 
+namespace {
+constexpr std::size_t kSortRun = 1024;  // keys per task of the sort
+
+/// How many of the first k keys of merge(a, b) come from a (unique keys): the co-rank of k.
+std::size_t merge_corank(std::size_t k, const std::uint64_t* a, std::size_t na, const std::uint64_t* b,
+                         std::size_t nb) {
+  std::size_t lo = k > nb ? k - nb : 0, hi = std::min(k, na);
+  while (lo < hi) {
+    const std::size_t i = lo + (hi - lo) / 2;  // i from a, k − i from b
+    if (a[i] < b[k - i - 1]) lo = i + 1;       // a[i] belongs among the first k too
+    else hi = i;
+  }
+  return lo;
+}
+}  // namespace
+
 void parallel_sort_keys(std::vector<std::uint64_t>& keys) {
-#if GRAINLAB_STD_THREAD_BACKEND
-  std::sort(keys.begin(), keys.end());  // the TSan build checks grainlab's loops, not TBB's sort
-#else
-  tbb::parallel_sort(keys.begin(), keys.end());
-#endif
+  const std::size_t n = keys.size();
+  if (n <= kSortRun) {
+    std::sort(keys.begin(), keys.end());
+    return;
+  }
+  parallel_for_blocks(n, [&](std::size_t b, std::size_t e) { std::sort(keys.begin() + b, keys.begin() + e); },
+                      kSortRun);
+  std::vector<std::uint64_t> buffer(n);
+  std::uint64_t* from = keys.data();
+  std::uint64_t* to = buffer.data();
+  // Runs of `width` keys merged in pairs; 2 width is a multiple of kSortRun, so no task straddles two pairs.
+  for (std::size_t width = kSortRun; width < n; width *= 2) {
+    parallel_for_blocks(
+        n,
+        [&](std::size_t out_begin, std::size_t out_end) {
+          const std::size_t lo = out_begin / (2 * width) * (2 * width);
+          const std::size_t mid = std::min(n, lo + width), hi = std::min(n, lo + 2 * width);
+          const std::uint64_t* a = from + lo;
+          const std::uint64_t* b = from + mid;
+          const std::size_t na = mid - lo, nb = hi - mid;
+          std::size_t i = merge_corank(out_begin - lo, a, na, b, nb);
+          std::size_t j = out_begin - lo - i;
+          for (std::size_t k = out_begin; k < out_end; ++k)
+            to[k] = (j >= nb || (i < na && a[i] < b[j])) ? a[i++] : b[j++];
+        },
+        kSortRun);
+    std::swap(from, to);
+  }
+  if (from != keys.data()) std::copy(buffer.begin(), buffer.end(), keys.begin());
 }
 
 #if GRAINLAB_STD_THREAD_BACKEND

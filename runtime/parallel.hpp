@@ -130,8 +130,10 @@ void parallel_for_blocks(std::size_t n, F&& f, std::size_t block = kBlock, Units
       [&](std::size_t b) { return units(b * block, std::min(n, b * block + block)); });
 }
 
-/// Sort 64-bit keys ascending in parallel (oneTBB's parallel sort; keys are unique, so the result is the same
-/// whatever the thread count).
+/// Sort 64-bit keys ascending in parallel: runs of kSortRun keys sorted by one task each, then rounds of
+/// pairwise merges, each round split into tasks of kSortRun output keys placed by co-rank (binary search),
+/// all through for_each_block, so every part of the sort is a task that work/span sees. Keys are unique, so
+/// the result is the one sorted order whatever the thread count.
 void parallel_sort_keys(std::vector<std::uint64_t>& keys);
 
 /// Deterministic reduction: partial(begin, end) over fixed blocks, combined left to right in block order.
@@ -152,16 +154,28 @@ T deterministic_reduce(std::size_t n, T identity, Partial&& partial, Combine&& c
   return total;
 }
 
-/// Exclusive prefix sum of counts into offsets (offsets.size() == counts.size() + 1). Serial: it runs
-/// once per neighbour rebuild over N entries, a negligible cost next to the search itself.
+/// Exclusive prefix sum of counts into offsets (offsets.size() == counts.size() + 1), in parallel: block sums,
+/// their prefix (one per kReduceBlock entries), then each block's offsets. Integer sums, so exact.
 inline void exclusive_scan_counts(const std::vector<std::uint32_t>& counts, std::vector<std::uint32_t>& offsets) {
-  offsets.resize(counts.size() + 1);
-  std::uint64_t acc = 0;
-  for (std::size_t i = 0; i < counts.size(); ++i) {
-    offsets[i] = static_cast<std::uint32_t>(acc);
-    acc += counts[i];
-  }
-  offsets[counts.size()] = static_cast<std::uint32_t>(acc);
+  const std::size_t n = counts.size();
+  offsets.resize(n + 1);
+  const std::size_t blocks = (n + kReduceBlock - 1) / kReduceBlock;
+  std::vector<std::uint64_t> start(blocks + 1, 0);
+  const auto block_end = [&](std::size_t b) { return std::min(n, (b + 1) * kReduceBlock); };
+  for_each_block(blocks, [&](std::size_t b) {
+    std::uint64_t sum = 0;
+    for (std::size_t i = b * kReduceBlock; i < block_end(b); ++i) sum += counts[i];
+    start[b + 1] = sum;
+  });
+  for (std::size_t b = 0; b < blocks; ++b) start[b + 1] += start[b];
+  for_each_block(blocks, [&](std::size_t b) {
+    std::uint64_t acc = start[b];
+    for (std::size_t i = b * kReduceBlock; i < block_end(b); ++i) {
+      offsets[i] = static_cast<std::uint32_t>(acc);
+      acc += counts[i];
+    }
+  });
+  offsets[n] = static_cast<std::uint32_t>(start[blocks]);
 }
 
 /// Limits the worker threads of every parallel phase for the lifetime of the object (oneTBB global control).

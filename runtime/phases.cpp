@@ -114,7 +114,7 @@ void compute_ball_ball_forces(const ParticleView& p, const MaterialTableView& ma
                      : (with_dashpots ? law_table_dashpots : law_table);
   resize_with_headroom(contacts.staged, kStagedDoubles * contacts.size());
   double* staged = contacts.staged.data();
-  constexpr std::size_t kLawBlock = 512;  // contacts per task: eight chunks of the pass
+  constexpr std::size_t kLawBlock = 256;  // contacts per task: four chunks of the pass
   parallel_for_blocks(
       contacts.size(),
       [&](std::size_t b, std::size_t e) {
@@ -125,7 +125,7 @@ void compute_ball_ball_forces(const ParticleView& p, const MaterialTableView& ma
   parallel_for_blocks(contacts.balls(), [&](std::size_t b, std::size_t e) {
     ball_ball_gather_sums(pairs, partners, staged, result, static_cast<std::uint32_t>(b),
                           static_cast<std::uint32_t>(e));
-  });
+  }, kBlock / 2);
 }
 
 void compute_ball_plane_forces(const ParticleView& p, const std::vector<PlaneWall>& planes,

@@ -17,6 +17,7 @@
 
 #include "runtime/contact_store.hpp"
 #include "runtime/neighbor_search.hpp"
+#include "runtime/parallel.hpp"
 #include "runtime/particle_store.hpp"
 #include "runtime/simulation.hpp"
 
@@ -206,6 +207,15 @@ std::size_t check_pair_lists(const ParticleStore& store, double skin) {
   }
   CHECK(transpose_bad == 0);
   CHECK(std::all_of(hits.begin(), hits.end(), [](std::uint32_t h) { return h == 1; }));
+  // Beyond eight threads the transpose runs in tasks over partner ranges: the very same rows.
+  {
+    const std::vector<std::uint32_t> serial_begin = c.partner_row_begin, serial_contact = c.partner_contact;
+    const ThreadLimit many(16);
+    REQUIRE(available_threads() == 16u);
+    build_partner_rows(n, c);
+    CHECK(c.partner_row_begin == serial_begin);
+    CHECK(c.partner_contact == serial_contact);
+  }
 
   return got.size();
 }
@@ -264,6 +274,36 @@ TEST_CASE("half list with rows longer than a block's search buffer equals the O(
   build_pair_rows(store.view(), grid, 0.5 * r0, lists);
   CHECK(lists.row_begin[big + 1] - lists.row_begin[big] > 2048u);  // the crowded row really overflowed
   CHECK(pairs > 4000u);
+}
+
+TEST_CASE("parallel key sort and count scan equal std::sort and a serial scan at task boundaries and thread counts",
+          "[neighbor]") {
+  std::mt19937_64 rng(7);
+  // Around the sort's runs (1024 keys) and merge widths, and the scan's blocks (kReduceBlock entries).
+  for (const std::size_t n : {std::size_t{0}, std::size_t{1}, std::size_t{2}, std::size_t{1023}, std::size_t{1024},
+                              std::size_t{1025}, std::size_t{2047}, std::size_t{3072}, std::size_t{5001},
+                              std::size_t{70000}}) {
+    std::vector<std::uint64_t> keys(n);
+    std::vector<std::uint32_t> counts(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      keys[i] = (rng() % 4096) << 32 | i;  // unique, as the cell keys are; many equal cells
+      counts[i] = static_cast<std::uint32_t>(rng() % 9);
+    }
+    std::vector<std::uint64_t> expected = keys;
+    std::sort(expected.begin(), expected.end());
+    std::vector<std::uint32_t> expected_offsets(n + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) expected_offsets[i + 1] = expected_offsets[i] + counts[i];
+    for (const std::size_t threads : {1, 2, 4}) {
+      const ThreadLimit limit(threads);
+      std::vector<std::uint64_t> sorted = keys;
+      parallel_sort_keys(sorted);
+      std::vector<std::uint32_t> offsets;
+      exclusive_scan_counts(counts, offsets);
+      INFO("n = " << n << ", threads = " << threads);
+      CHECK(sorted == expected);
+      CHECK(offsets == expected_offsets);
+    }
+  }
 }
 
 TEST_CASE("half list on degenerate inputs", "[neighbor]") {
