@@ -746,7 +746,8 @@ class Search {
       for (std::size_t c = 0; c < nc_; ++c) {
         const batch::RunSpec r = run_spec(p, c);
         p.run_dirs.push_back(r.out_dir);
-        jobs_list.push_back({r.description, batch::run_argv(r, binary_), r.out_dir, r.out_dir + "/log.txt", r.threads});
+        jobs_list.push_back(
+            {r.description, batch::run_argv(r, binary_), r.out_dir, r.out_dir + "/log.txt", r.threads, {}});
       }
     }
     if (sets.empty()) return 0;

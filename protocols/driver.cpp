@@ -1,5 +1,6 @@
 #include "protocols/driver.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <stdexcept>
@@ -53,11 +54,12 @@ class Run {
   void report_progress() {
     const Progress p = test_.progress(run_);
     const std::uint64_t step = test_.simulation().step_count();
-    run_.status.step = step;
-    run_.status.progress = p.fraction;
-    run_.reporter.report(run_.status);
     const double elapsed = run_.loop_seconds();
     const double left = time_left_seconds(p.fraction, fraction_at_start_, 1.0, elapsed);
+    run_.status.step = step;
+    run_.status.progress = p.fraction;
+    run_.status.seconds_left = left;
+    run_.reporter.report(run_.status);
     char buf[96];
     std::snprintf(buf, sizeof buf, "  %.0f steps/s  time left %s",
                   static_cast<double>(step - run_.loop_first_step) / elapsed, format_duration(left).c_str());
@@ -84,12 +86,14 @@ class Run {
         if (due != CheckpointDue::no) save_checkpoint();
         if (due == CheckpointDue::write_and_stop) {
           run_.status.progress = test_.progress(run_).fraction;
+          run_.status.seconds_left = NAN;
           run_.manifest["steps"] = static_cast<std::int64_t>(sim.step_count());
           return checkpoint_->stop(sim, run_.manifest, run_.reporter, run_.status, run_.seconds());
         }
       }
       if (run_.reporter.due()) report_progress();
     }
+    run_.status.seconds_left = NAN;  // finish() is not part of the loop's estimate
     return std::nullopt;
   }
 
@@ -140,6 +144,7 @@ class Run {
   }
 
   void record_failure(const std::exception& error) {
+    run_.status.seconds_left = NAN;
     if (last_checkpoint_step_ > 0) {
       run_.manifest["checkpoint_step"] = static_cast<std::int64_t>(last_checkpoint_step_);
       std::fprintf(stderr, "[%s] the last good checkpoint (step %llu) is kept in %s\n", test_.name().c_str(),

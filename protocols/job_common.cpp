@@ -170,6 +170,7 @@ std::string status_json(const std::string& job, const JobStatus& st, double wall
   j["stage"] = st.stage;
   j["progress"] = st.progress;
   j["step"] = static_cast<std::int64_t>(st.step);
+  j["seconds_left"] = st.seconds_left;
   j["wall_seconds"] = wall_seconds;
   j["pid"] = static_cast<std::int64_t>(::getpid());
   j["updated_utc"] = utc_timestamp();

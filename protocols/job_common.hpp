@@ -5,6 +5,7 @@
 /// wall-clock interval, resolve paths given in a config relative to the config file, and keep a
 /// checkpoint that a rerun resumes from (ecosystem.md §5).
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <stdexcept>
@@ -97,14 +98,17 @@ struct JobStatus {
   std::string stage;              ///< e.g. "box", "genesis rearrangement", "shear"
   double progress = 0.0;          ///< fraction 0..1 of the whole job (NaN: unknown → null)
   std::uint64_t step = 0;         ///< last simulation step
+  /// The run's own estimate of the wall time to its end, s, from the step loop's rate since this process
+  /// started it (NaN: unknown → null, outside the step loop); the local pool reads it to move runs (pool.hpp).
+  double seconds_left = NAN;
   std::string last_error;         ///< "" when none
 };
 
 /// Progress of a job: rate-limited lines on stderr ("[job] ...", at most one per `interval_s`, only when
 /// `enabled`) and, once `set_status_file` named it, `status.json` rewritten atomically (write + rename) at
 /// every `report` — whether or not lines are printed — so a sweep monitor needs only the file system.
-/// Fields of status.json: job, state, stage, progress, step, wall_seconds (since the reporter was made),
-/// pid, updated_utc, last_error.
+/// Fields of status.json: job, state, stage, progress, step, seconds_left, wall_seconds (since the reporter was
+/// made), pid, updated_utc, last_error.
 class ProgressReporter {
  public:
   ProgressReporter(std::string job, bool enabled, double interval_s = 2.0)

@@ -173,6 +173,14 @@ TEST_CASE("batch: plan errors name the file, key and what is allowed", "[batch]"
   CHECK(contains(err(grid_plan(mu, "jobs = 0\n")), "allowed [1, 4096]"));
   CHECK(contains(err(grid_plan(mu, "set = [\"novalue\"]\n")), "sweep.set"));
   CHECK(contains(err(grid_plan(mu, "design = \"table\"\n")), "sweep.table"));
+  const std::string bad_rebalance = err(grid_plan(mu, "rebalance = \"yes\"\n"));
+  CHECK(contains(bad_rebalance, "p.toml"));
+  CHECK(contains(bad_rebalance, "'sweep.rebalance'"));
+  CHECK(contains(bad_rebalance, "expected true or false"));
+  CHECK(contains(err(grid_plan(mu, "rebalance = 1\n")), "'sweep.rebalance'"));
+  const std::string bad_seconds = err(grid_plan(mu, "rebalance_min_seconds = -1.0\n"));
+  CHECK(contains(bad_seconds, "'sweep.rebalance_min_seconds'"));
+  CHECK(contains(bad_seconds, "allowed"));
 }
 
 TEST_CASE("batch: yade-batch / GrainLearning tables with ! columns, = repeats and comments", "[batch]") {

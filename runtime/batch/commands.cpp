@@ -25,8 +25,25 @@ namespace {
 
 std::vector<PoolJob> pool_jobs(const std::vector<RunSpec>& runs, const std::string& binary) {
   std::vector<PoolJob> jobs;
-  for (const auto& r : runs) jobs.push_back({r.description, run_argv(r, binary), r.out_dir, r.out_dir + "/log.txt", r.threads});
+  for (const auto& r : runs) {
+    PoolJob j{r.description, run_argv(r, binary), r.out_dir, r.out_dir + "/log.txt", r.threads, {}};
+    j.argv_for_threads = [r, binary](int n) {  // the run's own argv, only `--threads` changed
+      RunSpec moved = r;
+      moved.threads = n;
+      return run_argv(moved, binary);
+    };
+    jobs.push_back(std::move(j));
+  }
   return jobs;
+}
+
+PoolOptions pool_options(const SweepPlan& plan, bool quiet) {
+  PoolOptions o;
+  o.max_jobs = plan.jobs;
+  o.quiet = quiet;
+  o.rebalance = plan.rebalance;
+  o.rebalance_min_seconds = plan.rebalance_min_seconds;
+  return o;
 }
 
 CollectTable write_collect(const std::string& dir) {
@@ -105,13 +122,15 @@ int sweep_command(const SweepOptions& o) {
   // Runs stopped by a signal of their own (not forwarded by this sweep): checkpointed, not finished, so the sweep
   // must not report success; it ends as a stopped sweep does, and a rerun resumes them.
   int interrupted = 0;
+  int moves = 0;  // runs moved onto more CPUs (sweep.rebalance)
   if (!table.specimens.empty()) {
-    const PoolReport r = run_pool(pool_jobs(table.specimens, binary), plan.jobs, o.quiet);
+    const PoolReport r = run_pool(pool_jobs(table.specimens, binary), pool_options(plan, o.quiet));
     for (std::size_t i = 0; i < r.outcomes.size(); ++i)
       specimen_ok[i] = r.outcomes[i] == JobOutcome::finished || r.outcomes[i] == JobOutcome::skipped_finished;
     stopped = r.stopped;
     failed += r.failed;
     interrupted += r.interrupted;
+    moves += r.moves;
   }
   std::vector<RunSpec> runnable;
   for (const auto& run : table.runs)
@@ -128,17 +147,21 @@ int sweep_command(const SweepOptions& o) {
   }
   for (const auto& wave : waves) {
     if (stopped) break;
-    const PoolReport r = run_pool(pool_jobs(wave, binary), plan.jobs, o.quiet);
+    const PoolReport r = run_pool(pool_jobs(wave, binary), pool_options(plan, o.quiet));
     stopped = r.stopped;
     failed += r.failed;
     skipped += r.skipped;
     finished += r.finished;
     interrupted += r.interrupted;
+    moves += r.moves;
   }
   write_collect(plan.out_dir);
   if (!o.quiet)
-    std::fprintf(stderr, "[sweep] %s: %d finished now, %d were finished before (skipped), %d failed, %d interrupted%s; "
-                 "%s/collect.tsv\n", plan.name.c_str(), finished, skipped, failed, interrupted,
+    std::fprintf(stderr,
+                 "[sweep] %s: %d finished now, %d were finished before (skipped), %d failed, %d interrupted%s%s; "
+                 "%s/collect.tsv\n",
+                 plan.name.c_str(), finished, skipped, failed, interrupted,
+                 moves > 0 ? (", " + std::to_string(moves) + " move(s) onto more CPUs").c_str() : "",
                  stopped || interrupted > 0 ? ", stopped by a signal (rerun to resume)" : "", plan.out_dir.c_str());
   if (stopped || interrupted > 0) return kExitInterrupted;
   return failed > 0 ? 3 : 0;

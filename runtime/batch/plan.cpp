@@ -125,6 +125,8 @@ SweepPlan read_sweep_plan(const std::string& path) {
   plan.specimen_cache = cfg.boolean("sweep.specimen_cache", false);
   if (plan.specimen_cache && plan.has_specimen)
     throw fail("sweep.specimen_cache", "cannot be combined with a [sweep.specimen] table (both use OUT/specimens)");
+  plan.rebalance = cfg.boolean("sweep.rebalance", false);
+  plan.rebalance_min_seconds = cfg.number("sweep.rebalance_min_seconds", 120.0, Range::non_negative(), "s");
   const toml::table* params = raw.at_path("sweep.parameters").as_table();
   if (!params || params->empty()) throw fail("sweep.parameters", "at least one [sweep.parameters.NAME] table is required");
   for (const auto& [k, node] : *params) {

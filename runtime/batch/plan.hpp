@@ -46,6 +46,10 @@ struct SweepPlan {
   /// specimen per distinct genesis fingerprint, built by the first run that needs it); the local pool runs
   /// the first run alone before the others so that a specimen common to all runs is built once.
   bool specimen_cache = false;
+  /// `sweep.rebalance`: the local pool hands the CPUs that free up once no run is queued to the running run with
+  /// the most time left, restarting it from its checkpoint with more threads (same results; pool.hpp).
+  bool rebalance = false;
+  double rebalance_min_seconds = 120.0;  ///< `sweep.rebalance_min_seconds`: no move with less time left, s
 };
 
 /// Read and validate a plan file. Every problem is an InputError naming the file and key.
