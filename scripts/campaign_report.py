@@ -44,11 +44,15 @@ def load_runs(sweep):
     for name in sorted(os.listdir(runs_dir)):
         path = os.path.join(runs_dir, name, "manifest.json")
         if not os.path.isfile(path):
-            runs.append({"name": name, "status": "not started", "manifest": {}})
+            runs.append({"name": name, "status": "not started", "manifest": {}, "moved": False})
             continue
         with open(path) as f:
             m = json.load(f)
-        runs.append({"name": name, "status": m.get("status", "?"), "manifest": m})
+        # A run the pool moved onto more CPUs (sweep.rebalance) resumed from its checkpoint: its manifest's
+        # times and thread count are those of its last process.
+        log = os.path.join(runs_dir, name, "log.txt")
+        moved = os.path.isfile(log) and "[sweep] moved onto" in open(log, errors="replace").read()
+        runs.append({"name": name, "status": m.get("status", "?"), "manifest": m, "moved": moved})
     if not runs:
         raise ValueError(f"{runs_dir}: no runs")
     return runs
@@ -120,7 +124,11 @@ def report(sweep, wall_seconds, out_dir):
     for r in runs:
         m = r["manifest"]
         lines.append(f"| {r['name']} | {m.get('job', '—')} | {r['status']} | {m.get('threads', '—')} | "
-                     f"{duration(m.get('preparation_seconds', m.get('genesis_seconds')))} | {duration(m.get('wall_seconds'))} |")
+                     f"{duration(m.get('preparation_seconds', m.get('genesis_seconds')))} | {duration(m.get('wall_seconds'))}"
+                     f"{' (after its move onto more CPUs)' if r['moved'] else ''} |")
+    if any(r["moved"] for r in runs):
+        lines += ["", "A run moved onto freed CPUs (`sweep.rebalance`) resumed from its checkpoint: its threads and "
+                  "times are those of the process after the move; its `log.txt` has both."]
     lines.append("")
     if "triaxial" in by_job:
         lines += ["## Triaxial tests", "", f"Study: dense peak at ε_a {STUDY['dense_peak_strain']}; the medium-dense "
