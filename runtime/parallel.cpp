@@ -67,7 +67,7 @@ void parallel_sort_keys(std::vector<std::uint64_t>& keys) {
         kSortRun);
     std::swap(from, to);
   }
-  if (from != keys.data()) std::copy(buffer.begin(), buffer.end(), keys.begin());
+  if (from != keys.data()) keys.swap(buffer);  // the sorted keys are in the buffer: take it, no serial copy
 }
 
 #if GRAINLAB_STD_THREAD_BACKEND
